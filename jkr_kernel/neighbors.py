@@ -1,0 +1,194 @@
+"""O(N) neighbour search: a cell grid built by counting sort, and a half Verlet list.
+
+The grid has cells of edge >= cutoff. Its size is bounded by a few cells per grain: along a
+direction whose extent would need more cells than the bound, cell coordinates are taken modulo
+the grid size (a "folded" grid). Folding never loses a neighbour (true neighbour cells map to
+neighbouring folded cells); it can only add far grains to a cell, which the distance test
+removes. So memory stays O(N) even when fragments fly far apart.
+
+The list holds, for each grain i, the grains j > i closer than cutoff = 2 r + skin, in a
+deterministic order (grid traversal order, grain index order inside a cell). It is valid as long
+as no grain moved more than skin/2 since the build; the integrator checks this every step.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .params import BLOCK
+
+
+@njit(cache=True, nogil=True)
+def _grid_dims(x, cell, max_cells):
+    n = x.shape[0]
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for d in range(3):
+        lo[d] = x[0, d]
+        hi[d] = x[0, d]
+    for i in range(n):
+        for d in range(3):
+            v = x[i, d]
+            if v < lo[d]:
+                lo[d] = v
+            if v > hi[d]:
+                hi[d] = v
+    dims = np.empty(3, np.int64)
+    for d in range(3):
+        dims[d] = int(math.floor((hi[d] - lo[d]) / cell)) + 1
+    wrap = np.zeros(3, np.int64)
+    # fold the longest directions until the grid has at most max_cells cells
+    for _ in range(64):
+        tot = dims[0] * dims[1] * dims[2]
+        if tot <= max_cells:
+            break
+        k = 0
+        for d in range(1, 3):
+            if dims[d] > dims[k]:
+                k = d
+        newd = max(3, dims[k] // 2)
+        if newd == dims[k]:
+            break
+        dims[k] = newd
+        wrap[k] = 1
+    return lo, dims, wrap
+
+
+@njit(cache=True, nogil=True)
+def _cell_coord(v, lo, cell):
+    return int(math.floor((v - lo) / cell))
+
+
+@njit(cache=True, nogil=True)
+def build_grid(x, cell, max_cells):
+    """Counting-sort grains into a (possibly folded) grid.
+
+    Returns
+    -------
+    lo, dims, wrap, coords (N,3) int64 unfolded cell coordinates, start (ncell+1) int64,
+    order (N) int64 grains sorted by cell (stable: index order within a cell).
+    """
+    n = x.shape[0]
+    lo, dims, wrap = _grid_dims(x, cell, max_cells)
+    ncell = dims[0] * dims[1] * dims[2]
+    coords = np.empty((n, 3), np.int64)
+    cid = np.empty(n, np.int64)
+    count = np.zeros(ncell + 1, np.int64)
+    for i in range(n):
+        c = 0
+        for d in range(3):
+            q = _cell_coord(x[i, d], lo[d], cell)
+            coords[i, d] = q
+            if wrap[d] == 1:
+                q = q % dims[d]
+            c = c * dims[d] + q
+        cid[i] = c
+        count[c + 1] += 1
+    for c in range(ncell):
+        count[c + 1] += count[c]
+    start = count.copy()
+    fill = count[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        c = cid[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return lo, dims, wrap, coords, start, order
+
+
+@njit(cache=True, nogil=True)
+def _fill_block(b, x, cut2, dims, wrap, coords, start, order, nbr, nnbr):
+    n = x.shape[0]
+    cap = nbr.shape[1]
+    lo_i = b * BLOCK
+    hi_i = min(n, lo_i + BLOCK)
+    most = 0
+    for i in range(lo_i, hi_i):
+        cnt = 0
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2]
+        for ox in range(-1, 2):
+            cx = coords[i, 0] + ox
+            if wrap[0] == 1:
+                cx = cx % dims[0]
+            elif cx < 0 or cx >= dims[0]:
+                continue
+            for oy in range(-1, 2):
+                cy = coords[i, 1] + oy
+                if wrap[1] == 1:
+                    cy = cy % dims[1]
+                elif cy < 0 or cy >= dims[1]:
+                    continue
+                for oz in range(-1, 2):
+                    cz = coords[i, 2] + oz
+                    if wrap[2] == 1:
+                        cz = cz % dims[2]
+                    elif cz < 0 or cz >= dims[2]:
+                        continue
+                    c = (cx * dims[1] + cy) * dims[2] + cz
+                    for q in range(start[c], start[c + 1]):
+                        j = order[q]
+                        if j <= i:
+                            continue
+                        dx = x[j, 0] - xi0
+                        dy = x[j, 1] - xi1
+                        dz = x[j, 2] - xi2
+                        if dx * dx + dy * dy + dz * dz < cut2:
+                            if cnt < cap:
+                                nbr[i, cnt] = j
+                            cnt += 1
+        nnbr[i] = cnt
+        if cnt > most:
+            most = cnt
+    return most
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _fill_parallel(x, cut2, dims, wrap, coords, start, order, nbr, nnbr, most):
+    nb = most.shape[0]
+    for b in prange(nb):
+        most[b] = _fill_block(b, x, cut2, dims, wrap, coords, start, order, nbr, nnbr)
+
+
+@njit(cache=True, nogil=True)
+def build_half_list(x, cutoff, nbr, nnbr):
+    """(Re)build the half Verlet list; grows ``nbr`` when a grain has more neighbours.
+
+    Parameters
+    ----------
+    x : (N, 3) float64 positions [m].
+    cutoff : float, list cutoff 2 r + skin [m].
+    nbr : (N, cap) int32 neighbour table (output; may be replaced by a wider one).
+    nnbr : (N,) int32 neighbour counts (output).
+
+    Returns
+    -------
+    nbr : the (possibly reallocated) table.
+    """
+    n = x.shape[0]
+    if n == 0:
+        return nbr
+    cell = cutoff
+    max_cells = max(64, 4 * n)
+    lo, dims, wrap, coords, start, order = build_grid(x, cell, max_cells)
+    # with fewer than 3 cells along a folded direction the 27-cell stencil would visit a cell
+    # twice; _grid_dims never folds below 3 cells.
+    nb = (n + BLOCK - 1) // BLOCK
+    most = np.zeros(nb, np.int64)
+    cut2 = cutoff * cutoff
+    for _ in range(8):
+        if nb == 1:
+            most[0] = _fill_block(0, x, cut2, dims, wrap, coords, start, order, nbr, nnbr)
+        else:
+            _fill_parallel(x, cut2, dims, wrap, coords, start, order, nbr, nnbr, most)
+        need = 0
+        for b in range(nb):
+            if most[b] > need:
+                need = most[b]
+        if need <= nbr.shape[1]:
+            break
+        nbr = np.zeros((n, need + 8), np.int32)
+    return nbr

@@ -1,0 +1,220 @@
+"""The Python API: ``run(scene) -> Result`` and ``render(scene)``; the CLI calls these."""
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .engines.base import Engine, get_engine
+from .errors import EngineError, OrchestratorError
+from .plan import Plan, make_plan
+from .rundir import (FINISHED, RESULT_FILE, SCENE_FILE, CaseLock, atomic_write_json,
+                     atomic_write_text, case_dir, case_id, clear_case, read_result)
+from .scene.loader import dump_scene_toml, load_scene
+from .scene.model import SceneModel
+from .scene.validate import scene_to_dict
+
+DEFAULT_ROOT = Path("runs")
+
+
+@dataclass
+class Result:
+    """The outcome of one case, as stored in ``result.json``.
+
+    Attributes
+    ----------
+    status : str
+        ``finished``, ``running``, ``failed``, ``interrupted``.
+    dt_s : float
+        Time step, s.  ``dt_over_tau`` is dt over the Hertz contact time (PHYSICS.md eq. 1).
+    wall_time_s : float
+        Wall-clock time of the engine run, s.
+    metrics : dict
+        Scene-specific results (SI units, names carry the unit where not obvious).
+    """
+
+    status: str
+    scene: str
+    case_id: str
+    run_dir: str
+    engine: str
+    engine_version: str
+    orchestrator_version: str = __version__
+    wall_time_s: float | None = None
+    dt_s: float | None = None
+    dt_over_tau: float | None = None
+    steps: int | None = None
+    np: int = 1
+    metrics: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    timestep: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    error: dict[str, Any] | None = None
+    started_at: str | None = None
+    finished_at: str | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+    reused: bool = False
+
+    @property
+    def ok(self) -> bool:
+        """Whether the case finished."""
+        return self.status == FINISHED
+
+    @property
+    def path(self) -> Path:
+        """The case directory."""
+        return Path(self.run_dir)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data for ``result.json``."""
+        d = asdict(self)
+        d.pop("reused")
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], reused: bool = False) -> "Result":
+        """Rebuild from ``result.json`` data (unknown keys ignored)."""
+        known = {f for f in cls.__dataclass_fields__}
+        return cls(**{k: v for k, v in data.items() if k in known}, reused=reused)
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def _prepare(scene: str | Path | dict | SceneModel, overrides: list[str] | None,
+             engine: str | None) -> tuple[SceneModel, Plan, str]:
+    sc = load_scene(scene, overrides)
+    plan = make_plan(sc, engine)
+    cid = case_id(scene_to_dict(sc), plan.engine)
+    return sc, plan, cid
+
+
+def render(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | None = None, *,
+           overrides: list[str] | None = None, engine: str | None = None, np: int = 1) -> Path:
+    """Validate a scene and write its deck and resolved scene; run nothing.
+
+    Returns the directory written (``out``, default ``runs/<scene>/<case-id>``).
+    """
+    sc, plan, cid = _prepare(scene, overrides, engine)
+    eng = get_engine(plan.engine, np)
+    text = eng.render(plan, cid)  # type: ignore[attr-defined]
+    directory = Path(out) if out is not None else case_dir(DEFAULT_ROOT, sc.name, cid)
+    directory.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(directory / "in.deck", text)
+    atomic_write_text(directory / SCENE_FILE, dump_scene_toml(sc))
+    return directory
+
+
+def run(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | None = None, *,
+        overrides: list[str] | None = None, np: int = 1, force: bool = False,
+        engine: str | None = None, timeout: float | None = None,
+        progress: bool = False) -> Result:
+    """Validate, plan, run and analyse one scene.
+
+    Parameters
+    ----------
+    scene
+        Preset name, TOML path, dict or scene object.
+    out
+        Root of the run directories (default ``runs``); the case goes to
+        ``<out>/<scene>/<case-id>/``.
+    overrides
+        ``FIELD=VALUE`` strings (dotted paths), validated like the file.
+    np
+        MPI ranks for LIGGGHTS.
+    force
+        Re-run a case that already finished.
+    timeout
+        Wall-clock limit of the engine run, s.
+    progress
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    Result
+        Also written to ``result.json``.  Engine failures are raised after the failure has been
+        recorded in ``result.json`` (status ``failed``).
+    """
+    sc, plan, cid = _prepare(scene, overrides, engine)
+    eng = get_engine(plan.engine, np)
+    root = Path(out) if out is not None else DEFAULT_ROOT
+    directory = case_dir(root, sc.name, cid)
+    existing = read_result(directory)
+    if existing and existing.get("status") == FINISHED and not force:
+        return Result.from_dict(existing, reused=True)
+    # everything that can refuse the case happens before its directory exists
+    eng.render(plan, cid)  # type: ignore[attr-defined]
+    version = eng.version()
+    with CaseLock(directory):
+        clear_case(directory)
+        return _run_locked(sc, plan, cid, eng, version, directory, np, timeout, progress)
+
+
+def _run_locked(sc: SceneModel, plan: Plan, cid: str, eng: Engine, version: str, directory: Path,
+                np: int, timeout: float | None, progress: bool) -> Result:
+    result = Result(status="running", scene=sc.name, case_id=cid, run_dir=str(directory),
+                    engine=eng.name, engine_version=version, dt_s=plan.timestep.dt,
+                    dt_over_tau=plan.timestep.dt_over_tau, np=np,
+                    timestep=plan.timestep.as_dict(), notes=list(plan.notes), started_at=_now(),
+                    info={"pid": os.getpid()})
+    atomic_write_text(directory / SCENE_FILE, dump_scene_toml(sc))
+    atomic_write_json(directory / RESULT_FILE, result.to_dict())
+    bar = _ProgressBar(enabled=progress, label=f"{sc.name}/{cid}")
+    t0 = time.perf_counter()
+    try:
+        eng.prepare(plan, directory, cid)
+        ex = eng.execute(plan, directory, timeout=timeout, progress=bar.update)
+    except (EngineError, OrchestratorError, OSError) as err:
+        result.status = "failed"
+        result.error = {"type": type(err).__name__, "message": str(err),
+                        "error_line": getattr(err, "error_line", None),
+                        "deck_line": getattr(err, "deck_line", None),
+                        "log_tail": getattr(err, "log_tail", "")}
+        result.wall_time_s = time.perf_counter() - t0
+        result.finished_at = _now()
+        atomic_write_json(directory / RESULT_FILE, result.to_dict())
+        raise
+    except BaseException:
+        result.status = "interrupted"
+        result.wall_time_s = time.perf_counter() - t0
+        result.finished_at = _now()
+        atomic_write_json(directory / RESULT_FILE, result.to_dict())
+        raise
+    finally:
+        bar.close()
+    result.wall_time_s = ex.wall_time_s
+    result.steps = ex.steps
+    result.metrics = ex.metrics
+    result.warnings = ex.warnings
+    result.info.update(ex.info)
+    result.finished_at = _now()
+    result.status = FINISHED
+    atomic_write_json(directory / RESULT_FILE, result.to_dict())
+    return result
+
+
+class _ProgressBar:
+    """A tqdm bar fed with ``(step, total)`` from the engine."""
+
+    def __init__(self, enabled: bool, label: str):
+        self._bar = None
+        if enabled:
+            from tqdm import tqdm
+            self._bar = tqdm(total=0, desc=label, unit="step", dynamic_ncols=True)
+
+    def update(self, step: int, total: int) -> None:
+        if self._bar is None:
+            return
+        if total and self._bar.total != total:
+            self._bar.total = total
+        self._bar.n = min(step, total) if total else step
+        self._bar.refresh()
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()

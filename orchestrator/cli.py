@@ -1,0 +1,152 @@
+"""The command line (click): thin; every verb calls the Python API.
+
+    python -m orchestrator run SCENE [--out DIR] [--np N] [--set FIELD=VALUE ...] [--force]
+    python -m orchestrator render SCENE [--out DIR]
+    python -m orchestrator presets
+    python -m orchestrator demo
+    python -m orchestrator post PATH [--to out.h5|out.csv]
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from . import api
+from .errors import (CaseBusyError, EngineError, InputRejectedError, OrchestratorError,
+                     ProgramNotFoundError, SceneError)
+
+DEMO_SCENE = "bed-quick"
+
+
+def _fail(err: Exception, code: int) -> None:
+    click.secho(f"error: {err}", fg="red", err=True)
+    sys.exit(code)
+
+
+def _print_result(res: api.Result) -> None:
+    head = "already finished (use --force to re-run)" if res.reused else res.status
+    click.echo(f"{res.scene} [{res.case_id}] {head} in {res.run_dir}")
+    if res.wall_time_s is not None:
+        click.echo(f"  engine   {res.engine} {res.engine_version}, wall time {res.wall_time_s:.1f} s, "
+                   f"{res.steps} steps")
+    if res.dt_s is not None:
+        click.echo(f"  dt       {res.dt_s:.4g} s = {res.dt_over_tau:.4f} tau_Hertz "
+                   f"({res.timestep.get('tau_hertz', float('nan')):.4g} s), "
+                   f"{res.timestep.get('dt_over_rayleigh', float('nan')):.3f} t_Rayleigh")
+    for note in res.notes:
+        click.echo(f"  note     {note}")
+    for key, value in res.metrics.items():
+        if isinstance(value, float):
+            click.echo(f"  {key:<24} {value:.6g}")
+        elif not isinstance(value, (list, dict)):
+            click.echo(f"  {key:<24} {value}")
+    for w in res.warnings:
+        click.secho(f"  warning  {w}", fg="yellow")
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="dem-orchestrator")
+def cli() -> None:
+    """DEM collision studies: validated scenes, LIGGGHTS decks, runs, results."""
+
+
+def _run(scene: str, out: str | None, np_: int, sets: tuple[str, ...], force: bool,
+         engine: str | None, timeout: float | None, as_json: bool) -> None:
+    try:
+        res = api.run(scene, out, overrides=list(sets), np=np_, force=force, engine=engine,
+                      timeout=timeout, progress=sys.stderr.isatty())
+    except SceneError as err:
+        _fail(err, 2)
+    except ProgramNotFoundError as err:
+        _fail(err, 3)
+    except InputRejectedError as err:
+        _fail(err, 4)
+    except CaseBusyError as err:
+        _fail(err, 5)
+    except EngineError as err:
+        _fail(err, 1)
+    except OrchestratorError as err:
+        _fail(err, 1)
+    else:
+        click.echo(json.dumps(res.to_dict(), indent=2)) if as_json else _print_result(res)
+
+
+@cli.command()
+@click.argument("scene")
+@click.option("--out", type=click.Path(file_okay=False), default=None,
+              help="root of the run directories (default: runs)")
+@click.option("--np", "np_", type=click.IntRange(min=1), default=1, show_default=True,
+              help="MPI ranks (mpirun -np N)")
+@click.option("--set", "sets", multiple=True, metavar="FIELD=VALUE",
+              help="override a scene field by dotted path (repeatable), e.g. contact.friction=0.3")
+@click.option("--force", is_flag=True, help="re-run a case that already finished")
+@click.option("--engine", type=click.Choice(["liggghts"]), default=None,
+              help="force an engine (default: chosen from the scene's physics)")
+@click.option("--timeout", type=float, default=None, help="wall-clock limit of the run, s")
+@click.option("--json", "as_json", is_flag=True, help="print result.json instead of a summary")
+def run(scene: str, out: str | None, np_: int, sets: tuple[str, ...], force: bool,
+        engine: str | None, timeout: float | None, as_json: bool) -> None:
+    """Run SCENE (a TOML file or a bundled preset name)."""
+    _run(scene, out, np_, sets, force, engine, timeout, as_json)
+
+
+@cli.command()
+@click.argument("scene")
+@click.option("--out", type=click.Path(file_okay=False), default=None,
+              help="directory for the deck (default: runs/<scene>/<case-id>)")
+@click.option("--set", "sets", multiple=True, metavar="FIELD=VALUE", help="override a scene field")
+@click.option("--np", "np_", type=click.IntRange(min=1), default=1, help="MPI ranks it will run on")
+def render(scene: str, out: str | None, sets: tuple[str, ...], np_: int) -> None:
+    """Validate SCENE and write its deck and resolved scene; run nothing."""
+    try:
+        directory = api.render(scene, out, overrides=list(sets), np=np_)
+    except SceneError as err:
+        _fail(err, 2)
+    except OrchestratorError as err:
+        _fail(err, 1)
+    else:
+        click.echo(f"wrote {directory / 'in.deck'} and {directory / 'scene.toml'}")
+
+
+@cli.command()
+def presets() -> None:
+    """List the bundled scene presets."""
+    from .scene.loader import preset_summaries
+
+    rows = preset_summaries()
+    width = max(len(n) for n, _, _ in rows)
+    for name, kind, desc in rows:
+        click.echo(f"{name:<{width}}  {kind:<6}  {desc}")
+
+
+@cli.command()
+@click.option("--out", type=click.Path(file_okay=False), default=None, help="root of the run directories")
+@click.option("--force", is_flag=True, help="re-run even if the demo already finished")
+def demo(out: str | None, force: bool) -> None:
+    """The README's main job: pour and settle the quick bed, print its porosity."""
+    _run(DEMO_SCENE, out, 1, (), force, None, None, False)
+
+
+@cli.command()
+@click.argument("path")
+@click.option("--to", "to", type=click.Path(dir_okay=False), default=None,
+              help="convert to this file (.h5/.hdf5 or .csv)")
+def post(path: str, to: str | None) -> None:
+    """Summarise a dump (file, .gz, or a 'dump.*' series) and optionally convert it."""
+    from .post import api as post_api
+
+    try:
+        click.echo(post_api.format_summary(post_api.summarize(path)))
+        if to is not None:
+            post_api.convert(path, Path(to))
+            click.echo(f"wrote {to}")
+    except (ValueError, OSError) as err:
+        _fail(err, 2)
+
+
+def main() -> None:
+    """Entry point of ``python -m orchestrator`` and the ``demorch`` script."""
+    cli(prog_name="python -m orchestrator")

@@ -1,0 +1,47 @@
+"""The engine interface and the registry that routes a plan to its engine."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Protocol
+
+from ..plan import Plan
+
+ProgressCallback = Callable[[int, int], None]
+"""Called with ``(steps done, steps expected)`` while an engine runs."""
+
+
+@dataclass
+class Execution:
+    """What an engine reports after running a case."""
+
+    wall_time_s: float
+    steps: int
+    metrics: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+class Engine(Protocol):
+    """An engine turns a plan into files in a case directory and results."""
+
+    name: str
+
+    def version(self) -> str:
+        """The engine's version string."""
+
+    def prepare(self, plan: Plan, directory: Path, case_id: str) -> None:
+        """Write the engine's input into ``directory`` (refuses impossible plans)."""
+
+    def execute(self, plan: Plan, directory: Path, *, timeout: float | None = None,
+                progress: ProgressCallback | None = None) -> Execution:
+        """Run the prepared case and collect its metrics and warnings."""
+
+
+def get_engine(name: str, np_ranks: int = 1, **options: Any) -> Engine:
+    """The engine called ``name`` (``'liggghts'``; the JKR kernel engine is added with it)."""
+    if name == "liggghts":
+        from .liggghts.engine import LiggghtsEngine
+        from .liggghts.profile import LiggghtsProfile
+        return LiggghtsEngine(LiggghtsProfile(np=np_ranks, **options))
+    raise ValueError(f"unknown engine {name!r}; known: 'liggghts'")

@@ -1,0 +1,1 @@
+"""The LIGGGHTS engine: deck rendering (what to run) and the profile (how to run it)."""

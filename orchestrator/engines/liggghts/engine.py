@@ -1,0 +1,138 @@
+"""The LIGGGHTS engine: render the deck, run it through the profile, read what it wrote."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+from ...errors import InputRejectedError, OutputUnreadableError, RunFailedError
+from ...plan import Plan
+from ...scene.model import BedScene, PairScene
+from ..base import Execution, ProgressCallback
+from . import logparse
+from .profile import LiggghtsProfile, signal_name
+from .render import FINAL_FILE, TRAJECTORY_FILE, render_deck
+
+DECK_FILE = "in.deck"
+_SETTLED = re.compile(r"ORCHESTRATOR_SETTLED settled=(\w+) step=(\d+) ke_grain=(\S+)")
+_DONE = re.compile(r"ORCHESTRATOR_DONE step=(\d+)")
+_INSERTED = re.compile(r"a total of (\d+) particle templates")
+
+
+def _tail(text: str, n: int = 25) -> str:
+    return "\n".join(text.splitlines()[-n:])
+
+
+class LiggghtsEngine:
+    """Runs scenes on the real LIGGGHTS through a :class:`LiggghtsProfile`."""
+
+    name = "liggghts"
+
+    def __init__(self, profile: LiggghtsProfile | None = None):
+        self.profile = profile or LiggghtsProfile()
+        self._deck_text = ""
+        self._max_steps = 0
+
+    def version(self) -> str:
+        """LIGGGHTS' version, e.g. ``'LIGGGHTS-PUBLIC 3.8.0'``."""
+        return self.profile.version()
+
+    def render(self, plan: Plan, case_id: str) -> str:
+        """The deck text of a plan (guarded)."""
+        deck = render_deck(plan, case_id, self.profile.np)
+        self._max_steps = int(deck.context.get("max_steps", 0))
+        return deck.text
+
+    def prepare(self, plan: Plan, directory: Path, case_id: str) -> None:
+        """Render the deck into ``directory/in.deck``."""
+        self.profile.resolve_binary()
+        self._deck_text = self.render(plan, case_id)
+        (directory / DECK_FILE).write_text(self._deck_text)
+
+    def execute(self, plan: Plan, directory: Path, *, timeout: float | None = None,
+                progress: ProgressCallback | None = None) -> Execution:
+        """Run the deck and collect metrics; raise the engine errors on any failure."""
+        deck_text = self._deck_text or (directory / DECK_FILE).read_text()
+        total = self._max_steps
+
+        def on_output(chunk: str) -> None:
+            step = logparse.last_step(chunk)
+            if progress is not None and step is not None:
+                progress(step, total)
+
+        outcome = self.profile.run(directory, DECK_FILE, timeout=timeout, on_output=on_output)
+        screen = outcome.screen.read_text(errors="replace")
+        log = outcome.log.read_text(errors="replace") if outcome.log.exists() else ""
+        stderr = outcome.stderr.read_text(errors="replace")
+        self._raise_on_failure(outcome.returncode, outcome.crashed, screen, log, stderr, deck_text)
+        warnings = logparse.warnings_from(screen)
+        lost = logparse.lost_atoms(screen)
+        done = _DONE.search(screen)
+        steps = int(done.group(1)) if done else 0
+        metrics, more_warnings, info = self._collect(plan, directory, screen)
+        if lost:
+            more_warnings.append(f"{lost} atoms lost during the run")
+        info["lost_atoms"] = lost
+        info["argv"] = outcome.argv
+        return Execution(wall_time_s=outcome.wall_time_s, steps=steps, metrics=metrics,
+                         warnings=warnings + more_warnings, info=info)
+
+    @staticmethod
+    def _raise_on_failure(returncode: int, crashed: bool, screen: str, log: str, stderr: str,
+                          deck_text: str) -> None:
+        text = screen if screen.strip() else log
+        err = logparse.first_error(text) or logparse.first_error(log)
+        if err is not None:
+            deck_line, lineno = logparse.deck_line_before_error(log or screen, deck_text)
+            started = "Setting up run" in "\n".join(text.splitlines()[: err[0]])
+            where = f"\n  deck line {lineno}: {deck_line}" if deck_line else ""
+            if not started:
+                raise InputRejectedError(f"LIGGGHTS refused the deck: {err[1]}{where}",
+                                         error_line=err[1], deck_line=deck_line, deck_lineno=lineno)
+            raise RunFailedError(f"LIGGGHTS stopped with an error during the run: {err[1]}{where}",
+                                 returncode=returncode, error_line=err[1], log_tail=_tail(text))
+        if crashed:
+            raise RunFailedError(
+                f"LIGGGHTS crashed ({signal_name(returncode)}, exit {returncode}); last output:\n"
+                f"{_tail(text, 12)}\n{_tail(stderr, 5)}", returncode=returncode, log_tail=_tail(text))
+        if returncode != 0:
+            raise RunFailedError(f"LIGGGHTS exited with code {returncode}:\n{_tail(stderr or text, 12)}",
+                                 returncode=returncode, log_tail=_tail(text))
+        if not _DONE.search(screen):
+            raise RunFailedError("LIGGGHTS exited before the end of the deck:\n" + _tail(text, 12),
+                                 returncode=returncode, log_tail=_tail(text))
+
+    @staticmethod
+    def _collect(plan: Plan, directory: Path, screen: str) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
+        from ...post import bed as bed_analysis
+        from ...post import pair as pair_analysis
+
+        scene = plan.scene
+        warnings: list[str] = []
+        info: dict[str, Any] = {}
+        final = directory / FINAL_FILE
+        if not final.exists():
+            raise OutputUnreadableError(f"LIGGGHTS finished but wrote no {final}")
+        if isinstance(scene, BedScene):
+            m = _SETTLED.search(screen)
+            settled = bool(m and m.group(1) == "yes")
+            info["settle_step"] = int(m.group(2)) if m else None
+            if not settled:
+                warnings.append(f"bed did not settle below the kinetic-energy threshold within "
+                                f"settle.max_time = {scene.settle.max_time:g} s")
+            metrics = bed_analysis.analyse_final(final, scene)
+            metrics["settled"] = settled
+            metrics["ke_per_grain_final_J"] = float(m.group(3)) if m else None
+            inserted = [int(n) for n in _INSERTED.findall(screen)]
+            metrics["grains_requested"] = plan.grain_count
+            metrics["grains_inserted"] = inserted[-1] if inserted else None
+            if inserted and inserted[-1] < plan.grain_count:
+                warnings.append(f"only {inserted[-1]} of {plan.grain_count} grains could be inserted "
+                                "(make the container taller or pour fewer grains)")
+            return metrics, warnings, info
+        if isinstance(scene, PairScene):
+            traj = directory / TRAJECTORY_FILE
+            metrics = pair_analysis.analyse_trajectory(traj, plan.timestep.dt,
+                                                       plan.timestep.tau_hertz, scene)
+            return metrics, warnings, info
+        raise OutputUnreadableError(f"no analysis for scene kind {scene.kind!r}")

@@ -1,0 +1,169 @@
+"""How to run LIGGGHTS (the profile, after ASE): binary, MPI prefix, version, process handling.
+
+The profile knows nothing about scenes; it runs a deck that is already on disk, in its own
+working directory, with the screen captured to a file (never ``-screen none``: the Debian
+3.8.0 build segfaults with it while a ``fix insert/*`` runs).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Callable
+
+from ...errors import ProgramNotFoundError, RunFailedError
+from .logparse import parse_version
+
+INSTALL_HINT = "sudo apt-get install -y --no-install-recommends liggghts"
+MPI_INSTALL_HINT = "sudo apt-get install -y --no-install-recommends openmpi-bin"
+SCREEN_FILE = "screen.txt"
+STDERR_FILE = "stderr.txt"
+LOG_FILE = "log.lammps"
+
+
+@dataclass(frozen=True)
+class ProcessOutcome:
+    """What a finished process left: exit code, wall time (s), and the paths of its outputs."""
+
+    returncode: int
+    wall_time_s: float
+    screen: Path
+    stderr: Path
+    log: Path
+    argv: list[str] = field(default_factory=list)
+
+    @property
+    def crashed(self) -> bool:
+        """Killed by a signal (negative code, or a shell-style 128 + signal number)."""
+        return self.returncode < 0 or self.returncode >= 128
+
+
+def signal_name(returncode: int) -> str:
+    """Human name of the signal behind a crash exit code (139 -> 'SIGSEGV')."""
+    num = -returncode if returncode < 0 else returncode - 128
+    try:
+        return signal.Signals(num).name
+    except ValueError:
+        return f"signal {num}"
+
+
+@lru_cache(maxsize=8)
+def _version_of(binary: str) -> str:
+    proc = subprocess.run([binary, "-log", "none"], input=b"", capture_output=True, timeout=60)
+    text = proc.stdout.decode(errors="replace") + proc.stderr.decode(errors="replace")
+    return parse_version(text) or "unknown"
+
+
+@dataclass(frozen=True)
+class LiggghtsProfile:
+    """How to launch LIGGGHTS.
+
+    Parameters
+    ----------
+    binary
+        The LIGGGHTS executable (name on PATH or a path).
+    np
+        MPI ranks; 1 runs serially without ``mpirun``.
+    mpirun
+        The MPI launcher.
+    mpi_args
+        Extra launcher arguments (``--allow-run-as-root`` is added for root automatically).
+    """
+
+    binary: str = "liggghts"
+    np: int = 1
+    mpirun: str = "mpirun"
+    mpi_args: tuple[str, ...] = ()
+
+    def resolve_binary(self) -> str:
+        """Absolute path of the binary, or :class:`ProgramNotFoundError` with the install command."""
+        path = shutil.which(self.binary)
+        if path is None:
+            raise ProgramNotFoundError(
+                f"LIGGGHTS ('{self.binary}') is not on PATH. Install it with:\n    {INSTALL_HINT}")
+        return path
+
+    def prefix(self) -> list[str]:
+        """The MPI prefix, empty for serial runs."""
+        if self.np <= 1:
+            return []
+        launcher = shutil.which(self.mpirun)
+        if launcher is None:
+            raise ProgramNotFoundError(
+                f"MPI launcher '{self.mpirun}' is not on PATH (needed for np = {self.np}). "
+                f"Install it with:\n    {MPI_INSTALL_HINT}")
+        extra = list(self.mpi_args)
+        if hasattr(os, "geteuid") and os.geteuid() == 0 and "--allow-run-as-root" not in extra:
+            extra.append("--allow-run-as-root")
+        return [launcher, "-np", str(self.np), *extra]
+
+    def argv(self, deck_name: str) -> list[str]:
+        """The full command line for a deck in the working directory."""
+        return [*self.prefix(), self.resolve_binary(), "-in", deck_name, "-log", LOG_FILE]
+
+    def version(self) -> str:
+        """LIGGGHTS' version string, e.g. ``'LIGGGHTS-PUBLIC 3.8.0'``."""
+        return _version_of(self.resolve_binary())
+
+    def run(self, workdir: Path, deck_name: str, *, timeout: float | None = None,
+            on_output: Callable[[str], None] | None = None, poll_s: float = 0.5) -> ProcessOutcome:
+        """Run a deck in ``workdir``; stdout to ``screen.txt``, stderr to ``stderr.txt``.
+
+        ``on_output`` receives each new chunk of screen text while the process runs (progress).
+        A timeout or Ctrl-C kills the whole process group; a timeout raises RunFailedError.
+        """
+        argv = self.argv(deck_name)
+        screen, stderr, log = workdir / SCREEN_FILE, workdir / STDERR_FILE, workdir / LOG_FILE
+        t0 = time.perf_counter()
+        with open(screen, "wb") as out, open(stderr, "wb") as err:
+            proc = subprocess.Popen(argv, cwd=workdir, stdout=out, stderr=err,
+                                    stdin=subprocess.DEVNULL, start_new_session=True)
+            try:
+                self._wait(proc, screen, timeout, on_output, poll_s, t0)
+            except BaseException:
+                _kill_group(proc)
+                raise
+        return ProcessOutcome(proc.returncode, time.perf_counter() - t0, screen, stderr, log, argv)
+
+    @staticmethod
+    def _wait(proc: subprocess.Popen, screen: Path, timeout: float | None,
+              on_output: Callable[[str], None] | None, poll_s: float, t0: float) -> None:
+        offset = 0
+        while True:
+            try:
+                proc.wait(timeout=poll_s)
+                done = True
+            except subprocess.TimeoutExpired:
+                done = False
+            if on_output is not None:
+                with open(screen, "rb") as fh:
+                    fh.seek(offset)
+                    chunk = fh.read()
+                offset += len(chunk)
+                if chunk:
+                    on_output(chunk.decode(errors="replace"))
+            if done:
+                return
+            if timeout is not None and time.perf_counter() - t0 > timeout:
+                raise RunFailedError(f"LIGGGHTS ran past the timeout of {timeout:g} s and was killed",
+                                     returncode=None)
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    """Terminate the process group of ``proc`` (mpirun and its ranks), then kill it."""
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=5)
+    except (ProcessLookupError, subprocess.TimeoutExpired):
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()

@@ -1,0 +1,557 @@
+"""Exact, compiled parser for whitespace-separated numeric text blocks.
+
+This is the hot path of :mod:`orchestrator.post.dump_text`: one call parses
+the whole ``ITEM: ATOMS`` block of a frame (a ``uint8`` view of its bytes) into
+a flat ``float64`` array, checking on the way that every non-blank line holds
+exactly ``ncols`` values.
+
+Exactness
+---------
+Every value is rounded *correctly* (the same double as Python's ``float()``),
+so text written with ``%.17g`` reads back bit for bit:
+
+* any mantissa ``m <= 2**53`` with a decimal exponent ``|q| <= 22`` take Clinger's fast path
+  (``float(m) * 10**q`` or ``float(m) / 10**-q``: both operands are exact
+  doubles, so the single IEEE operation rounds correctly);
+* every other mantissa of up to 19 digits takes the Eisel-Lemire algorithm
+  (D. Lemire, "Number parsing at a gigabyte per second", Softw. Pract. Exp.
+  51 (2021); with the 128-bit product it needs no fallback for 19 digits or
+  fewer: N. Mushtak & D. Lemire, Softw. Pract. Exp. 53 (2023)), using a
+  table of 128-bit truncated powers of five generated here with Python's
+  exact integers;
+* more than 19 significant digits: the 19-digit prefix ``w`` and ``w + 1``
+  are both converted; when they give the same double, that is the answer;
+* anything else -- ambiguous long mantissas, subnormal results,
+  ``nan``/``inf``, words -- is *not* guessed: its byte span is returned and the
+  caller re-parses those few tokens with Python's ``float()``.
+
+The tests compare this parser with ``float()`` on random doubles of all
+magnitudes (``%.17g``, ``%g``, ``repr``), negatives, zeros and the classic
+hard cases.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.cpython.unsafe.numbers import leading_zeros
+from numba.extending import intrinsic
+
+__all__ = ["BlockResult", "ParseStatus", "default_threads", "parse_block", "parse_numbers"]
+
+_SMALLEST_POW10 = -342
+_LARGEST_POW10 = 308
+
+
+def _power_of_five_table() -> tuple[np.ndarray, np.ndarray]:
+    """128-bit normalised approximations of 5**q for q in [-342, 308].
+
+    Returns the high and low 64-bit halves.  For q >= 0 the value is 5**q
+    shifted so that its top bit is bit 127, truncated; for q < 0 it is
+    2**b // 5**-q + 1 (rounded up), truncated to 128 bits, as in the
+    reference implementation (fast_float).
+    """
+    hi = np.empty(_LARGEST_POW10 - _SMALLEST_POW10 + 1, dtype=np.uint64)
+    lo = np.empty_like(hi)
+    mask = (1 << 64) - 1
+    for k, q in enumerate(range(_SMALLEST_POW10, _LARGEST_POW10 + 1)):
+        if q < 0:
+            power5 = 5 ** (-q)
+            z = power5.bit_length()  # smallest z with 2**z >= power5 (power5 not a power of 2)
+            if q >= -27:
+                c = (1 << (z + 127)) // power5 + 1
+            else:
+                c = (1 << (2 * z + 128)) // power5 + 1
+                while c >= (1 << 128):
+                    c >>= 1
+        else:
+            c = 5**q
+            if c.bit_length() < 128:
+                c <<= 128 - c.bit_length()
+            else:
+                c >>= c.bit_length() - 128
+        hi[k] = c >> 64
+        lo[k] = c & mask
+    return hi, lo
+
+
+POW5_HI, POW5_LO = _power_of_five_table()
+_POW10 = np.array([10.0**k for k in range(23)], dtype=np.float64)
+
+
+class ParseStatus:
+    """Indices into the ``status`` array returned by :func:`parse_block`."""
+
+    NVALUES = 0  #: values written to ``out``
+    NLINES = 1  #: non-blank lines seen
+    ERROR = 2  #: 0 ok, 1 wrong token count on a line, 2 more values than ``out`` holds
+    ERROR_LINE = 3  #: 0-based line (counting blank lines) of the error
+    NFALLBACK = 4  #: tokens left to the caller (spans in ``fb_start``/``fb_end``)
+    ERROR_TOKENS = 5  #: tokens found on the offending line
+
+    OK = 0
+    BAD_TOKEN_COUNT = 1
+    OVERFLOW = 2
+    TOO_MANY_FALLBACKS = 3
+
+
+@intrinsic
+def _mul64(typingctx, a, b):
+    """Full 64x64 -> 128-bit unsigned product ``(high, low)`` (one ``mul``)."""
+    sig = types.UniTuple(types.uint64, 2)(types.uint64, types.uint64)
+
+    def codegen(context, builder, signature, args):
+        i128 = ir.IntType(128)
+        i64 = ir.IntType(64)
+        prod = builder.mul(builder.zext(args[0], i128), builder.zext(args[1], i128))
+        low = builder.trunc(prod, i64)
+        high = builder.trunc(builder.lshr(prod, ir.Constant(i128, 64)), i64)
+        return context.make_tuple(builder, signature.return_type, (high, low))
+
+    return sig, codegen
+
+
+@intrinsic
+def _load_u64(typingctx, arr, i):
+    """Little-endian uint64 made of ``arr[i:i+8]`` (an unaligned load)."""
+    if not (isinstance(arr, types.Array) and arr.dtype == types.uint8):
+        return None
+    sig = types.uint64(arr, types.intp)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        ptr = builder.gep(ary.data, [args[1]])
+        ptr64 = builder.bitcast(ptr, ir.IntType(64).as_pointer())
+        load = builder.load(ptr64)
+        load.align = 1
+        return load
+
+    return sig, codegen
+
+
+@njit(cache=True, nogil=True)
+def _eisel_lemire(w, q, pow_hi, pow_lo):
+    """Bits of the double nearest to ``w * 10**q`` (w > 0, w < 2**64).
+
+    Returns ``(bits, ok)``; ``ok`` is False for results the caller must parse
+    another way (subnormals).  Overflow gives the bits of +inf.
+    """
+    if q < -342:
+        return np.uint64(0), True
+    if q > 308:
+        return np.uint64(0x7FF0000000000000), True
+    lz = np.int64(leading_zeros(w))
+    w = w << np.uint64(lz)
+    idx = q + 342
+    high, low = _mul64(w, pow_hi[idx])
+    precision_mask = np.uint64(0x1FF)
+    if (high & precision_mask) == precision_mask:
+        high2, low2 = _mul64(w, pow_lo[idx])
+        low = low + high2
+        if high2 > low:
+            high = high + np.uint64(1)
+    upperbit = np.int64(high >> np.uint64(63))
+    shift = np.uint64(upperbit + 9)
+    mantissa = high >> shift
+    power2 = ((217706 * q) >> 16) + 63 + upperbit - lz + 1023
+    if power2 <= 0:
+        return np.uint64(0), False
+    if low <= np.uint64(1) and q >= -4 and q <= 23 and (mantissa & np.uint64(3)) == np.uint64(1):
+        if (mantissa << shift) == high:
+            mantissa = mantissa & ~np.uint64(1)
+    mantissa = mantissa + (mantissa & np.uint64(1))
+    mantissa = mantissa >> np.uint64(1)
+    if mantissa >= (np.uint64(2) << np.uint64(52)):
+        mantissa = np.uint64(1) << np.uint64(52)
+        power2 += 1
+    mantissa = mantissa & ~(np.uint64(1) << np.uint64(52))
+    if power2 >= 2047:
+        return np.uint64(0x7FF0000000000000), True
+    return mantissa | (np.uint64(power2) << np.uint64(52)), True
+
+
+@njit(cache=True, nogil=True)
+def _fail(status, code, k, nlines, line, nfb, tokens):
+    status[0] = k
+    status[1] = nlines
+    status[2] = code
+    status[3] = line
+    status[4] = nfb
+    status[5] = tokens
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _eight_digits(buf, i):
+    """(is_eight_digits, value) of the 8 bytes at ``buf[i:i+8]`` (SWAR)."""
+    v = _load_u64(buf, i)
+    hi_mask = np.uint64(0xF0F0F0F0F0F0F0F0)
+    test = (v & hi_mask) | (((v + np.uint64(0x0606060606060606)) & hi_mask) >> np.uint64(4))
+    if test != np.uint64(0x3333333333333333):
+        return False, np.uint64(0)
+    v = v - np.uint64(0x3030303030303030)
+    v = (v * np.uint64(10)) + (v >> np.uint64(8))
+    mask = np.uint64(0x000000FF000000FF)
+    mul1 = np.uint64(0x000F424000000064)
+    mul2 = np.uint64(0x0000271000000001)
+    v = (((v & mask) * mul1) + (((v >> np.uint64(16)) & mask) * mul2)) >> np.uint64(32)
+    return True, v
+
+
+@njit(cache=True, nogil=True)
+def _digits_careful(buf, i):
+    """Mantissa of a long digit string: 19 significant digits and the rest.
+
+    Returns ``(i_end, m, q, ndigits, truncated)`` for the digits and optional
+    fraction starting at ``buf[i]``; ``q`` is the decimal exponent of ``m``.
+    """
+    ten = np.uint64(10)
+    zero = np.uint64(0)
+    m = zero
+    nd = 0
+    q = 0
+    ndigits = 0
+    truncated = False
+    d = np.int64(buf[i]) - 48
+    while 0 <= d <= 9:
+        if nd < 19:
+            if m != zero or d != 0:
+                m = m * ten + np.uint64(d)
+                nd += 1
+        else:
+            q += 1
+            if d != 0:
+                truncated = True
+        ndigits += 1
+        i += 1
+        d = np.int64(buf[i]) - 48
+    if buf[i] == 46:
+        i += 1
+        d = np.int64(buf[i]) - 48
+        while 0 <= d <= 9:
+            if nd < 19:
+                if m != zero or d != 0:
+                    m = m * ten + np.uint64(d)
+                    nd += 1
+                q -= 1
+            elif d != 0:
+                truncated = True
+            ndigits += 1
+            i += 1
+            d = np.int64(buf[i]) - 48
+    return i, m, q, ndigits, truncated
+
+
+@njit(cache=True, nogil=True)
+def parse_block(buf, ncols, out, fb_start, fb_end, fb_index, status, pow_hi, pow_lo, pow10):
+    """Parse whitespace-separated numbers from ``buf`` into ``out``.
+
+    Parameters
+    ----------
+    buf : ndarray of uint8, shape (nbytes,)
+        The text block.  Its last byte must be ``b"\\n"`` (a sentinel that
+        lets the inner loops run without bounds checks).  Bytes ``<= 32``
+        other than ``\\n`` count as blanks.
+    ncols : int
+        Values expected on every non-blank line; ``<= 0`` disables the check.
+    out : ndarray of float64, shape (capacity,)
+        Receives the values in text order.  Tokens left to the caller hold NaN.
+    fb_start, fb_end, fb_index : ndarray of int64, shape (max_fallback,)
+        For the ``status[NFALLBACK]`` tokens this parser did not convert: their
+        byte span ``buf[fb_start[i]:fb_end[i]]`` and their index in ``out``.
+    status : ndarray of int64, shape (6,)
+        See :class:`ParseStatus`.
+    pow_hi, pow_lo, pow10 : ndarray
+        Tables (:data:`POW5_HI`, :data:`POW5_LO`, exact 10**k for k <= 22).
+    """
+    n = buf.size
+    cap = out.size
+    maxfb = fb_start.size
+    bits_view = out.view(np.uint64)
+    k = 0
+    line = 0
+    nlines = 0
+    tokens = 0
+    nfb = 0
+    i = 0
+    ten = np.uint64(10)
+    e8 = np.uint64(100000000)
+    zero = np.uint64(0)
+    one = np.uint64(1)
+    two53 = np.uint64(9007199254740992)
+    sign_bit = np.uint64(1) << np.uint64(63)
+    while i < n:
+        c = buf[i]
+        if c == 10:
+            if tokens != 0:
+                if ncols > 0 and tokens != ncols:
+                    _fail(status, 1, k, nlines, line, nfb, tokens)
+                    return
+                nlines += 1
+            tokens = 0
+            line += 1
+            i += 1
+            continue
+        if c <= 32:
+            i += 1
+            continue
+        start = i
+        if k >= cap:
+            _fail(status, 2, k, nlines, line, nfb, tokens)
+            return
+        # ---- sign, leading zeros, digits, fraction
+        neg = c == 45  # '-'
+        if c == 45 or c == 43:
+            i += 1
+        digits_start = i
+        nz = 0
+        while buf[i] == 48:
+            i += 1
+            nz += 1
+        m = zero
+        nd = 0
+        d = np.int64(buf[i]) - 48
+        while 0 <= d <= 9:
+            m = m * ten + np.uint64(d)
+            nd += 1
+            i += 1
+            d = np.int64(buf[i]) - 48
+        nfrac = 0
+        if buf[i] == 46:  # '.'
+            i += 1
+            if nd == 0:
+                while buf[i] == 48:
+                    i += 1
+                    nfrac += 1
+            # eight fraction digits at a time (SWAR)
+            while i + 8 <= n:
+                is8, v8 = _eight_digits(buf, i)
+                if not is8:
+                    break
+                m = m * e8 + v8
+                nd += 8
+                nfrac += 8
+                i += 8
+            d = np.int64(buf[i]) - 48
+            while 0 <= d <= 9:
+                m = m * ten + np.uint64(d)
+                nd += 1
+                nfrac += 1
+                i += 1
+                d = np.int64(buf[i]) - 48
+        good = nd + nz + nfrac > 0
+        truncated = False
+        q = -nfrac
+        if nd > 19:
+            _, m, q, _, truncated = _digits_careful(buf, digits_start)
+        c = buf[i]
+        if good and (c == 101 or c == 69):  # 'e' 'E'
+            i += 1
+            c = buf[i]
+            eneg = c == 45
+            if c == 45 or c == 43:
+                i += 1
+            nexp = 0
+            ev = 0
+            d = np.int64(buf[i]) - 48
+            while 0 <= d <= 9:
+                if ev < 100000:
+                    ev = ev * 10 + d
+                nexp += 1
+                i += 1
+                d = np.int64(buf[i]) - 48
+            if nexp == 0:
+                good = False
+            q = q - ev if eneg else q + ev
+        if buf[i] > 32:
+            good = False
+        # ---- to binary
+        if good:
+            if truncated:
+                # more than 19 significant digits: the value lies in
+                # [m, m + 1) * 10**q; if both ends round alike, that is it.
+                bits, ok = _eisel_lemire(m, q, pow_hi, pow_lo)
+                bits2, ok2 = _eisel_lemire(m + one, q, pow_hi, pow_lo)
+                if ok and ok2 and bits == bits2:
+                    bits_view[k] = (bits | sign_bit) if neg else bits
+                else:
+                    good = False
+            elif m == zero:
+                bits_view[k] = sign_bit if neg else zero
+            elif m <= two53 and -22 <= q <= 22:
+                v = np.float64(m)
+                if q < 0:
+                    v = v / pow10[-q]
+                else:
+                    v = v * pow10[q]
+                out[k] = -v if neg else v
+            else:
+                bits, ok = _eisel_lemire(m, q, pow_hi, pow_lo)
+                if ok:
+                    bits_view[k] = (bits | sign_bit) if neg else bits
+                else:
+                    good = False
+        if not good:
+            while buf[i] > 32:
+                i += 1
+            if nfb >= maxfb:
+                _fail(status, 3, k, nlines, line, nfb, tokens)
+                return
+            fb_start[nfb] = start
+            fb_end[nfb] = i
+            fb_index[nfb] = k
+            out[k] = np.nan
+            nfb += 1
+        k += 1
+        tokens += 1
+    if tokens != 0:
+        if ncols > 0 and tokens != ncols:
+            _fail(status, 1, k, nlines, line, nfb, tokens)
+            return
+        nlines += 1
+    _fail(status, 0, k, nlines, line, nfb, 0)
+
+
+
+# --------------------------------------------------------------------------- Python side
+
+_MAX_FALLBACK = 4096
+_PARALLEL_MIN_BYTES = 4 << 20
+_pool: ThreadPoolExecutor | None = None
+_pool_size = 0
+
+
+@dataclass
+class BlockResult:
+    """What :func:`parse_numbers` found in a block.
+
+    Attributes
+    ----------
+    values : ndarray of float64, shape (nvalues,)
+        The values in text order; NaN where ``fallback`` lists a token.
+    nlines : int
+        Non-blank lines parsed.
+    error : int
+        A :class:`ParseStatus` code (``OK`` = 0).
+    error_line : int
+        0-based line of the block where the error was found.
+    error_tokens : int
+        Tokens found on that line (for ``BAD_TOKEN_COUNT``).
+    fallback : list of (start, end, index)
+        Tokens not converted: byte span in the block and index in ``values``.
+    """
+
+    values: np.ndarray
+    nlines: int
+    error: int
+    error_line: int
+    error_tokens: int
+    fallback: list[tuple[int, int, int]]
+
+
+def _get_pool(threads: int) -> ThreadPoolExecutor:
+    global _pool, _pool_size
+    if _pool is None or _pool_size < threads:
+        if _pool is not None:
+            _pool.shutdown(wait=False)
+        _pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="dump-parse")
+        _pool_size = threads
+    return _pool
+
+
+def default_threads() -> int:
+    """Threads used to parse one big block: ``$ORCHESTRATOR_POST_THREADS`` or min(4, CPUs)."""
+    env = os.environ.get("ORCHESTRATOR_POST_THREADS")
+    if env:
+        return max(1, int(env))
+    return max(1, min(4, os.cpu_count() or 1))
+
+
+def _run_serial(arr: np.ndarray, ncols: int, capacity: int) -> BlockResult:
+    out = np.empty(capacity, dtype=np.float64)
+    fb = np.empty((3, _MAX_FALLBACK), dtype=np.int64)
+    status = np.zeros(6, dtype=np.int64)
+    parse_block(arr, ncols, out, fb[0], fb[1], fb[2], status, POW5_HI, POW5_LO, _POW10)
+    nfb = int(status[ParseStatus.NFALLBACK])
+    return BlockResult(
+        values=out[: status[ParseStatus.NVALUES]],
+        nlines=int(status[ParseStatus.NLINES]),
+        error=int(status[ParseStatus.ERROR]),
+        error_line=int(status[ParseStatus.ERROR_LINE]),
+        error_tokens=int(status[ParseStatus.ERROR_TOKENS]),
+        fallback=list(zip(fb[0, :nfb].tolist(), fb[1, :nfb].tolist(), fb[2, :nfb].tolist())),
+    )
+
+
+def parse_numbers(data: bytes, start: int, ncols: int, nrows: int, threads: int = 1) -> BlockResult:
+    """Parse the numeric text ``data[start:]`` (ending with ``b"\\n"``).
+
+    Parameters
+    ----------
+    data : bytes
+        Buffer whose tail from ``start`` is the block; ``data[-1]`` must be ``b"\\n"``.
+    start : int
+        Offset of the block in ``data``.
+    ncols : int
+        Values per line.
+    nrows : int
+        Lines expected (sizes the output; more values than ``nrows * ncols``
+        give ``ParseStatus.OVERFLOW``).
+    threads : int
+        Threads for blocks above 4 MiB; lines are split into equal byte ranges.
+        Any irregularity found in parallel is re-parsed serially so that the
+        reported error is the first one.
+
+    Returns
+    -------
+    BlockResult
+    """
+    if not data or data[-1:] != b"\n":
+        raise ValueError("block must end with a newline")
+    arr = np.frombuffer(data, dtype=np.uint8, offset=start)
+    capacity = nrows * ncols
+    nbytes = arr.size
+    if threads <= 1 or nbytes < _PARALLEL_MIN_BYTES or nrows < 2 * threads:
+        return _run_serial(arr, ncols, capacity)
+    # line-aligned chunks
+    bounds = [0]
+    for c in range(1, threads):
+        j = data.find(b"\n", start + nbytes * c // threads)
+        bounds.append(max(bounds[-1], j + 1 - start))
+    bounds.append(nbytes)
+    newlines = [data.count(b"\n", start + bounds[c], start + bounds[c + 1]) for c in range(threads)]
+    offsets = np.concatenate([[0], np.cumsum(newlines)]) * ncols
+    if offsets[-1] != capacity:
+        return _run_serial(arr, ncols, capacity)
+    out = np.empty(capacity, dtype=np.float64)
+    fb = np.empty((threads, 3, _MAX_FALLBACK), dtype=np.int64)
+    status = np.zeros((threads, 6), dtype=np.int64)
+    pool = _get_pool(threads)
+    futures = [
+        pool.submit(parse_block, arr[bounds[c]:bounds[c + 1]], ncols, out[offsets[c]:offsets[c + 1]],
+                    fb[c, 0], fb[c, 1], fb[c, 2], status[c], POW5_HI, POW5_LO, _POW10)
+        for c in range(threads)
+    ]
+    for f in futures:
+        f.result()
+    regular = all(
+        status[c, ParseStatus.ERROR] == ParseStatus.OK
+        and status[c, ParseStatus.NLINES] == newlines[c]
+        and status[c, ParseStatus.NVALUES] == offsets[c + 1] - offsets[c]
+        for c in range(threads)
+    )
+    if not regular:
+        return _run_serial(arr, ncols, capacity)
+    fallback = []
+    for c in range(threads):
+        nfb = int(status[c, ParseStatus.NFALLBACK])
+        fallback.extend(
+            (s + bounds[c], e + bounds[c], k + int(offsets[c]))
+            for s, e, k in zip(fb[c, 0, :nfb].tolist(), fb[c, 1, :nfb].tolist(), fb[c, 2, :nfb].tolist())
+        )
+    return BlockResult(values=out, nlines=int(sum(newlines)), error=ParseStatus.OK,
+                       error_line=0, error_tokens=0, fallback=fallback)

@@ -1,0 +1,87 @@
+"""Analysis of a two-grain collision: restitution, contact time, spin.
+
+Reads a trajectory with ``id x y z vx vy vz radius`` (and ``omegax..z`` when present) for the
+two grains, finds the frames in contact (centre distance < r1 + r2) and compares the relative
+velocity before and after.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def collision_metrics(timesteps: np.ndarray, pos: np.ndarray, vel: np.ndarray, radii: np.ndarray,
+                      dt: float, tau_hertz: float, omega: np.ndarray | None = None) -> dict[str, Any]:
+    """Metrics of one collision.
+
+    Parameters
+    ----------
+    timesteps : (F,) int
+    pos, vel : (F, 2, 3) arrays of the two grains, m and m/s (sorted by id)
+    radii : (2,) m
+    dt : time step, s
+    tau_hertz : Hertz contact time of PHYSICS.md eq. 1, s
+    omega : (F, 2, 3) angular velocities, rad/s, or None
+
+    Returns
+    -------
+    dict
+        ``restitution_normal``, ``restitution_tangential`` (ratio of tangential relative
+        surface speeds after/before, NaN for head-on), ``contact_time_s``,
+        ``contact_time_over_tau``, ``max_overlap_m``, ``spin_after_rad_s``.
+    """
+    sep = pos[:, 1] - pos[:, 0]
+    dist = np.linalg.norm(sep, axis=1)
+    overlap = radii.sum() - dist
+    touching = np.flatnonzero(overlap > 0)
+    if touching.size == 0:
+        return {"collided": False}
+    first, last = int(touching[0]), int(touching[-1])
+    if first == 0 or last == len(timesteps) - 1:
+        return {"collided": True, "complete": False}
+    before, after = first - 1, last + 1
+    n_before = sep[before] / dist[before]
+    n_after = sep[after] / dist[after]
+    vrel_b = vel[before, 1] - vel[before, 0]
+    vrel_a = vel[after, 1] - vel[after, 0]
+    vn_b, vn_a = float(vrel_b @ n_before), float(vrel_a @ n_after)
+    vt_b = vrel_b - vn_b * n_before
+    vt_a = vrel_a - vn_a * n_after
+    # contact time: frames in contact, refined by linear interpolation of the overlap sign change
+    t = timesteps * dt
+
+    def crossing(i: int, j: int) -> float:
+        return float(t[i] + (t[j] - t[i]) * (0 - overlap[i]) / (overlap[j] - overlap[i]))
+
+    duration = crossing(last, after) - crossing(before, first)
+    out: dict[str, Any] = {
+        "collided": True, "complete": True,
+        "restitution_normal": -vn_a / vn_b if vn_b != 0 else float("nan"),
+        "restitution_tangential": float(np.linalg.norm(vt_a) / np.linalg.norm(vt_b))
+        if np.linalg.norm(vt_b) > 1e-12 * abs(vn_b) else float("nan"),
+        "contact_time_s": duration,
+        "contact_time_over_tau": duration / tau_hertz,
+        "tau_hertz_s": tau_hertz,
+        "max_overlap_m": float(overlap.max()),
+        "frames_in_contact": int(last - first + 1),
+    }
+    if omega is not None:
+        out["spin_after_rad_s"] = [float(np.linalg.norm(omega[after, 0])),
+                                   float(np.linalg.norm(omega[after, 1]))]
+    return out
+
+
+def analyse_trajectory(path: Path, dt: float, tau_hertz: float, scene: Any) -> dict[str, Any]:
+    """Collision metrics from a pair scene's trajectory dump."""
+    from .api import read_frames
+
+    frames = [f for f in read_frames(path, sort_by_id=True) if len(f) == 2]
+    ts = np.array([f.timestep for f in frames])
+    pos = np.stack([f.positions for f in frames])
+    vel = np.stack([np.column_stack([f["vx"], f["vy"], f["vz"]]) for f in frames])
+    omega = None
+    if all(c in frames[0].columns for c in ("omegax", "omegay", "omegaz")):
+        omega = np.stack([np.column_stack([f["omegax"], f["omegay"], f["omegaz"]]) for f in frames])
+    return collision_metrics(ts, pos, vel, frames[0]["radius"], dt, tau_hertz, omega)

@@ -1,0 +1,57 @@
+"""The materials library: elastic constants with their sources.
+
+Materials are looked up by name in ``materials.toml`` (shipped with the package).  A scene may
+define its own materials inline (``[materials.NAME]``), which take precedence over the library.
+"""
+from __future__ import annotations
+
+import tomllib
+from functools import lru_cache
+from importlib import resources
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class Material(BaseModel):
+    """Elastic and surface properties of one grain or wall material.
+
+    Attributes
+    ----------
+    density : float
+        Mass density, kg m^-3.
+    youngs_modulus : float
+        Young's modulus E, Pa.
+    poisson_ratio : float
+        Poisson's ratio nu, dimensionless, in (-1, 0.5).
+    surface_energy : float
+        Surface energy gamma for JKR adhesion, J m^-2 (0 for non-adhesive materials).
+    source : str
+        Where the constants come from.
+    """
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    density: float = Field(gt=0, description="mass density, kg/m^3")
+    youngs_modulus: float = Field(gt=0, description="Young's modulus E, Pa")
+    poisson_ratio: float = Field(gt=-1.0, lt=0.5, description="Poisson's ratio, in (-1, 0.5)")
+    surface_energy: float = Field(default=0.0, ge=0, description="JKR surface energy, J/m^2")
+    description: str = ""
+    source: str = Field(default="user-defined in the scene", min_length=1)
+
+    @property
+    def shear_modulus(self) -> float:
+        """Shear modulus G = E / (2 (1 + nu)), Pa."""
+        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+
+@lru_cache(maxsize=1)
+def library() -> dict[str, Material]:
+    """Return the bundled materials library, keyed by name."""
+    text = resources.files("orchestrator.scene").joinpath("materials.toml").read_text()
+    raw = tomllib.loads(text)
+    return {name: Material(**values) for name, values in raw.items()}
+
+
+def library_names() -> list[str]:
+    """Names of the bundled materials, sorted."""
+    return sorted(library())

@@ -1,0 +1,291 @@
+"""The scene model: what to simulate, as validated, engine-free data.
+
+A scene is a TOML document (or the equivalent Python objects).  Every length is in metres,
+every time in seconds, every speed in m/s, every modulus in Pa and every energy in J.  The scene
+lists the *effects* it calls for; nothing else is rendered or computed (see
+:mod:`orchestrator.physics.effects`).
+
+Scene kinds
+-----------
+``bed``
+    Pour grains into a box under gravity and let them settle until the kinetic energy per grain
+    falls below a threshold; save the settled bed for later scenes.
+``pair``
+    Two grains on a collision course (head-on or oblique), no container; used for contact-law
+    checks and the cross-check between engines.
+"""
+from __future__ import annotations
+
+import math
+import re
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from .materials import Material
+
+#: Effects a scene may call for.  Each one turns on exactly the deck commands (or kernel code)
+#: that implement it; see :mod:`orchestrator.physics.effects` for what each one renders.
+EFFECTS: dict[str, str] = {
+    "gravity": "uniform gravitational acceleration (scene.gravity)",
+    "walls": "plane walls of the container (scene.container.walls)",
+    "friction": "Coulomb friction with tangential history (contact.friction)",
+    "rolling_resistance": "rolling friction, LIGGGHTS 'cdt' model (contact.rolling_friction)",
+    "cohesion": "simplified JKR cohesion, LIGGGHTS 'sjkr' (contact.cohesion_energy_density)",
+}
+
+EffectName = Literal["gravity", "walls", "friction", "rolling_resistance", "cohesion"]
+Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+class _Strict(BaseModel):
+    """Base for scene sections: unknown keys are errors, types are not coerced from strings."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, validate_default=True)
+
+
+class SizeClass(_Strict):
+    """One radius class of a discrete size distribution."""
+
+    radius: float = Field(gt=0, description="grain radius, m")
+    fraction: float = Field(gt=0, le=1, description="number fraction of grains in this class")
+
+
+class Grains(_Strict):
+    """The grains of a bed: material, radius (or a discrete distribution) and how many."""
+
+    material: str = Field(min_length=1)
+    radius: float | None = Field(default=None, gt=0, description="monodisperse radius, m")
+    distribution: list[SizeClass] | None = Field(default=None, min_length=1)
+    count: int | None = Field(default=None, gt=0, description="number of grains")
+    fill_height: float | None = Field(
+        default=None, gt=0, description="target settled bed height, m (alternative to count)")
+    packing_guess: float = Field(
+        default=0.6, gt=0.3, lt=0.75,
+        description="solid fraction assumed to turn fill_height into a count")
+    insertion_speed: float = Field(
+        default=0.5, ge=0, description="initial downward speed of inserted grains, m/s")
+
+    @model_validator(mode="after")
+    def _one_size_one_amount(self) -> "Grains":
+        if (self.radius is None) == (self.distribution is None):
+            raise ValueError("give exactly one of grains.radius or grains.distribution")
+        if (self.count is None) == (self.fill_height is None):
+            raise ValueError("give exactly one of grains.count or grains.fill_height")
+        if self.distribution is not None:
+            total = sum(c.fraction for c in self.distribution)
+            if not math.isclose(total, 1.0, rel_tol=0, abs_tol=1e-9):
+                raise ValueError(f"grains.distribution fractions sum to {total:.12g}, not 1")
+        return self
+
+    @property
+    def radii(self) -> list[float]:
+        """Radii of all size classes, m."""
+        if self.distribution is not None:
+            return [c.radius for c in self.distribution]
+        return [float(self.radius)]  # type: ignore[arg-type]
+
+    @property
+    def fractions(self) -> list[float]:
+        """Number fractions matching :attr:`radii`."""
+        if self.distribution is not None:
+            return [c.fraction for c in self.distribution]
+        return [1.0]
+
+    @property
+    def mean_volume(self) -> float:
+        """Number-weighted mean grain volume, m^3."""
+        return sum(f * 4.0 / 3.0 * math.pi * r**3 for r, f in zip(self.radii, self.fractions))
+
+
+class Container(_Strict):
+    """An axis-aligned box, m.  ``walls`` lists which of its faces are solid walls."""
+
+    lo: Vector3
+    hi: Vector3
+    walls: list[Literal["floor", "ceiling", "x", "y"]] = Field(
+        default_factory=lambda: ["floor", "x", "y"])
+    wall_material: str | None = Field(
+        default=None, description="material of the walls (default: the grain material)")
+
+    @model_validator(mode="after")
+    def _positive_extent(self) -> "Container":
+        for axis, (a, b) in zip("xyz", zip(self.lo, self.hi)):
+            if not b > a:
+                raise ValueError(f"container.hi[{axis}] = {b!r} must exceed container.lo[{axis}] = {a!r}")
+        return self
+
+    @property
+    def size(self) -> tuple[float, float, float]:
+        """Edge lengths (Lx, Ly, Lz), m."""
+        return tuple(b - a for a, b in zip(self.lo, self.hi))  # type: ignore[return-value]
+
+
+class PairContact(_Strict):
+    """Contact parameters for one pair of materials, overriding the scene-wide ones."""
+
+    between: Annotated[list[str], Field(min_length=2, max_length=2)]
+    restitution: float | None = Field(default=None, gt=0, le=1)
+    friction: float | None = Field(default=None, ge=0)
+    rolling_friction: float | None = Field(default=None, ge=0)
+    cohesion_energy_density: float | None = Field(default=None, ge=0)
+
+
+class Contact(_Strict):
+    """The contact law and its parameters (scene-wide; ``pairs`` overrides per material pair)."""
+
+    model: Literal["hertz"] = "hertz"
+    restitution: float = Field(gt=0, le=1, description="normal coefficient of restitution e")
+    friction: float | None = Field(default=None, ge=0, description="Coulomb friction mu")
+    rolling_friction: float | None = Field(default=None, ge=0, description="rolling friction mu_r")
+    cohesion_energy_density: float | None = Field(
+        default=None, ge=0, description="sjkr cohesion energy density, J/m^3")
+    softening: float = Field(
+        default=1.0, gt=0, le=1,
+        description="E_sim / E_real: Young's moduli are multiplied by this to buy a larger dt")
+    pairs: list[PairContact] = Field(default_factory=list)
+
+
+class Gravity(_Strict):
+    """Uniform gravity: magnitude (m/s^2) and direction (normalised on use)."""
+
+    magnitude: float = Field(default=9.81, gt=0, description="m/s^2")
+    direction: Vector3 = Field(default_factory=lambda: [0.0, 0.0, -1.0])
+
+    @field_validator("direction")
+    @classmethod
+    def _nonzero(cls, v: list[float]) -> list[float]:
+        if math.fsum(c * c for c in v) == 0.0:
+            raise ValueError("gravity.direction must not be the zero vector")
+        return v
+
+
+class TimeControl(_Strict):
+    """How the time step is chosen.
+
+    By default ``dt = min(hertz_fraction * tau_Hertz, rayleigh_fraction * t_Rayleigh)``
+    (PHYSICS.md eq. 1 and the Rayleigh time).  A user ``dt`` above ``hertz_fraction * tau_Hertz``
+    is refused unless ``allow_large_dt`` is true.
+    """
+
+    dt: float | None = Field(default=None, gt=0, description="time step, s (default: from physics)")
+    hertz_fraction: float = Field(default=0.05, gt=0, le=0.5,
+                                  description="dt bound as a fraction of the Hertz contact time")
+    rayleigh_fraction: float = Field(default=0.1, gt=0, le=1.0,
+                                     description="default dt cap as a fraction of the Rayleigh time")
+    allow_large_dt: bool = False
+    max_relative_speed: float | None = Field(
+        default=None, gt=0, description="largest expected relative speed, m/s (default: estimated)")
+
+
+class Settle(_Strict):
+    """Settling criterion of a bed: stop when kinetic energy per grain < threshold."""
+
+    ke_threshold: float | None = Field(
+        default=None, gt=0,
+        description="kinetic energy per grain, J (default: 1e-4 m g d of the mean grain)")
+    check_every: int = Field(default=1000, gt=0, description="steps between checks")
+    min_time: float = Field(default=0.05, ge=0, description="simulated time before checking, s")
+    max_time: float = Field(default=2.0, gt=0, description="give up after this simulated time, s")
+
+
+class Output(_Strict):
+    """What is written: dumps (interval in steps, columns), thermo interval, precision."""
+
+    dump_every: int | None = Field(default=None, gt=0, description="steps between dumps (none: no dumps)")
+    columns: list[str] = Field(
+        default_factory=lambda: ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius"])
+    precision: int = Field(default=10, ge=6, le=17, description="significant digits of dumped reals")
+    thermo_every: int = Field(default=1000, gt=0, description="steps between thermo lines")
+
+    @field_validator("columns")
+    @classmethod
+    def _known_columns(cls, v: list[str]) -> list[str]:
+        allowed = {"id", "type", "x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz",
+                   "omegax", "omegay", "omegaz", "radius", "mass", "density"}
+        bad = [c for c in v if c not in allowed]
+        if bad:
+            raise ValueError(f"unknown dump column(s) {bad}; allowed: {sorted(allowed)}")
+        if len(set(v)) != len(v):
+            raise ValueError("dump columns repeat")
+        return v
+
+
+class PairSetup(_Strict):
+    """Two grains approaching each other along x (grain 1 at rest at the origin)."""
+
+    material: str = Field(min_length=1)
+    other_material: str | None = None
+    radius: float = Field(gt=0, description="radius of grain 1, m")
+    other_radius: float | None = Field(default=None, gt=0, description="radius of grain 2, m")
+    speed: float = Field(gt=0, description="relative approach speed, m/s")
+    impact_parameter: float = Field(
+        default=0.0, ge=0, description="offset of grain 2 along y, m (0 = head-on)")
+    gap: float = Field(default=0.05, gt=0, description="initial surface gap / (r1 + r2)")
+    duration_contact_times: float = Field(
+        default=3.0, gt=1, description="simulated time in units of the Hertz contact time")
+
+    @property
+    def radius2(self) -> float:
+        """Radius of grain 2, m."""
+        return self.other_radius if self.other_radius is not None else self.radius
+
+    @property
+    def material2(self) -> str:
+        """Material of grain 2."""
+        return self.other_material or self.material
+
+
+class SceneBase(_Strict):
+    """Fields every scene has."""
+
+    name: str = Field(min_length=1, max_length=80)
+    description: str = ""
+    engine: Literal["liggghts", "jkr"] | None = None
+    effects: list[EffectName] = Field(default_factory=list)
+    materials: dict[str, Material] = Field(default_factory=dict)
+    contact: Contact
+    gravity: Gravity = Field(default_factory=Gravity)
+    time: TimeControl = Field(default_factory=TimeControl)
+    output: Output = Field(default_factory=Output)
+    seed: int = Field(default=1, ge=0, description="seed for every random choice of the scene")
+
+    @field_validator("name")
+    @classmethod
+    def _safe_name(cls, v: str) -> str:
+        if not _NAME.match(v):
+            raise ValueError("scene name may contain letters, digits, '_', '.', '-' only "
+                             "(it names the run directory)")
+        return v
+
+    @field_validator("effects")
+    @classmethod
+    def _unique_effects(cls, v: list[str]) -> list[str]:
+        if len(set(v)) != len(v):
+            raise ValueError("effects repeat")
+        return v
+
+    def has(self, effect: str) -> bool:
+        """Whether the scene calls for ``effect``."""
+        return effect in self.effects
+
+
+class BedScene(SceneBase):
+    """Granular bed preparation: pour, settle, save."""
+
+    kind: Literal["bed"]
+    grains: Grains
+    container: Container
+    settle: Settle = Field(default_factory=Settle)
+
+
+class PairScene(SceneBase):
+    """Two-grain collision."""
+
+    kind: Literal["pair"]
+    pair: PairSetup
+
+
+Scene = Annotated[Union[BedScene, PairScene], Field(discriminator="kind")]
+SceneModel = Union[BedScene, PairScene]

@@ -1,0 +1,166 @@
+"""Validation of scenes beyond field types: names that must resolve, parameters that effects need.
+
+Field-level checks (signs, ranges, types, unknown keys) live on the models in
+:mod:`orchestrator.scene.model`; the checks here need the whole scene.  Every problem is reported
+as ``(field, value, reason)`` and all of them are collected before raising, so a user fixes a
+scene in one pass.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import TypeAdapter, ValidationError
+
+from ..errors import SceneError
+from .materials import Material, library
+from .model import BedScene, PairScene, Scene, SceneModel
+
+_ADAPTER: TypeAdapter = TypeAdapter(Scene)
+
+#: Contact parameter required by each effect (the effect renders it; without the effect it
+#: must be absent, so that a scene never carries a parameter it does not use).
+EFFECT_PARAMETERS = {
+    "friction": "friction",
+    "rolling_resistance": "rolling_friction",
+    "cohesion": "cohesion_energy_density",
+}
+
+_MISSING = "<missing>"
+
+
+def _dotted(loc: tuple[Any, ...], kind: Any) -> str:
+    parts = list(loc)
+    if parts and parts[0] == kind:  # discriminated-union tag
+        parts = parts[1:]
+    out = ""
+    for p in parts:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        else:
+            out += ("." if out else "") + str(p)
+    return out or "<scene>"
+
+
+def problems_from_pydantic(err: ValidationError, data: Any) -> list[tuple[str, object, str]]:
+    """Turn a pydantic error into ``(field, value, reason)`` triples."""
+    kind = data.get("kind") if isinstance(data, dict) else None
+    problems = []
+    for e in err.errors(include_url=False):
+        field = _dotted(tuple(e["loc"]), kind)
+        value: object = _MISSING if e["type"] == "missing" else e.get("input")
+        reason = e["msg"]
+        if e["type"] == "union_tag_invalid" or e["type"] == "union_tag_not_found":
+            field, value = "kind", (data.get("kind", _MISSING) if isinstance(data, dict) else data)
+            reason = "scene kind must be one of 'bed', 'pair'"
+        elif e["type"] == "extra_forbidden":
+            reason = "unknown field (misspelt, or not part of this section)"
+        elif e["type"] == "literal_error" and field.startswith("effects"):
+            reason = "unknown effect; known effects: gravity, walls, friction, rolling_resistance, cohesion"
+        if isinstance(value, dict):
+            value = "{...}"
+        problems.append((field, value, reason))
+    return problems
+
+
+def resolve_material(scene: SceneModel, name: str) -> Material:
+    """Look a material up in the scene's own materials, then in the library."""
+    if name in scene.materials:
+        return scene.materials[name]
+    return library()[name]
+
+
+def _material_known(scene: SceneModel, name: str) -> bool:
+    return name in scene.materials or name in library()
+
+
+def _check_materials(scene: SceneModel) -> list[tuple[str, object, str]]:
+    probs = []
+    refs: list[tuple[str, str]] = []
+    if isinstance(scene, BedScene):
+        refs.append(("grains.material", scene.grains.material))
+        if scene.container.wall_material is not None:
+            refs.append(("container.wall_material", scene.container.wall_material))
+    else:
+        refs.append(("pair.material", scene.pair.material))
+        if scene.pair.other_material is not None:
+            refs.append(("pair.other_material", scene.pair.other_material))
+    for i, pc in enumerate(scene.contact.pairs):
+        for j, n in enumerate(pc.between):
+            refs.append((f"contact.pairs[{i}].between[{j}]", n))
+    known = sorted(set(library()) | set(scene.materials))
+    for field, name in refs:
+        if not _material_known(scene, name):
+            probs.append((field, name, f"unknown material; known: {', '.join(known)}"))
+    return probs
+
+
+def _check_effect_parameters(scene: SceneModel) -> list[tuple[str, object, str]]:
+    probs = []
+    for effect, param in EFFECT_PARAMETERS.items():
+        value = getattr(scene.contact, param)
+        if scene.has(effect) and value is None:
+            probs.append((f"contact.{param}", None, f"effect '{effect}' needs this parameter"))
+        if not scene.has(effect) and value is not None:
+            probs.append((f"contact.{param}", value,
+                          f"set, but effect '{effect}' is not in effects (add it or remove this)"))
+        for i, pc in enumerate(scene.contact.pairs):
+            pv = getattr(pc, param)
+            if pv is not None and not scene.has(effect):
+                probs.append((f"contact.pairs[{i}].{param}", pv,
+                              f"set, but effect '{effect}' is not in effects"))
+    return probs
+
+
+def _check_bed(scene: BedScene) -> list[tuple[str, object, str]]:
+    probs = []
+    if not scene.has("gravity"):
+        probs.append(("effects", scene.effects, "a bed scene settles under gravity: add 'gravity'"))
+    if not scene.has("walls"):
+        probs.append(("effects", scene.effects, "a bed scene needs its container: add 'walls'"))
+    if "floor" not in scene.container.walls:
+        probs.append(("container.walls", scene.container.walls, "a bed needs a 'floor'"))
+    dmax = 2.0 * max(scene.grains.radii)
+    for axis, length in zip("xyz", scene.container.size):
+        if length < 2.0 * dmax:
+            probs.append((f"container.hi[{'xyz'.index(axis)}]", scene.container.hi['xyz'.index(axis)],
+                          f"box edge {axis} = {length:.6g} m is smaller than two grain diameters "
+                          f"({2 * dmax:.6g} m)"))
+    return probs
+
+
+def _check_pair(scene: PairScene) -> list[tuple[str, object, str]]:
+    probs = []
+    p = scene.pair
+    if p.impact_parameter >= p.radius + p.radius2:
+        probs.append(("pair.impact_parameter", p.impact_parameter,
+                      f"must be below r1 + r2 = {p.radius + p.radius2:.6g} m or the grains miss"))
+    if scene.has("walls"):
+        probs.append(("effects", scene.effects, "a pair scene has no container: remove 'walls'"))
+    return probs
+
+
+def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneModel:
+    """Validate a scene given as a plain dict (parsed TOML), returning the scene object.
+
+    Raises
+    ------
+    SceneError
+        With every problem found, each naming the field, the value and the reason.
+    """
+    try:
+        scene = _ADAPTER.validate_python(data)
+    except ValidationError as err:
+        raise SceneError(problems_from_pydantic(err, data), source) from err
+    probs = _check_materials(scene) + _check_effect_parameters(scene)
+    if isinstance(scene, BedScene):
+        probs += _check_bed(scene)
+    elif isinstance(scene, PairScene):
+        probs += _check_pair(scene)
+    if probs:
+        raise SceneError(probs, source)
+    return scene
+
+
+def scene_to_dict(scene: SceneModel) -> dict[str, Any]:
+    """The scene as plain data (the resolved scene; TOML-serialisable, ``None`` values dropped)."""
+    return scene.model_dump(mode="json", exclude_none=True)
