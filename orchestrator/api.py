@@ -10,7 +10,6 @@ from typing import Any
 
 from . import __version__
 from .engines.base import Engine, get_engine
-from .errors import EngineError, OrchestratorError
 from .plan import Plan, make_plan
 from .rundir import (FINISHED, RESULT_FILE, SCENE_FILE, CaseLock, atomic_write_json,
                      atomic_write_text, case_dir, case_id, clear_case, read_result)
@@ -169,7 +168,7 @@ def _run_locked(sc: SceneModel, plan: Plan, cid: str, eng: Engine, version: str,
     try:
         eng.prepare(plan, directory, cid)
         ex = eng.execute(plan, directory, timeout=timeout, progress=bar.update)
-    except (EngineError, OrchestratorError, OSError) as err:
+    except Exception as err:  # recorded as failed, then re-raised
         result.status = "failed"
         result.error = {"type": type(err).__name__, "message": str(err),
                         "error_line": getattr(err, "error_line", None),
@@ -179,7 +178,7 @@ def _run_locked(sc: SceneModel, plan: Plan, cid: str, eng: Engine, version: str,
         result.finished_at = _now()
         atomic_write_json(directory / RESULT_FILE, result.to_dict())
         raise
-    except BaseException:
+    except BaseException:  # Ctrl-C, SystemExit: the case was interrupted
         result.status = "interrupted"
         result.wall_time_s = time.perf_counter() - t0
         result.finished_at = _now()

@@ -67,8 +67,9 @@ def bed_metrics(positions: np.ndarray, radii: np.ndarray, lo: list[float], hi: l
 
 def analyse_final(path: Path, scene: Any) -> dict[str, Any]:
     """Bed metrics from the final full-precision dump of a bed scene."""
-    from .api import read_last_frame
+    from .dump_text import DumpReader
 
-    frame = read_last_frame(path)
+    with DumpReader(path) as reader:
+        frame = reader[-1]
     c = scene.container
     return bed_metrics(frame.positions, frame["radius"], list(c.lo), list(c.hi), list(c.walls))

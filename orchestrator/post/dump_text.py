@@ -52,11 +52,9 @@ from __future__ import annotations
 
 import glob as _glob
 import gzip
-import io
 import os
-import re
 import warnings
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
@@ -74,7 +72,7 @@ from .errors import (
 )
 from .frame import INTEGER_COLUMNS, Box, Frame
 
-__all__ = ["DumpReader", "FrameHeader", "IndexEntry", "expand_sources", "is_glob", "read_dump"]
+__all__ = ["DumpReader", "FrameHeader", "IndexEntry", "expand_sources", "is_glob", "iter_dump", "read_dump"]
 
 CHUNK_BYTES = 16 << 20
 _TS_ITEM = b"ITEM: TIMESTEP"
@@ -412,10 +410,8 @@ def parse_atoms(data: bytes, start: int, header: FrameHeader, path, line0: int, 
         data = data + b"\n"  # sentinel for the compiled parser (rare: last frame without EOL)
     res = _fastparse.parse_numbers(data, start, ncols, n, threads)
     S = _fastparse.ParseStatus
-    block_lines = None
     if res.error == S.BAD_TOKEN_COUNT:
-        if at_eof and not data[start:].split(b"\n")[res.error_line + 1:] == [] and \
-                not any(x.strip() for x in data[start:].split(b"\n")[res.error_line + 1:]):
+        if at_eof and data[start:].rstrip().count(b"\n") == res.error_line:
             raise _Truncated(line0 + res.error_line, "last atom line is incomplete")
         raise DumpAtomsError(path, f"atom line has {res.error_tokens} values, expected {ncols} "
                              f"({' '.join(header.columns)})", line0 + res.error_line)
@@ -427,9 +423,8 @@ def parse_atoms(data: bytes, start: int, header: FrameHeader, path, line0: int, 
     if res.nlines < n:
         if at_eof:
             raise _Truncated(line0 + res.nlines, f"{res.nlines} of {n} atom lines")
-        block_lines = data.count(b"\n", start)
         raise DumpAtomsError(path, f"timestep {header.timestep} declares {n} atoms but has "
-                             f"{res.nlines} atom lines", line0 + block_lines)
+                             f"{res.nlines} atom lines", line0 + data.count(b"\n", start))
     values = res.values
     for s, e, k in res.fallback:
         try:
@@ -437,10 +432,6 @@ def parse_atoms(data: bytes, start: int, header: FrameHeader, path, line0: int, 
         except ValueError:
             return _slow_columns(data[start:], header, path, line0)
     return _columns_from_values(values, header, path, line0)
-
-
-def _line_of_value(data: bytes, start: int, k: int, ncols: int) -> int:
-    return k // ncols
 
 
 # ----------------------------------------------------------------------------- frames in a buffer
@@ -473,59 +464,54 @@ def _frame_start_before(buf, j: int) -> int:
     return j
 
 
-def _iter_frame_bytes(f: IO[bytes], path, offset: int = 0, line: int = 1,
-                      chunk: int = CHUNK_BYTES) -> Iterator[tuple[int, int, bytes, bool]]:
-    """Yield ``(offset, line, frame_bytes, at_eof)`` for consecutive frames.
+def _check_start(buf: bytearray, path, eof: bool) -> None:
+    """Raise EmptyDumpError / NotADumpError unless ``buf`` (file start, leading blanks
+    removed) begins like a text dump."""
+    if not buf:
+        raise EmptyDumpError(path, "the file is empty; expected LAMMPS/LIGGGHTS 'dump custom' text")
+    if not buf.startswith(b"ITEM:") and (len(buf) >= 5 or eof):
+        head = bytes(buf[:512])
+        if b"\x00" in head or head.startswith(_GZIP_MAGIC):
+            kind = "binary data"
+        else:
+            kind = repr(head.split(b"\n")[0][:60].decode(errors="replace"))
+        raise NotADumpError(path, f"not a LAMMPS/LIGGGHTS 'dump custom' text file: it starts with "
+                            f"{kind}, expected 'ITEM: TIMESTEP'", 1)
+
+
+def _iter_frame_bytes(f: IO[bytes], path, chunk: int = CHUNK_BYTES) -> Iterator[tuple[int, int, bytes, bool]]:
+    """Yield ``(offset, line, frame_bytes, at_eof)`` for consecutive frames of ``f``.
 
     ``frame_bytes`` runs from a frame's first item to the next frame's first
-    item (or the end of file, then ``at_eof`` is True).  Memory: one frame plus
-    one chunk.
+    item (or the end of file, then ``at_eof`` is True); ``line`` is the 1-based
+    line of its first byte.  Memory: one frame plus one chunk.
     """
-    buf = bytearray()
-    eof = False
-    first = True
-    while True:
-        # the current frame starts at buf[0]; find its own TIMESTEP line first
-        while True:
-            ts = buf.find(_TS_ITEM)
-            if ts >= 0 and buf.find(b"\n", ts) >= 0:
-                break
-            if eof:
-                break
-            data = f.read(chunk)
-            if not data:
-                eof = True
-            buf += data
-        if first:
-            first = False
-            lead = len(buf) - len(buf.lstrip())
-            if lead:
-                line += buf.count(b"\n", 0, lead)
-                offset += lead
-                del buf[:lead]
-                ts = buf.find(_TS_ITEM)
-            if not buf:
-                raise EmptyDumpError(path, "the file is empty; expected LAMMPS/LIGGGHTS 'dump custom' text")
-            if not (buf.startswith(b"ITEM:")):
-                snippet = bytes(buf[:60]).split(b"\n")[0]
-                kind = "binary data" if b"\x00" in buf[:512] else repr(snippet.decode(errors="replace"))
-                raise NotADumpError(path, f"not a LAMMPS/LIGGGHTS 'dump custom' text file: it starts with "
-                                    f"{kind}, expected 'ITEM: TIMESTEP'", line)
-        if not buf:
-            return
+    buf = bytearray(f.read(chunk))
+    eof = len(buf) < chunk
+    lead = len(buf) - len(buf.lstrip())
+    while lead == len(buf) and not eof:  # a file starting with many blank bytes
+        more = f.read(chunk)
+        eof = len(more) < chunk
+        buf += more
+        lead = len(buf) - len(buf.lstrip())
+    offset = lead
+    line = 1 + buf.count(b"\n", 0, lead)
+    del buf[:lead]
+    _check_start(buf, path, eof)
+    while buf:
+        # this frame starts at buf[0]; search for the next one after its own TIMESTEP item
+        ts = buf.find(_TS_ITEM)
         search = ts + 1 if ts >= 0 else 0
         while True:
             j = buf.find(_NEXT_TS, search)
             if j >= 0 or eof:
                 break
             search = max(search, len(buf) - len(_NEXT_TS))
-            data = f.read(chunk)
-            if not data:
-                eof = True
-            buf += data
+            more = f.read(chunk)
+            eof = len(more) < chunk
+            buf += more
         if j < 0:
-            frame = bytes(buf)
-            yield offset, line, frame, True
+            yield offset, line, bytes(buf), True
             return
         end = _frame_start_before(buf, j + 1)
         frame = bytes(buf[:end])
@@ -698,9 +684,11 @@ class DumpReader:
         f.seek(entry.offset)
         data = f.read(entry.size)
         path = self.paths[entry.file]
-        last = self._file_index[entry.file][-1] is entry  # type: ignore[index]
-        at_eof = last and (entry.offset + entry.size >= _size_hint(f, entry))
-        frame = parse_frame(data, path, entry.offset, entry.line, at_eof, self.threads, entry.header)
+        at_eof = self._file_index[entry.file][-1] is entry  # type: ignore[index]
+        try:
+            frame = parse_frame(data, path, entry.offset, entry.line, at_eof, self.threads, entry.header)
+        except _Truncated as t:
+            raise DumpAtomsError(path, f"frame changed since it was indexed ({t.why})", t.line) from None
         return self._finish(frame)
 
     def __getitem__(self, i):
@@ -743,11 +731,6 @@ class DumpReader:
     def __repr__(self) -> str:
         n = len(self._flat) if self._flat is not None else "?"
         return f"DumpReader({self.describe()!r}, frames={n})"
-
-
-def _size_hint(f, entry: IndexEntry) -> int:
-    """End of the entry: a frame that reads to EOF is the last (possibly unterminated) one."""
-    return entry.offset + entry.size
 
 
 def _check_complete(data: bytes, header: FrameHeader, path, line0: int) -> None:

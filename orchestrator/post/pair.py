@@ -75,9 +75,9 @@ def collision_metrics(timesteps: np.ndarray, pos: np.ndarray, vel: np.ndarray, r
 
 def analyse_trajectory(path: Path, dt: float, tau_hertz: float, scene: Any) -> dict[str, Any]:
     """Collision metrics from a pair scene's trajectory dump."""
-    from .api import read_frames
+    from .dump_text import iter_dump
 
-    frames = [f for f in read_frames(path, sort_by_id=True) if len(f) == 2]
+    frames = [f for f in iter_dump(path, sort_by_id=True) if len(f) == 2]
     ts = np.array([f.timestep for f in frames])
     pos = np.stack([f.positions for f in frames])
     vel = np.stack([np.column_stack([f["vx"], f["vy"], f["vz"]]) for f in frames])

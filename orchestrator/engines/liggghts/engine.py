@@ -104,9 +104,6 @@ class LiggghtsEngine:
 
     @staticmethod
     def _collect(plan: Plan, directory: Path, screen: str) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
-        from ...post import bed as bed_analysis
-        from ...post import pair as pair_analysis
-
         scene = plan.scene
         warnings: list[str] = []
         info: dict[str, Any] = {}
@@ -114,6 +111,8 @@ class LiggghtsEngine:
         if not final.exists():
             raise OutputUnreadableError(f"LIGGGHTS finished but wrote no {final}")
         if isinstance(scene, BedScene):
+            from ...post import bed as bed_analysis
+
             m = _SETTLED.search(screen)
             settled = bool(m and m.group(1) == "yes")
             info["settle_step"] = int(m.group(2)) if m else None
@@ -131,6 +130,8 @@ class LiggghtsEngine:
                                 "(make the container taller or pour fewer grains)")
             return metrics, warnings, info
         if isinstance(scene, PairScene):
+            from ...post import pair as pair_analysis
+
             traj = directory / TRAJECTORY_FILE
             metrics = pair_analysis.analyse_trajectory(traj, plan.timestep.dt,
                                                        plan.timestep.tau_hertz, scene)

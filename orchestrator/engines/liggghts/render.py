@@ -31,7 +31,7 @@ _INT_COLUMNS = {"id", "type"}
 #: Largest solid fraction at which insert/pack can place grains in the pour region.
 MAX_POUR_FRACTION = 0.2
 #: Relative margin above the time-step bounds before LIGGGHTS' own check warns.
-CHECK_MARGIN = 1.0 + 1e-6
+CHECK_MARGIN = 1.0 + 1e-3
 
 
 def templates_dir() -> Path:
@@ -210,10 +210,11 @@ def _common_context(plan: Plan, case_id: str) -> dict[str, Any]:
         "dt": plan.timestep.dt,
         "gravity": {"magnitude": g.magnitude, "direction": [c / norm for c in g.direction]},
         "check_every": out.thermo_every,
-        # LIGGGHTS warns when dt exceeds these fractions of its Hertz and Rayleigh times; the
-        # tiny margin keeps a dt chosen exactly at the bound from warning on rounding alone.
-        # (Its "hertz time" uses the full particle mass, so it reads ~1.32x eq. 1.)
-        "check_hertz_fraction": plan.scene.time.hertz_fraction * CHECK_MARGIN,
+        # LIGGGHTS warns when dt exceeds these fractions of its Rayleigh and Hertz times (in
+        # that order of arguments); the small margin keeps a dt chosen exactly at the bound
+        # from warning on rounding alone.  Its "hertz time" uses the full particle mass with
+        # R = r/2, i.e. 4^(1/5) = 1.32x eq. 1, so our bound on dt/tau becomes f_H / 4^(1/5).
+        "check_hertz_fraction": plan.scene.time.hertz_fraction / 4.0**0.2 * CHECK_MARGIN,
         "check_rayleigh_fraction": plan.scene.time.rayleigh_fraction * CHECK_MARGIN,
         "thermo_every": out.thermo_every,
         "dump": dump,

@@ -1,0 +1,864 @@
+"""Effect-specialised time-step kernel (TEMPLATE).
+
+This file is not imported directly by the simulation: ``codegen.py`` copies it, replacing the
+block between the ``# <<spec>>`` markers with the constants of one effect set, and imports the
+copy as its own module. Numba freezes module-level constants at compile time and prunes the
+dead ``if FLAG:`` branches, so each effect set is a separately compiled (and disk-cached) kernel
+with no runtime effect switches in the hot loops; the column constants give each set a contact
+table without columns for disabled effects.
+
+Parallel structure (no races, deterministic): the pair loop runs over blocks of contacts and
+writes only its own contacts' rows; the grain loop runs over blocks of grains and sums, for each
+grain, its own contacts (a per-grain slot list) in slot order. Global sums are formed per block
+and the block results are added in block order, so results are bit-for-bit independent of the
+thread count.
+
+Time integration: velocity Verlet (kick-drift-kick) for translation and rotation; during the
+drift each grain's contact pointers are rotated by the exact rotation exp(omega dt) (Rodrigues),
+which is the exact flow of the free rotation of a sphere, so the scheme stays second order and
+time reversible.
+"""
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from jkr_kernel.contact_jkr import (D_CRIT, hertz_energy, hertz_force, jkr_energy, jkr_force_y,
+                                    jkr_y)
+from jkr_kernel.neighbors import build_half_list
+from jkr_kernel.params import (BLOCK, D_BREAK, D_DAMP, D_FORM, D_ROLL, D_SLIDE, D_TWIST,
+                               FLAG_BROKEN, FLAG_LIVE, FLAG_NEW, K_BROKEN, K_FORMED, K_NPAIR,
+                               K_REBUILDS, K_STEP, NCHAN, P_BETA, P_CUTOFF, P_DELTA0, P_DELTAC,
+                               P_DT, P_ESTAR, P_ETA, P_FC, P_FORM, P_GSTAR, P_GX, P_GY, P_GZ,
+                               P_HALF_SKIN2, P_INERTIA, P_KR, P_KS, P_KT, P_MASS, P_MAX_OVERLAP,
+                               P_MU, P_PHIC, P_RADIUS, P_RED_M, P_RED_R, P_XIR2, P_XIS2, S_CODE,
+                               S_DONE, S_INDEX, S_INDEX2, ST_CAPACITY, ST_NAN, ST_OK, ST_OVERLAP)
+from jkr_kernel.tangential import (cross, dot, normalized, reanchor_free_rolling,
+                                   reanchor_free_sliding, roll_correct, rolling_displacement,
+                                   rolling_torques, rotation_matrix, slide_correct,
+                                   sliding_displacement, sliding_force_torques)
+
+# <<spec>>
+HERTZ = False
+ROLLING = True
+SLIDING = True
+TWISTING = True
+DAMPING = False
+GRAVITY = False
+POINTERS = True
+HISTORY = False
+TORQUES = True
+C_F = 0
+C_TI = 3
+C_TJ = 6
+C_N1 = 9
+C_N2 = 12
+C_PHI = 15
+C_XI = -1
+C_EBRK = 16
+C_DR = 17
+C_DS = 18
+C_DT = 19
+C_DD = -1
+NC = 20
+# <</spec>>
+
+SQRT_5_6 = math.sqrt(5.0 / 6.0)
+
+
+# ============================================================================ small helpers
+@njit(cache=True, nogil=True)
+def _vec(a, row, c):
+    return (a[row, c], a[row, c + 1], a[row, c + 2])
+
+
+@njit(cache=True, nogil=True)
+def _put(a, row, c, v):
+    a[row, c] = v[0]
+    a[row, c + 1] = v[1]
+    a[row, c + 2] = v[2]
+
+
+@njit(cache=True, nogil=True)
+def _rot_apply(rot, g, v):
+    return (rot[g, 0] * v[0] + rot[g, 1] * v[1] + rot[g, 2] * v[2],
+            rot[g, 3] * v[0] + rot[g, 4] * v[1] + rot[g, 5] * v[2],
+            rot[g, 6] * v[0] + rot[g, 7] * v[1] + rot[g, 8] * v[2])
+
+
+@njit(cache=True, nogil=True)
+def _nblocks(n):
+    return (n + BLOCK - 1) // BLOCK
+
+
+@njit(cache=True, nogil=True)
+def _tangential_energy(n1, n2, nc, phi, prm):
+    """Stored sliding + rolling (+ twisting) spring energy of one JKR contact [J]."""
+    e = 0.0
+    if SLIDING:
+        z, _wn = sliding_displacement(n1, n2, nc, prm[P_RADIUS])
+        e += 0.5 * prm[P_KS] * dot(z, z)
+    if ROLLING:
+        xi = rolling_displacement(n1, n2, prm[P_RED_R])
+        e += 0.5 * prm[P_KR] * dot(xi, xi)
+    if TWISTING:
+        e += 0.5 * prm[P_KT] * phi * phi
+    return e
+
+
+@njit(cache=True, nogil=True)
+def _sr_energy(n1, n2, nc, prm):
+    """Sliding + rolling spring energy (the two springs a pointer correction can change)."""
+    e = 0.0
+    if SLIDING:
+        z, _wn = sliding_displacement(n1, n2, nc, prm[P_RADIUS])
+        e += 0.5 * prm[P_KS] * dot(z, z)
+    if ROLLING:
+        xi = rolling_displacement(n1, n2, prm[P_RED_R])
+        e += 0.5 * prm[P_KR] * dot(xi, xi)
+    return e
+
+
+@njit(cache=True, nogil=True)
+def _normal_energy(delta, prm):
+    if HERTZ:
+        return hertz_energy(delta, prm[P_ESTAR], prm[P_RED_R])
+    return jkr_energy(delta, prm[P_FC], prm[P_DELTA0])
+
+
+# ============================================================================ drift
+@njit(cache=True, nogil=True)
+def _kick_drift_block(b, x, v, w, f, t, rot, xref, blkmax, prm):
+    n = x.shape[0]
+    lo = b * BLOCK
+    hi = min(n, lo + BLOCK)
+    dt = prm[P_DT]
+    hm = 0.5 * dt / prm[P_MASS]
+    hi_ = 0.5 * dt / prm[P_INERTIA]
+    most = 0.0
+    for i in range(lo, hi):
+        for d in range(3):
+            v[i, d] += hm * f[i, d]
+            x[i, d] += dt * v[i, d]
+        if TORQUES:
+            for d in range(3):
+                w[i, d] += hi_ * t[i, d]
+        if POINTERS:
+            r = rotation_matrix(w[i, 0] * dt, w[i, 1] * dt, w[i, 2] * dt)
+            for k in range(9):
+                rot[i, k] = r[k]
+        dx = x[i, 0] - xref[i, 0]
+        dy = x[i, 1] - xref[i, 1]
+        dz = x[i, 2] - xref[i, 2]
+        d2 = dx * dx + dy * dy + dz * dz
+        if d2 > most:
+            most = d2
+    blkmax[b] = most
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _kick_drift_par(x, v, w, f, t, rot, xref, blkmax, prm):
+    for b in prange(blkmax.shape[0]):
+        _kick_drift_block(b, x, v, w, f, t, rot, xref, blkmax, prm)
+
+
+@njit(cache=True, nogil=True)
+def kick_drift(x, v, w, f, t, rot, xref, blkmax, prm):
+    """Half kick v += dt F/(2m), omega += dt T/(2I); drift x += dt v; per-grain rotations.
+
+    Returns the largest squared displacement since the last neighbour-list build [m^2].
+    """
+    if blkmax.shape[0] == 1:
+        _kick_drift_block(0, x, v, w, f, t, rot, xref, blkmax, prm)
+    else:
+        _kick_drift_par(x, v, w, f, t, rot, xref, blkmax, prm)
+    most = 0.0
+    for b in range(blkmax.shape[0]):
+        if blkmax[b] > most:
+            most = blkmax[b]
+    return most
+
+
+# ============================================================================ pair forces
+@njit(cache=True, nogil=True)
+def _pair_block(b, npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
+    lo = b * BLOCK
+    hi = min(npair, lo + BLOCK)
+    r = prm[P_RADIUS]
+    two_r = 2.0 * r
+    dt = prm[P_DT]
+    red_r = prm[P_RED_R]
+    nbroken = 0
+    first_ovl = -1
+    for p in range(lo, hi):
+        i = pint[p, 0]
+        j = pint[p, 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        dz = x[j, 2] - x[i, 2]
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        inv = 1.0 / dist
+        nc = (dx * inv, dy * inv, dz * inv)
+        delta = two_r - dist
+        advance_state = rotate and pint[p, 2] != FLAG_NEW
+        pint[p, 2] = FLAG_LIVE
+
+        # ---- contact pointers rotate with their grains (exact rotation of the drift)
+        n1 = (0.0, 0.0, 0.0)
+        n2 = (0.0, 0.0, 0.0)
+        if POINTERS:
+            n1 = _vec(pf, p, C_N1)
+            n2 = _vec(pf, p, C_N2)
+            if advance_state:
+                n1 = normalized(_rot_apply(rot, i, n1))
+                n2 = normalized(_rot_apply(rot, j, n2))
+        phi = 0.0
+        if TWISTING:
+            phi = pf[p, C_PHI]
+            if advance_state:
+                # midpoint normal of the drift; the start-of-drift separation is recovered
+                # exactly (to round-off) as (x_j - v_j dt) - (x_i - v_i dt)
+                ox = dx - dt * (v[j, 0] - v[i, 0])
+                oy = dy - dt * (v[j, 1] - v[i, 1])
+                oz = dz - dt * (v[j, 2] - v[i, 2])
+                oi = 1.0 / math.sqrt(ox * ox + oy * oy + oz * oz)
+                mid = normalized((nc[0] + ox * oi, nc[1] + oy * oi, nc[2] + oz * oi))
+                phi += dt * ((w[i, 0] - w[j, 0]) * mid[0] + (w[i, 1] - w[j, 1]) * mid[1]
+                             + (w[i, 2] - w[j, 2]) * mid[2])
+
+        # ---- end of contact
+        if HERTZ:
+            if delta <= 0.0:
+                pint[p, 2] = FLAG_BROKEN
+                nbroken += 1
+                for c in range(C_F, C_F + 3):
+                    pf[p, c] = 0.0
+                if TORQUES:
+                    for c in range(3):
+                        pf[p, C_TI + c] = 0.0
+                        pf[p, C_TJ + c] = 0.0
+                continue
+        else:
+            if delta < -prm[P_DELTAC]:
+                # eq. 10: the contact breaks; everything it stores is dissipated
+                e = jkr_energy(delta, prm[P_FC], prm[P_DELTA0])
+                if TORQUES:
+                    e += _tangential_energy(n1, n2, nc, phi, prm)
+                pf[p, C_EBRK] = e
+                pint[p, 2] = FLAG_BROKEN
+                nbroken += 1
+                for c in range(C_F, C_F + 3):
+                    pf[p, c] = 0.0
+                if TORQUES:
+                    for c in range(3):
+                        pf[p, C_TI + c] = 0.0
+                        pf[p, C_TJ + c] = 0.0
+                continue
+        if delta > prm[P_MAX_OVERLAP] and first_ovl < 0:
+            first_ovl = p
+
+        # ---- normal force (eq. 6 / eq. 4), positive = repulsive
+        if HERTZ:
+            fn = hertz_force(delta, prm[P_ESTAR], red_r)
+        else:
+            fn = jkr_force_y(jkr_y(delta / prm[P_DELTA0]), prm[P_FC])
+        if DAMPING:
+            vn = ((v[j, 0] - v[i, 0]) * nc[0] + (v[j, 1] - v[i, 1]) * nc[1]
+                  + (v[j, 2] - v[i, 2]) * nc[2])
+            if HERTZ:
+                # LIGGGHTS: gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R delta)
+                s_n = 2.0 * prm[P_ESTAR] * math.sqrt(red_r * delta)
+                eta = -2.0 * SQRT_5_6 * prm[P_BETA] * math.sqrt(s_n * prm[P_RED_M])
+            else:
+                eta = prm[P_ETA]
+            fn -= eta * vn
+            pf[p, C_DD] += eta * vn * vn * dt
+        fj = (fn * nc[0], fn * nc[1], fn * nc[2])
+        ti = (0.0, 0.0, 0.0)
+        tj = (0.0, 0.0, 0.0)
+
+        # ---- JKR tangential springs with pointer corrections
+        if POINTERS:
+            if SLIDING and not ROLLING:
+                n1, n2 = reanchor_free_rolling(n1, n2, nc)
+            if ROLLING and not SLIDING:
+                n1, n2 = reanchor_free_sliding(n1, n2, nc)
+            if SLIDING:
+                z, wn = sliding_displacement(n1, n2, nc, r)
+                z2 = dot(z, z)
+                if z2 > prm[P_XIS2]:
+                    e0 = _sr_energy(n1, n2, nc, prm)
+                    n1, n2 = slide_correct(n1, n2, nc, math.sqrt(prm[P_XIS2] / z2))
+                    pf[p, C_DS] += e0 - _sr_energy(n1, n2, nc, prm)
+            if ROLLING:
+                xi = rolling_displacement(n1, n2, red_r)
+                x2 = dot(xi, xi)
+                if x2 > prm[P_XIR2]:
+                    e0 = _sr_energy(n1, n2, nc, prm)
+                    n1, n2 = roll_correct(n1, n2, math.sqrt(prm[P_XIR2] / x2))
+                    pf[p, C_DR] += e0 - _sr_energy(n1, n2, nc, prm)
+                xi = rolling_displacement(n1, n2, red_r)
+                a, c_ = rolling_torques(n1, n2, xi, red_r, prm[P_KR])
+                ti = (ti[0] + a[0], ti[1] + a[1], ti[2] + a[2])
+                tj = (tj[0] + c_[0], tj[1] + c_[1], tj[2] + c_[2])
+            if SLIDING:
+                z, wn = sliding_displacement(n1, n2, nc, r)
+                fs, a, c_ = sliding_force_torques(n1, n2, z, wn, dist, r, prm[P_KS])
+                fj = (fj[0] + fs[0], fj[1] + fs[1], fj[2] + fs[2])
+                ti = (ti[0] + a[0], ti[1] + a[1], ti[2] + a[2])
+                tj = (tj[0] + c_[0], tj[1] + c_[1], tj[2] + c_[2])
+            _put(pf, p, C_N1, n1)
+            _put(pf, p, C_N2, n2)
+        if TWISTING:
+            phic = prm[P_PHIC]
+            if phi > phic or phi < -phic:
+                lim = phic if phi > 0.0 else -phic
+                pf[p, C_DT] += 0.5 * prm[P_KT] * (phi * phi - lim * lim)
+                phi = lim
+            pf[p, C_PHI] = phi
+            kp = prm[P_KT] * phi
+            ti = (ti[0] - kp * nc[0], ti[1] - kp * nc[1], ti[2] - kp * nc[2])
+            tj = (tj[0] + kp * nc[0], tj[1] + kp * nc[1], tj[2] + kp * nc[2])
+
+        # ---- Hertz tangential history spring with Coulomb limit (LIGGGHTS-like)
+        if HISTORY:
+            # velocity of j's contact point relative to i's: v_j - v_i - r (w_i + w_j) x n_c
+            wsum = (w[i, 0] + w[j, 0], w[i, 1] + w[j, 1], w[i, 2] + w[j, 2])
+            rc = cross(wsum, nc)
+            vc = (v[j, 0] - v[i, 0] - r * rc[0], v[j, 1] - v[i, 1] - r * rc[1],
+                  v[j, 2] - v[i, 2] - r * rc[2])
+            vcn = dot(vc, nc)
+            vt = (vc[0] - vcn * nc[0], vc[1] - vcn * nc[1], vc[2] - vcn * nc[2])
+            xi = _vec(pf, p, C_XI)
+            m0 = dot(xi, xi)
+            if m0 > 0.0:
+                # keep the history in the current tangent plane, preserving its length
+                xn = dot(xi, nc)
+                xi = (xi[0] - xn * nc[0], xi[1] - xn * nc[1], xi[2] - xn * nc[2])
+                m1 = dot(xi, xi)
+                if m1 > 0.0:
+                    sc = math.sqrt(m0 / m1)
+                    xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
+            xi = (xi[0] + vt[0] * dt, xi[1] + vt[1] * dt, xi[2] + vt[2] * dt)
+            kt = 8.0 * prm[P_GSTAR] * math.sqrt(red_r * delta)
+            gt = 0.0
+            if DAMPING:
+                gt = -2.0 * SQRT_5_6 * prm[P_BETA] * math.sqrt(kt * prm[P_RED_M])
+                pf[p, C_DD] += gt * dot(vt, vt) * dt
+            ft = (-kt * xi[0] - gt * vt[0], -kt * xi[1] - gt * vt[1], -kt * xi[2] - gt * vt[2])
+            fmax = prm[P_MU] * abs(fn)
+            ftm = math.sqrt(dot(ft, ft))
+            if ftm > fmax:
+                e0 = 0.5 * kt * dot(xi, xi)
+                sc = fmax / ftm
+                ft = (ft[0] * sc, ft[1] * sc, ft[2] * sc)
+                if kt > 0.0:
+                    xi = (-(ft[0] + gt * vt[0]) / kt, -(ft[1] + gt * vt[1]) / kt,
+                          -(ft[2] + gt * vt[2]) / kt)
+                pf[p, C_DS] += e0 - 0.5 * kt * dot(xi, xi)
+            _put(pf, p, C_XI, xi)
+            fj = (fj[0] + ft[0], fj[1] + ft[1], fj[2] + ft[2])
+            tq = cross(nc, ft)
+            ti = (ti[0] - r * tq[0], ti[1] - r * tq[1], ti[2] - r * tq[2])
+            tj = (tj[0] - r * tq[0], tj[1] - r * tq[1], tj[2] - r * tq[2])
+
+        # ---- store: force on i (j gets the opposite), torques on i and j
+        pf[p, C_F] = -fj[0]
+        pf[p, C_F + 1] = -fj[1]
+        pf[p, C_F + 2] = -fj[2]
+        if TORQUES:
+            _put(pf, p, C_TI, ti)
+            _put(pf, p, C_TJ, tj)
+    pstat[b, 0] = nbroken
+    pstat[b, 1] = first_ovl
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _pair_par(nb, npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
+    for b in prange(nb):
+        _pair_block(b, npair, x, v, w, rot, pint, pf, prm, rotate, pstat)
+
+
+@njit(cache=True, nogil=True)
+def pair_forces(npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
+    """Evaluate all contacts; return (number broken, first over-compressed contact or -1)."""
+    nb = _nblocks(npair)
+    if nb == 1:
+        _pair_block(0, npair, x, v, w, rot, pint, pf, prm, rotate, pstat)
+    elif nb > 1:
+        _pair_par(nb, npair, x, v, w, rot, pint, pf, prm, rotate, pstat)
+    nbroken = 0
+    ovl = -1
+    for b in range(nb):
+        nbroken += pstat[b, 0]
+        if ovl < 0 and pstat[b, 1] >= 0:
+            ovl = pstat[b, 1]
+    return nbroken, ovl
+
+
+# ============================================================================ grain sums
+@njit(cache=True, nogil=True)
+def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
+    n = x.shape[0]
+    lo = b * BLOCK
+    hi = min(n, lo + BLOCK)
+    m = prm[P_MASS]
+    hm = 0.5 * prm[P_DT] / m
+    hi_ = 0.5 * prm[P_DT] / prm[P_INERTIA]
+    bad = -1
+    for i in range(lo, hi):
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        for k in range(nslot[i]):
+            p = slots[i, k]
+            if pint[p, 0] == i:
+                fx += pf[p, C_F]
+                fy += pf[p, C_F + 1]
+                fz += pf[p, C_F + 2]
+                if TORQUES:
+                    tx += pf[p, C_TI]
+                    ty += pf[p, C_TI + 1]
+                    tz += pf[p, C_TI + 2]
+            else:
+                fx -= pf[p, C_F]
+                fy -= pf[p, C_F + 1]
+                fz -= pf[p, C_F + 2]
+                if TORQUES:
+                    tx += pf[p, C_TJ]
+                    ty += pf[p, C_TJ + 1]
+                    tz += pf[p, C_TJ + 2]
+        if GRAVITY:
+            fx += m * prm[P_GX]
+            fy += m * prm[P_GY]
+            fz += m * prm[P_GZ]
+        f[i, 0] = fx
+        f[i, 1] = fy
+        f[i, 2] = fz
+        if TORQUES:
+            t[i, 0] = tx
+            t[i, 1] = ty
+            t[i, 2] = tz
+        if kick:
+            v[i, 0] += hm * fx
+            v[i, 1] += hm * fy
+            v[i, 2] += hm * fz
+            if TORQUES:
+                w[i, 0] += hi_ * tx
+                w[i, 1] += hi_ * ty
+                w[i, 2] += hi_ * tz
+        s = (fx + fy + fz + tx + ty + tz + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1]
+             + w[i, 2] + x[i, 0] + x[i, 1] + x[i, 2])
+        if bad < 0 and not math.isfinite(s):
+            bad = i
+    gstat[b] = bad
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
+    for b in prange(gstat.shape[0]):
+        _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
+
+
+@njit(cache=True, nogil=True)
+def reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
+    """Sum each grain's contacts (and gravity) into F, T; optionally the closing half kick.
+
+    Returns the first grain index with a non-finite state, or -1.
+    """
+    if gstat.shape[0] == 1:
+        _reduce_block(0, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
+    else:
+        _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
+    for b in range(gstat.shape[0]):
+        if gstat[b] >= 0:
+            return gstat[b]
+    return -1
+
+
+# ============================================================================ contact tables
+@njit(cache=True, nogil=True)
+def _in_contact(i, j, slots, nslot, pint):
+    for k in range(nslot[i]):
+        p = slots[i, k]
+        if pint[p, 0] == j or pint[p, 1] == j:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _count_block(b, x, nbr, nnbr, slots, nslot, pint, form2, counts):
+    n = x.shape[0]
+    lo = b * BLOCK
+    hi = min(n, lo + BLOCK)
+    c = 0
+    for i in range(lo, hi):
+        for q in range(nnbr[i]):
+            j = nbr[i, q]
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            dz = x[j, 2] - x[i, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            touching = d2 <= form2
+            if HERTZ:
+                touching = d2 < form2
+            if touching and not _in_contact(i, j, slots, nslot, pint):
+                c += 1
+    counts[b] = c
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _count_par(x, nbr, nnbr, slots, nslot, pint, form2, counts):
+    for b in prange(counts.shape[0]):
+        _count_block(b, x, nbr, nnbr, slots, nslot, pint, form2, counts)
+
+
+@njit(cache=True, nogil=True)
+def _grow_pairs(pint, pf, need):
+    cap = pint.shape[0]
+    new_cap = max(need, cap + cap // 2 + 1024)
+    pint2 = np.zeros((new_cap, 3), np.int32)
+    pf2 = np.zeros((new_cap, pf.shape[1]), np.float64)
+    pint2[:cap] = pint
+    pf2[:cap] = pf
+    return pint2, pf2
+
+
+@njit(cache=True, nogil=True)
+def _grow_slots(slots):
+    n, k = slots.shape
+    s2 = np.zeros((n, k + max(4, k // 2)), np.int32)
+    s2[:, :k] = slots
+    return s2
+
+
+@njit(cache=True, nogil=True)
+def add_contact(i, j, x, pint, pf, slots, nslot, cnt, dtot, prm):
+    """Append contact (i, j), i < j, with fresh pointers; books the formation energy.
+
+    Returns the (possibly reallocated) pint, pf, slots.
+    """
+    npair = cnt[K_NPAIR]
+    if npair >= pint.shape[0]:
+        pint, pf = _grow_pairs(pint, pf, npair + 1)
+    if nslot[i] >= slots.shape[1] or nslot[j] >= slots.shape[1]:
+        slots = _grow_slots(slots)
+    p = npair
+    pint[p, 0] = i
+    pint[p, 1] = j
+    pint[p, 2] = FLAG_NEW
+    for c in range(pf.shape[1]):
+        pf[p, c] = 0.0
+    dx = x[j, 0] - x[i, 0]
+    dy = x[j, 1] - x[i, 1]
+    dz = x[j, 2] - x[i, 2]
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if POINTERS:
+        inv = 1.0 / dist
+        pf[p, C_N1] = dx * inv
+        pf[p, C_N1 + 1] = dy * inv
+        pf[p, C_N1 + 2] = dz * inv
+        pf[p, C_N2] = -dx * inv
+        pf[p, C_N2 + 1] = -dy * inv
+        pf[p, C_N2 + 2] = -dz * inv
+    # discrete-time formation: the contact is first seen at delta >= 0 rather than exactly at
+    # delta = 0; the stored energy it starts with is booked so that the total stays closed
+    dtot[D_FORM] -= _normal_energy(2.0 * prm[P_RADIUS] - dist, prm)
+    slots[i, nslot[i]] = p
+    nslot[i] += 1
+    slots[j, nslot[j]] = p
+    nslot[j] += 1
+    cnt[K_NPAIR] = npair + 1
+    cnt[K_FORMED] += 1
+    return pint, pf, slots
+
+
+@njit(cache=True, nogil=True)
+def add_contacts(pairs, x, pint, pf, slots, nslot, cnt, prm):
+    """Append the initial contacts ``pairs`` (M, 2), i < j; their stored energy is part of the
+    initial state, so no formation energy is booked."""
+    scratch = np.zeros(NCHAN)
+    for q in range(pairs.shape[0]):
+        pint, pf, slots = add_contact(pairs[q, 0], pairs[q, 1], x, pint, pf, slots, nslot, cnt,
+                                      scratch, prm)
+    return pint, pf, slots
+
+
+@njit(cache=True, nogil=True)
+def detect_new(x, nbr, nnbr, slots, nslot, pint, pf, cnt, dtot, prm, counts):
+    """Make contacts for touching pairs of the neighbour list that are not yet in contact."""
+    form = prm[P_FORM]
+    form2 = form * form
+    nb = counts.shape[0]
+    if nb == 1:
+        _count_block(0, x, nbr, nnbr, slots, nslot, pint, form2, counts)
+    else:
+        _count_par(x, nbr, nnbr, slots, nslot, pint, form2, counts)
+    for b in range(nb):
+        if counts[b] == 0:
+            continue
+        lo = b * BLOCK
+        hi = min(x.shape[0], lo + BLOCK)
+        for i in range(lo, hi):
+            for q in range(nnbr[i]):
+                j = nbr[i, q]
+                dx = x[j, 0] - x[i, 0]
+                dy = x[j, 1] - x[i, 1]
+                dz = x[j, 2] - x[i, 2]
+                d2 = dx * dx + dy * dy + dz * dz
+                touching = d2 <= form2
+                if HERTZ:
+                    touching = d2 < form2
+                if touching and not _in_contact(i, j, slots, nslot, pint):
+                    pint, pf, slots = add_contact(i, j, x, pint, pf, slots, nslot, cnt, dtot, prm)
+    return pint, pf, slots
+
+
+@njit(cache=True, nogil=True)
+def _drop_slot(g, p, slots, nslot):
+    k_last = nslot[g] - 1
+    for k in range(nslot[g]):
+        if slots[g, k] == p:
+            slots[g, k] = slots[g, k_last]
+            nslot[g] = k_last
+            return
+
+
+@njit(cache=True, nogil=True)
+def _rename_slot(g, old, new, slots, nslot):
+    for k in range(nslot[g]):
+        if slots[g, k] == old:
+            slots[g, k] = new
+            return
+
+
+@njit(cache=True, nogil=True)
+def _fold_dissipation(p, pf, dtot):
+    if not HERTZ:
+        dtot[D_BREAK] += pf[p, C_EBRK]
+    if ROLLING:
+        dtot[D_ROLL] += pf[p, C_DR]
+    if SLIDING:
+        dtot[D_SLIDE] += pf[p, C_DS]
+    if TWISTING:
+        dtot[D_TWIST] += pf[p, C_DT]
+    if DAMPING:
+        dtot[D_DAMP] += pf[p, C_DD]
+
+
+@njit(cache=True, nogil=True)
+def remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat):
+    """Remove contacts flagged broken (highest index first, swap with last); fold their
+    dissipation accumulators into the global totals."""
+    npair = cnt[K_NPAIR]
+    nb = _nblocks(npair)
+    for b in range(nb - 1, -1, -1):
+        if pstat[b, 0] == 0:
+            continue
+        lo = b * BLOCK
+        hi = min(npair, lo + BLOCK)
+        for p in range(hi - 1, lo - 1, -1):
+            if pint[p, 2] != FLAG_BROKEN:
+                continue
+            _fold_dissipation(p, pf, dtot)
+            i = pint[p, 0]
+            j = pint[p, 1]
+            _drop_slot(i, p, slots, nslot)
+            _drop_slot(j, p, slots, nslot)
+            last = cnt[K_NPAIR] - 1
+            if p != last:
+                li = pint[last, 0]
+                lj = pint[last, 1]
+                for c in range(3):
+                    pint[p, c] = pint[last, c]
+                for c in range(pf.shape[1]):
+                    pf[p, c] = pf[last, c]
+                _rename_slot(li, last, p, slots, nslot)
+                _rename_slot(lj, last, p, slots, nslot)
+            cnt[K_NPAIR] = last
+            cnt[K_BROKEN] += 1
+
+
+# ============================================================================ step loop
+@njit(cache=True, nogil=True)
+def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, gstat_out):
+    """Forces/torques of the current state without moving anything (initialisation)."""
+    rot = np.zeros((1, 9))
+    npair = cnt[K_NPAIR]
+    pstat = np.zeros((_nblocks(npair) + 1, 2), np.int64)
+    pair_forces(npair, x, v, w, rot, pint, pf, prm, False, pstat)
+    gstat = np.zeros(_nblocks(x.shape[0]), np.int64)
+    gstat_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, False, gstat)
+
+
+@njit(cache=True, nogil=True)
+def advance(x, v, w, f, t, xref, rot, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
+            nsteps, status):
+    """Advance ``nsteps`` velocity-Verlet steps; stop early on a numerical problem.
+
+    Returns the (possibly reallocated) tables (slots, nbr, pint, pf); ``status`` receives the
+    code (params.ST_*), the offending grain/contact indices and the number of steps done.
+    """
+    n = x.shape[0]
+    ngb = _nblocks(n)
+    blkmax = np.zeros(ngb)
+    gstat = np.zeros(ngb, np.int64)
+    counts = np.zeros(ngb, np.int64)
+    pstat = np.zeros((_nblocks(pint.shape[0]) + 1, 2), np.int64)
+    half_skin2 = prm[P_HALF_SKIN2]
+    status[S_CODE] = ST_OK
+    status[S_INDEX] = -1
+    status[S_INDEX2] = -1
+    status[S_DONE] = 0
+    for s in range(nsteps):
+        most = kick_drift(x, v, w, f, t, rot, xref, blkmax, prm)
+        if most > half_skin2:
+            nbr = build_half_list(x, prm[P_CUTOFF], nbr, nnbr)
+            for i in range(n):
+                for d in range(3):
+                    xref[i, d] = x[i, d]
+            cnt[K_REBUILDS] += 1
+        pint, pf, slots = detect_new(x, nbr, nnbr, slots, nslot, pint, pf, cnt, dtot, prm,
+                                     counts)
+        if pstat.shape[0] < _nblocks(pint.shape[0]) + 1:
+            pstat = np.zeros((_nblocks(pint.shape[0]) + 1, 2), np.int64)
+        npair = cnt[K_NPAIR]
+        nbroken, ovl = pair_forces(npair, x, v, w, rot, pint, pf, prm, True, pstat)
+        if nbroken > 0:
+            remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat)
+        bad = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, True, gstat)
+        cnt[K_STEP] += 1
+        status[S_DONE] = s + 1
+        if bad >= 0:
+            status[S_CODE] = ST_NAN
+            status[S_INDEX] = bad
+            return slots, nbr, pint, pf
+        if ovl >= 0:
+            status[S_CODE] = ST_OVERLAP
+            status[S_INDEX] = pint[ovl, 0]
+            status[S_INDEX2] = pint[ovl, 1]
+            return slots, nbr, pint, pf
+    return slots, nbr, pint, pf
+
+
+# ============================================================================ energies
+@njit(cache=True, nogil=True)
+def _energy_grain_block(b, x, v, w, prm, out):
+    n = x.shape[0]
+    lo = b * BLOCK
+    hi = min(n, lo + BLOCK)
+    m = prm[P_MASS]
+    inertia = prm[P_INERTIA]
+    kt = 0.0
+    kr = 0.0
+    ug = 0.0
+    for i in range(lo, hi):
+        kt += 0.5 * m * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
+        kr += 0.5 * inertia * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
+        if GRAVITY:
+            ug -= m * (prm[P_GX] * x[i, 0] + prm[P_GY] * x[i, 1] + prm[P_GZ] * x[i, 2])
+    out[b, 0] = kt
+    out[b, 1] = kr
+    out[b, 2] = ug
+
+
+@njit(cache=True, nogil=True)
+def _energy_pair_block(b, npair, x, pint, pf, prm, out):
+    lo = b * BLOCK
+    hi = min(npair, lo + BLOCK)
+    r = prm[P_RADIUS]
+    red_r = prm[P_RED_R]
+    un = 0.0
+    us = 0.0
+    ur = 0.0
+    ut = 0.0
+    dr = 0.0
+    ds = 0.0
+    dtw = 0.0
+    dd = 0.0
+    for p in range(lo, hi):
+        i = pint[p, 0]
+        j = pint[p, 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        dz = x[j, 2] - x[i, 2]
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        nc = (dx / dist, dy / dist, dz / dist)
+        delta = 2.0 * r - dist
+        un += _normal_energy(delta, prm)
+        if POINTERS:
+            n1 = _vec(pf, p, C_N1)
+            n2 = _vec(pf, p, C_N2)
+            if SLIDING:
+                z, _wn = sliding_displacement(n1, n2, nc, r)
+                us += 0.5 * prm[P_KS] * dot(z, z)
+            if ROLLING:
+                xi = rolling_displacement(n1, n2, red_r)
+                ur += 0.5 * prm[P_KR] * dot(xi, xi)
+        if TWISTING:
+            ut += 0.5 * prm[P_KT] * pf[p, C_PHI] * pf[p, C_PHI]
+        if HISTORY:
+            if delta > 0.0:
+                xi = _vec(pf, p, C_XI)
+                us += 0.5 * 8.0 * prm[P_GSTAR] * math.sqrt(red_r * delta) * dot(xi, xi)
+        if ROLLING:
+            dr += pf[p, C_DR]
+        if SLIDING:
+            ds += pf[p, C_DS]
+        if TWISTING:
+            dtw += pf[p, C_DT]
+        if DAMPING:
+            dd += pf[p, C_DD]
+    out[b, 0] = un
+    out[b, 1] = us
+    out[b, 2] = ur
+    out[b, 3] = ut
+    out[b, 4] = dr
+    out[b, 5] = ds
+    out[b, 6] = dtw
+    out[b, 7] = dd
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _energy_par(npair, x, v, w, pint, pf, prm, og, op):
+    for b in prange(og.shape[0]):
+        _energy_grain_block(b, x, v, w, prm, og)
+    for b in prange(op.shape[0]):
+        _energy_pair_block(b, npair, x, pint, pf, prm, op)
+
+
+@njit(cache=True, nogil=True)
+def energies(x, v, w, pint, pf, cnt, dtot, prm):
+    """Energy bookkeeping [J]: array of
+    (K_trans, K_rot, U_gravity, U_normal, U_sliding, U_rolling, U_twisting,
+     D_breaking, D_formation, D_rolling, D_sliding, D_twisting, D_damping)."""
+    npair = cnt[K_NPAIR]
+    og = np.zeros((_nblocks(x.shape[0]), 3))
+    op = np.zeros((_nblocks(npair), 8))
+    _energy_par(npair, x, v, w, pint, pf, prm, og, op)
+    g = np.zeros(3)
+    q = np.zeros(8)
+    for b in range(og.shape[0]):
+        for c in range(3):
+            g[c] += og[b, c]
+    for b in range(op.shape[0]):
+        for c in range(8):
+            q[c] += op[b, c]
+    out = np.zeros(13)
+    out[0] = g[0]
+    out[1] = g[1]
+    out[2] = g[2]
+    out[3] = q[0]
+    out[4] = q[1]
+    out[5] = q[2]
+    out[6] = q[3]
+    out[7] = dtot[D_BREAK]
+    out[8] = dtot[D_FORM]
+    out[9] = dtot[D_ROLL] + q[4]
+    out[10] = dtot[D_SLIDE] + q[5]
+    out[11] = dtot[D_TWIST] + q[6]
+    out[12] = dtot[D_DAMP] + q[7]
+    return out

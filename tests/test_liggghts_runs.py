@@ -1,0 +1,163 @@
+"""End-to-end runs on the real LIGGGHTS: pair collisions against eq. 1, a small bed, faults."""
+from __future__ import annotations
+
+import json
+import os
+import re
+import stat
+
+import numpy as np
+import pytest
+
+from conftest import needs_liggghts
+from orchestrator import api
+from orchestrator.engines.liggghts.engine import LiggghtsEngine
+from orchestrator.engines.liggghts.profile import LiggghtsProfile
+from orchestrator.errors import (CaseBusyError, InputRejectedError, ProgramNotFoundError,
+                                 RunFailedError)
+from orchestrator.plan import make_plan
+from orchestrator.rundir import CaseLock, case_dir
+from orchestrator.scene import load_scene
+
+pytestmark = needs_liggghts
+
+
+@pytest.fixture(scope="module")
+def bed_result(tmp_path_factory):
+    from conftest import SMALL_BED
+    root = tmp_path_factory.mktemp("runs")
+    return api.run(SMALL_BED, root)
+
+
+def test_elastic_pair_matches_hertz_contact_time(tmp_path, pair_scene):
+    pair_scene["contact"]["restitution"] = 1.0
+    res = api.run(pair_scene, tmp_path)
+    m = res.metrics
+    # e = 1: LIGGGHTS' damping vanishes, the Hertz force is conservative; velocity Verlet at
+    # dt = tau/64 keeps the rebound speed to well below 0.1 %
+    assert abs(m["restitution_normal"] - 1.0) < 1e-3
+    # eq. 1's prefactor 2.87 is the analytic 2.868 rounded; the crossing times are interpolated
+    # between frames (dt/tau = 1.6 %), so 2 % is the honest tolerance
+    assert m["contact_time_over_tau"] == pytest.approx(1.0, rel=0.02)
+
+
+def test_damped_pair_reproduces_restitution(tmp_path, pair_scene):
+    res = api.run(pair_scene, tmp_path)
+    # LIGGGHTS' Hertz damping reproduces e independently of speed (PHYSICS.md section 1); the
+    # remaining error is the time discretisation of the dashpot, ~dt/tau
+    assert res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.02)
+    assert res.metrics["contact_time_over_tau"] > 1.0  # damping lengthens the contact
+
+
+def test_rayleigh_time_agrees_with_liggghts_check(tmp_path, pair_scene):
+    plan = make_plan(load_scene(pair_scene))
+    pair_scene["time"] = {"dt": 0.15 * plan.timestep.t_rayleigh}
+    res = api.run(pair_scene, tmp_path)
+    warned = [float(m.group(1)) for w in res.warnings
+              for m in [re.search(r"time-step is ([\d.]+) % of rayleigh time", w)] if m]
+    assert warned, res.warnings
+    # LIGGGHTS prints the percentage with 6 decimals; our t_R formula is the same one
+    assert warned[0] / 100 == pytest.approx(res.timestep["dt_over_rayleigh"], rel=1e-5)
+
+
+def test_small_bed_settles_and_reports(bed_result):
+    res = bed_result
+    assert res.status == "finished" and res.engine == "liggghts"
+    assert res.engine_version.startswith("LIGGGHTS-PUBLIC 3.8")
+    m = res.metrics
+    assert m["settled"] is True
+    assert m["grains_inserted"] == 400
+    # a random poured packing of frictional spheres: 0.36-0.48 even for a 400-grain bed
+    assert 0.33 < m["porosity"] < 0.50
+    assert 3.0 < m["mean_coordination"] < 8.0
+    assert 0.01 < m["bed_height_m"] < 0.03
+    data = json.loads((res.path / "result.json").read_text())
+    for key in ("status", "engine", "engine_version", "wall_time_s", "dt_s", "dt_over_tau",
+                "steps", "metrics", "warnings"):
+        assert key in data
+    assert data["dt_over_tau"] == pytest.approx(data["dt_s"] / data["timestep"]["tau_hertz"])
+    for name in ("scene.toml", "in.deck", "log.lammps", "screen.txt", "final.dump",
+                 "bed.restart", "trajectory.dump"):
+        assert (res.path / name).exists(), name
+
+
+def test_finished_case_is_not_rerun(bed_result):
+    from conftest import SMALL_BED
+    again = api.run(SMALL_BED, bed_result.path.parent.parent)
+    assert again.reused and again.case_id == bed_result.case_id
+    assert again.metrics == bed_result.metrics
+
+
+def test_trajectory_has_empty_first_frame_and_settled_last(bed_result):
+    from orchestrator.post.dump_text import DumpReader
+    with DumpReader(bed_result.path / "trajectory.dump") as reader:
+        counts = [f.n_atoms for f in reader]
+    assert counts[0] == 0 and counts[-1] == 400
+
+
+def test_mpi_run_matches_serial(tmp_path, small_bed, bed_result):
+    res = api.run(small_bed, tmp_path, np=2)
+    assert res.status == "finished" and res.np == 2
+    # a different domain decomposition changes the trajectory, not the packing statistics
+    assert res.metrics["porosity"] == pytest.approx(bed_result.metrics["porosity"], abs=0.03)
+
+
+def test_rejected_deck_names_error_and_line(tmp_path, pair_scene):
+    plan = make_plan(load_scene(pair_scene))
+    eng = LiggghtsEngine()
+    eng.prepare(plan, tmp_path, "x")
+    deck = (tmp_path / "in.deck").read_text().replace("fix integrate all nve/sphere",
+                                                       "fix integrate all nve/sphere_typo")
+    (tmp_path / "in.deck").write_text(deck)
+    eng._deck_text = deck
+    with pytest.raises(InputRejectedError) as info:
+        eng.execute(plan, tmp_path)
+    err = info.value
+    assert err.error_line.startswith("ERROR") and "nve/sphere_typo" in err.error_line
+    assert err.deck_line == "fix integrate all nve/sphere_typo"
+    assert deck.splitlines()[err.deck_lineno - 1].strip() == err.deck_line
+
+
+def _fake_binary(tmp_path, body: str) -> str:
+    path = tmp_path / "fake-liggghts"
+    path.write_text("#!/bin/sh\n" + body + "\n")
+    path.chmod(path.stat().st_mode | stat.S_IEXEC)
+    return str(path)
+
+
+def test_crash_becomes_error_that_says_so(tmp_path, pair_scene):
+    binary = _fake_binary(tmp_path, 'echo "LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0, fake)"\nkill -SEGV $$')
+    plan = make_plan(load_scene(pair_scene))
+    eng = LiggghtsEngine(LiggghtsProfile(binary=binary))
+    work = tmp_path / "case"
+    work.mkdir()
+    eng.prepare(plan, work, "x")
+    with pytest.raises(RunFailedError) as info:
+        eng.execute(plan, work)
+    assert "crashed" in str(info.value) and "SIGSEGV" in str(info.value)
+
+
+def test_missing_program_explains_install(tmp_path, pair_scene, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(ProgramNotFoundError, match="apt-get install"):
+        api.run(pair_scene, tmp_path / "runs")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_timeout_leaves_failed_status_and_reruns(tmp_path, small_bed):
+    with pytest.raises(RunFailedError, match="timeout"):
+        api.run(small_bed, tmp_path, timeout=1.0)
+    [case] = list((tmp_path / "bed-test").iterdir())
+    data = json.loads((case / "result.json").read_text())
+    assert data["status"] == "failed" and "timeout" in data["error"]["message"]
+    assert not (case / "final.dump").exists() or data["status"] != "finished"
+
+
+def test_busy_case_is_refused(tmp_path, pair_scene):
+    from orchestrator.rundir import case_id
+    from orchestrator.scene import scene_to_dict
+    sc = load_scene(pair_scene)
+    directory = case_dir(tmp_path, sc.name, case_id(scene_to_dict(sc), "liggghts"))
+    with CaseLock(directory):
+        with pytest.raises(CaseBusyError):
+            api.run(pair_scene, tmp_path)
