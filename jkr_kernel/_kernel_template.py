@@ -27,7 +27,7 @@ from jkr_kernel.contact_jkr import (D_CRIT, hertz_energy, hertz_force, jkr_energ
                                     jkr_y)
 from jkr_kernel.neighbors import build_half_list
 from jkr_kernel.params import (BLOCK, D_BREAK, D_DAMP, D_FORM, D_ROLL, D_SLIDE, D_TWIST,
-                               FLAG_BROKEN, FLAG_LIVE, FLAG_NEW, K_BROKEN, K_FORMED, K_NPAIR,
+                               FLAG_BROKEN, FLAG_FRESH, FLAG_LIVE, FLAG_NEW, K_BROKEN, K_FORMED, K_NPAIR,
                                K_REBUILDS, K_STEP, NCHAN, P_BETA, P_CUTOFF, P_DELTA0, P_DELTAC,
                                P_DT, P_ESTAR, P_ETA, P_FC, P_FORM, P_GSTAR, P_GX, P_GY, P_GZ,
                                P_HALF_SKIN2, P_INERTIA, P_KR, P_KS, P_KT, P_MASS, P_MAX_OVERLAP,
@@ -39,6 +39,7 @@ from jkr_kernel.tangential import (cross, dot, normalized, reanchor_free_rolling
                                    sliding_displacement, sliding_force_torques)
 
 # <<spec>>
+# defaults (overwritten by codegen): all JKR effects, no damping, no gravity
 HERTZ = False
 ROLLING = True
 SLIDING = True
@@ -55,12 +56,14 @@ C_N1 = 9
 C_N2 = 12
 C_PHI = 15
 C_XI = -1
+C_FD = -1
 C_EBRK = 16
-C_DR = 17
-C_DS = 18
-C_DT = 19
+C_DF = 17
+C_DR = 18
+C_DS = 19
+C_DT = 20
 C_DD = -1
-NC = 20
+NC = 21
 # <</spec>>
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
@@ -181,13 +184,75 @@ def kick_drift(x, v, w, f, t, rot, xref, blkmax, prm):
 
 # ============================================================================ pair forces
 @njit(cache=True, nogil=True)
-def _pair_block(b, npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
+def _vsync(v, f, g, h):
+    """Velocity at the previous force evaluation: v_k = v_(k+1/2) - h F_k (h = dt/2m)."""
+    return (v[g, 0] - h * f[g, 0], v[g, 1] - h * f[g, 1], v[g, 2] - h * f[g, 2])
+
+
+@njit(cache=True, nogil=True)
+def _kick_work(p, i, j, v, w, f, t, pf, hm, hI, c):
+    """sum over grains of F_pair . (2 u - c h F_grain), u the current (half-step or synchronised)
+    velocities; times dt/4 this is the exact kinetic-energy change caused by the contact's
+    conservative force in one half kick (see README, "exact bookkeeping")."""
+    fi = _vec(pf, p, C_F)
+    if DAMPING:
+        fi = (fi[0] - pf[p, C_FD], fi[1] - pf[p, C_FD + 1], fi[2] - pf[p, C_FD + 2])
+    s = 0.0
+    for d in range(3):
+        s += fi[d] * ((2.0 * v[i, d] - c * hm * f[i, d]) - (2.0 * v[j, d] - c * hm * f[j, d]))
+    if TORQUES:
+        for d in range(3):
+            s += pf[p, C_TI + d] * (2.0 * w[i, d] - c * hI * t[i, d])
+            s += pf[p, C_TJ + d] * (2.0 * w[j, d] - c * hI * t[j, d])
+    return s
+
+
+@njit(cache=True, nogil=True)
+def _zero_forces(p, pf):
+    for c in range(C_F, C_F + 3):
+        pf[p, c] = 0.0
+    if TORQUES:
+        for c in range(3):
+            pf[p, C_TI + c] = 0.0
+            pf[p, C_TJ + c] = 0.0
+    if DAMPING:
+        for c in range(3):
+            pf[p, C_FD + c] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def _previous_energy(p, i, j, x, v, pf, prm):
+    """Stored energy of contact p at the previous evaluation; positions are recovered exactly
+    (to round-off) as x - dt v_(k+1/2), pointers and twist are still the stored ones."""
+    dt = prm[P_DT]
+    dx = (x[j, 0] - dt * v[j, 0]) - (x[i, 0] - dt * v[i, 0])
+    dy = (x[j, 1] - dt * v[j, 1]) - (x[i, 1] - dt * v[i, 1])
+    dz = (x[j, 2] - dt * v[j, 2]) - (x[i, 2] - dt * v[i, 2])
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    nc = (dx / dist, dy / dist, dz / dist)
+    delta = 2.0 * prm[P_RADIUS] - dist
+    e = _normal_energy(delta, prm)
+    if POINTERS:
+        e += _sr_energy(_vec(pf, p, C_N1), _vec(pf, p, C_N2), nc, prm)
+    if TWISTING:
+        e += 0.5 * prm[P_KT] * pf[p, C_PHI] * pf[p, C_PHI]
+    if HISTORY:
+        if delta > 0.0:
+            xi = _vec(pf, p, C_XI)
+            e += 0.5 * 8.0 * prm[P_GSTAR] * math.sqrt(prm[P_RED_R] * delta) * dot(xi, xi)
+    return e
+
+
+@njit(cache=True, nogil=True)
+def _pair_block(b, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat):
     lo = b * BLOCK
     hi = min(npair, lo + BLOCK)
     r = prm[P_RADIUS]
     two_r = 2.0 * r
     dt = prm[P_DT]
     red_r = prm[P_RED_R]
+    hm = 0.5 * dt / prm[P_MASS]
+    hI = 0.5 * dt / prm[P_INERTIA]
     nbroken = 0
     first_ovl = -1
     for p in range(lo, hi):
@@ -200,8 +265,40 @@ def _pair_block(b, npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
         inv = 1.0 / dist
         nc = (dx * inv, dy * inv, dz * inv)
         delta = two_r - dist
-        advance_state = rotate and pint[p, 2] != FLAG_NEW
-        pint[p, 2] = FLAG_LIVE
+        flag = pint[p, 2]
+        if not rotate:
+            flag = FLAG_LIVE
+
+        # ---- exact bookkeeping of the previous evaluation (v holds v_(k+1/2), f holds F_k)
+        if rotate:
+            if DAMPING:
+                # the damping force of evaluation k acted in two half kicks, work dt f_d . v_k
+                vi = _vsync(v, f, i, hm)
+                vj = _vsync(v, f, j, hm)
+                pf[p, C_DD] -= dt * (pf[p, C_FD] * (vi[0] - vj[0]) + pf[p, C_FD + 1] * (vi[1] - vj[1])
+                                     + pf[p, C_FD + 2] * (vi[2] - vj[2]))
+            if flag == FLAG_FRESH:
+                # kinetic work of the formation step's half kick, (dt/4) f.(v_(k-1/2) + v_k)
+                pf[p, C_DF] -= 0.25 * dt * _kick_work(p, i, j, v, w, f, t, pf, hm, hI, 3.0)
+
+        # ---- end of contact
+        if HERTZ:
+            broken = delta <= 0.0
+        else:
+            broken = delta < -prm[P_DELTAC]
+        if broken:
+            # eq. 10: the contact breaks and everything it stored is dissipated; booked as the
+            # stored energy at the last evaluation minus the kinetic work of its last half kick
+            # (dt/4) f.(v_k + v_(k+1/2)), which closes the total exactly
+            e = _previous_energy(p, i, j, x, v, pf, prm)
+            pf[p, C_EBRK] += e - 0.25 * dt * _kick_work(p, i, j, v, w, f, t, pf, hm, hI, 1.0)
+            pint[p, 2] = FLAG_BROKEN
+            nbroken += 1
+            _zero_forces(p, pf)
+            continue
+        if delta > prm[P_MAX_OVERLAP] and first_ovl < 0:
+            first_ovl = p
+        advance_state = rotate and flag != FLAG_NEW
 
         # ---- contact pointers rotate with their grains (exact rotation of the drift)
         n1 = (0.0, 0.0, 0.0)
@@ -226,37 +323,6 @@ def _pair_block(b, npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
                 phi += dt * ((w[i, 0] - w[j, 0]) * mid[0] + (w[i, 1] - w[j, 1]) * mid[1]
                              + (w[i, 2] - w[j, 2]) * mid[2])
 
-        # ---- end of contact
-        if HERTZ:
-            if delta <= 0.0:
-                pint[p, 2] = FLAG_BROKEN
-                nbroken += 1
-                for c in range(C_F, C_F + 3):
-                    pf[p, c] = 0.0
-                if TORQUES:
-                    for c in range(3):
-                        pf[p, C_TI + c] = 0.0
-                        pf[p, C_TJ + c] = 0.0
-                continue
-        else:
-            if delta < -prm[P_DELTAC]:
-                # eq. 10: the contact breaks; everything it stores is dissipated
-                e = jkr_energy(delta, prm[P_FC], prm[P_DELTA0])
-                if TORQUES:
-                    e += _tangential_energy(n1, n2, nc, phi, prm)
-                pf[p, C_EBRK] = e
-                pint[p, 2] = FLAG_BROKEN
-                nbroken += 1
-                for c in range(C_F, C_F + 3):
-                    pf[p, c] = 0.0
-                if TORQUES:
-                    for c in range(3):
-                        pf[p, C_TI + c] = 0.0
-                        pf[p, C_TJ + c] = 0.0
-                continue
-        if delta > prm[P_MAX_OVERLAP] and first_ovl < 0:
-            first_ovl = p
-
         # ---- normal force (eq. 6 / eq. 4), positive = repulsive
         if HERTZ:
             fn = hertz_force(delta, prm[P_ESTAR], red_r)
@@ -271,8 +337,12 @@ def _pair_block(b, npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
                 eta = -2.0 * SQRT_5_6 * prm[P_BETA] * math.sqrt(s_n * prm[P_RED_M])
             else:
                 eta = prm[P_ETA]
-            fn -= eta * vn
-            pf[p, C_DD] += eta * vn * vn * dt
+            fdn = eta * vn
+            fn -= fdn
+            # damping force on i (+eta v_n n_c), kept for the exact work bookkeeping
+            pf[p, C_FD] = fdn * nc[0]
+            pf[p, C_FD + 1] = fdn * nc[1]
+            pf[p, C_FD + 2] = fdn * nc[2]
         fj = (fn * nc[0], fn * nc[1], fn * nc[2])
         ti = (0.0, 0.0, 0.0)
         tj = (0.0, 0.0, 0.0)
@@ -339,12 +409,14 @@ def _pair_block(b, npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
                 if m1 > 0.0:
                     sc = math.sqrt(m0 / m1)
                     xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
-            xi = (xi[0] + vt[0] * dt, xi[1] + vt[1] * dt, xi[2] + vt[2] * dt)
+            if advance_state:
+                xi = (xi[0] + vt[0] * dt, xi[1] + vt[1] * dt, xi[2] + vt[2] * dt)
             kt = 8.0 * prm[P_GSTAR] * math.sqrt(red_r * delta)
             gt = 0.0
             if DAMPING:
                 gt = -2.0 * SQRT_5_6 * prm[P_BETA] * math.sqrt(kt * prm[P_RED_M])
-                pf[p, C_DD] += gt * dot(vt, vt) * dt
+                if rotate:
+                    pf[p, C_DD] += gt * dot(vt, vt) * dt
             ft = (-kt * xi[0] - gt * vt[0], -kt * xi[1] - gt * vt[1], -kt * xi[2] - gt * vt[2])
             fmax = prm[P_MU] * abs(fn)
             ftm = math.sqrt(dot(ft, ft))
@@ -369,24 +441,33 @@ def _pair_block(b, npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
         if TORQUES:
             _put(pf, p, C_TI, ti)
             _put(pf, p, C_TJ, tj)
+        if flag == FLAG_NEW and rotate:
+            # discrete-time formation: the contact is first seen at delta >= 0, not at 0
+            pf[p, C_DF] -= _normal_energy(delta, prm)
+            pint[p, 2] = FLAG_FRESH
+        else:
+            pint[p, 2] = FLAG_LIVE
     pstat[b, 0] = nbroken
     pstat[b, 1] = first_ovl
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _pair_par(nb, npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
+def _pair_par(nb, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat):
     for b in prange(nb):
-        _pair_block(b, npair, x, v, w, rot, pint, pf, prm, rotate, pstat)
+        _pair_block(b, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat)
 
 
 @njit(cache=True, nogil=True)
-def pair_forces(npair, x, v, w, rot, pint, pf, prm, rotate, pstat):
-    """Evaluate all contacts; return (number broken, first over-compressed contact or -1)."""
+def pair_forces(npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat):
+    """Evaluate all contacts; return (number broken, first over-compressed contact or -1).
+
+    ``rotate`` is True inside a time step (pointers rotate, bookkeeping runs) and False for a
+    static evaluation of the current state."""
     nb = _nblocks(npair)
     if nb == 1:
-        _pair_block(0, npair, x, v, w, rot, pint, pf, prm, rotate, pstat)
+        _pair_block(0, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat)
     elif nb > 1:
-        _pair_par(nb, npair, x, v, w, rot, pint, pf, prm, rotate, pstat)
+        _pair_par(nb, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat)
     nbroken = 0
     ovl = -1
     for b in range(nb):
@@ -564,9 +645,6 @@ def add_contact(i, j, x, pint, pf, slots, nslot, cnt, dtot, prm):
         pf[p, C_N2] = -dx * inv
         pf[p, C_N2 + 1] = -dy * inv
         pf[p, C_N2 + 2] = -dz * inv
-    # discrete-time formation: the contact is first seen at delta >= 0 rather than exactly at
-    # delta = 0; the stored energy it starts with is booked so that the total stays closed
-    dtot[D_FORM] -= _normal_energy(2.0 * prm[P_RADIUS] - dist, prm)
     slots[i, nslot[i]] = p
     nslot[i] += 1
     slots[j, nslot[j]] = p
@@ -637,8 +715,8 @@ def _rename_slot(g, old, new, slots, nslot):
 
 @njit(cache=True, nogil=True)
 def _fold_dissipation(p, pf, dtot):
-    if not HERTZ:
-        dtot[D_BREAK] += pf[p, C_EBRK]
+    dtot[D_BREAK] += pf[p, C_EBRK]
+    dtot[D_FORM] += pf[p, C_DF]
     if ROLLING:
         dtot[D_ROLL] += pf[p, C_DR]
     if SLIDING:
@@ -684,14 +762,28 @@ def remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat):
 
 # ============================================================================ step loop
 @njit(cache=True, nogil=True)
-def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, gstat_out):
-    """Forces/torques of the current state without moving anything (initialisation)."""
+def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, gstat_out):
+    """Forces/torques of the current state without moving anything.
+
+    With ``init`` the damping bookkeeping is primed: the first evaluation's damping force acts
+    in one half kick only, so the half kick that energies() counts as "already applied" is
+    removed from the total here.
+    """
     rot = np.zeros((1, 9))
     npair = cnt[K_NPAIR]
     pstat = np.zeros((_nblocks(npair) + 1, 2), np.int64)
-    pair_forces(npair, x, v, w, rot, pint, pf, prm, False, pstat)
+    pair_forces(npair, x, v, w, f, t, rot, pint, pf, prm, False, pstat)
     gstat = np.zeros(_nblocks(x.shape[0]), np.int64)
     gstat_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, False, gstat)
+    if DAMPING and init:
+        hm = 0.5 * prm[P_DT] / prm[P_MASS]
+        for p in range(npair):
+            i = pint[p, 0]
+            j = pint[p, 1]
+            s_ = 0.0
+            for d in range(3):
+                s_ += pf[p, C_FD + d] * ((2.0 * v[i, d] - hm * f[i, d]) - (2.0 * v[j, d] - hm * f[j, d]))
+            dtot[D_DAMP] += 0.25 * prm[P_DT] * s_
 
 
 @njit(cache=True, nogil=True)
@@ -726,7 +818,7 @@ def advance(x, v, w, f, t, xref, rot, slots, nslot, nbr, nnbr, pint, pf, cnt, dt
         if pstat.shape[0] < _nblocks(pint.shape[0]) + 1:
             pstat = np.zeros((_nblocks(pint.shape[0]) + 1, 2), np.int64)
         npair = cnt[K_NPAIR]
-        nbroken, ovl = pair_forces(npair, x, v, w, rot, pint, pf, prm, True, pstat)
+        nbroken, ovl = pair_forces(npair, x, v, w, f, t, rot, pint, pf, prm, True, pstat)
         if nbroken > 0:
             remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat)
         bad = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, True, gstat)
@@ -766,19 +858,15 @@ def _energy_grain_block(b, x, v, w, prm, out):
 
 
 @njit(cache=True, nogil=True)
-def _energy_pair_block(b, npair, x, pint, pf, prm, out):
+def _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, out):
     lo = b * BLOCK
     hi = min(npair, lo + BLOCK)
     r = prm[P_RADIUS]
     red_r = prm[P_RED_R]
-    un = 0.0
-    us = 0.0
-    ur = 0.0
-    ut = 0.0
-    dr = 0.0
-    ds = 0.0
-    dtw = 0.0
-    dd = 0.0
+    dt = prm[P_DT]
+    hm = 0.5 * dt / prm[P_MASS]
+    hI = 0.5 * dt / prm[P_INERTIA]
+    acc = np.zeros(9)
     for p in range(lo, hi):
         i = pint[p, 0]
         j = pint[p, 1]
@@ -788,64 +876,68 @@ def _energy_pair_block(b, npair, x, pint, pf, prm, out):
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         nc = (dx / dist, dy / dist, dz / dist)
         delta = 2.0 * r - dist
-        un += _normal_energy(delta, prm)
+        acc[0] += _normal_energy(delta, prm)
         if POINTERS:
             n1 = _vec(pf, p, C_N1)
             n2 = _vec(pf, p, C_N2)
             if SLIDING:
                 z, _wn = sliding_displacement(n1, n2, nc, r)
-                us += 0.5 * prm[P_KS] * dot(z, z)
+                acc[1] += 0.5 * prm[P_KS] * dot(z, z)
             if ROLLING:
                 xi = rolling_displacement(n1, n2, red_r)
-                ur += 0.5 * prm[P_KR] * dot(xi, xi)
+                acc[2] += 0.5 * prm[P_KR] * dot(xi, xi)
         if TWISTING:
-            ut += 0.5 * prm[P_KT] * pf[p, C_PHI] * pf[p, C_PHI]
+            acc[3] += 0.5 * prm[P_KT] * pf[p, C_PHI] * pf[p, C_PHI]
         if HISTORY:
             if delta > 0.0:
                 xi = _vec(pf, p, C_XI)
-                us += 0.5 * 8.0 * prm[P_GSTAR] * math.sqrt(red_r * delta) * dot(xi, xi)
+                acc[1] += 0.5 * 8.0 * prm[P_GSTAR] * math.sqrt(red_r * delta) * dot(xi, xi)
         if ROLLING:
-            dr += pf[p, C_DR]
+            acc[4] += pf[p, C_DR]
         if SLIDING:
-            ds += pf[p, C_DS]
+            acc[5] += pf[p, C_DS]
         if TWISTING:
-            dtw += pf[p, C_DT]
+            acc[6] += pf[p, C_DT]
         if DAMPING:
-            dd += pf[p, C_DD]
-    out[b, 0] = un
-    out[b, 1] = us
-    out[b, 2] = ur
-    out[b, 3] = ut
-    out[b, 4] = dr
-    out[b, 5] = ds
-    out[b, 6] = dtw
-    out[b, 7] = dd
+            acc[7] += pf[p, C_DD]
+            # pending: the last damping force has acted in one half kick so far,
+            # work (dt/4) f_d . (v_(k-1/2) + v_k) with v_(k-1/2) = v_k - h F_k
+            s_ = 0.0
+            for d in range(3):
+                s_ += pf[p, C_FD + d] * ((2.0 * v[i, d] - hm * f[i, d]) - (2.0 * v[j, d] - hm * f[j, d]))
+            acc[7] -= 0.25 * dt * s_
+        acc[8] += pf[p, C_DF]
+        if pint[p, 2] == FLAG_FRESH:
+            # pending: kinetic work of the formation step's half kick
+            acc[8] -= 0.25 * dt * _kick_work(p, i, j, v, w, f, t, pf, hm, hI, 1.0)
+    for c in range(9):
+        out[b, c] = acc[c]
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _energy_par(npair, x, v, w, pint, pf, prm, og, op):
+def _energy_par(npair, x, v, w, f, t, pint, pf, prm, og, op):
     for b in prange(og.shape[0]):
         _energy_grain_block(b, x, v, w, prm, og)
     for b in prange(op.shape[0]):
-        _energy_pair_block(b, npair, x, pint, pf, prm, op)
+        _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, op)
 
 
 @njit(cache=True, nogil=True)
-def energies(x, v, w, pint, pf, cnt, dtot, prm):
-    """Energy bookkeeping [J]: array of
+def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm):
+    """Energy bookkeeping of the synchronised state [J]: array of
     (K_trans, K_rot, U_gravity, U_normal, U_sliding, U_rolling, U_twisting,
      D_breaking, D_formation, D_rolling, D_sliding, D_twisting, D_damping)."""
     npair = cnt[K_NPAIR]
     og = np.zeros((_nblocks(x.shape[0]), 3))
-    op = np.zeros((_nblocks(npair), 8))
-    _energy_par(npair, x, v, w, pint, pf, prm, og, op)
+    op = np.zeros((_nblocks(npair), 9))
+    _energy_par(npair, x, v, w, f, t, pint, pf, prm, og, op)
     g = np.zeros(3)
-    q = np.zeros(8)
+    q = np.zeros(9)
     for b in range(og.shape[0]):
         for c in range(3):
             g[c] += og[b, c]
     for b in range(op.shape[0]):
-        for c in range(8):
+        for c in range(9):
             q[c] += op[b, c]
     out = np.zeros(13)
     out[0] = g[0]
@@ -856,7 +948,7 @@ def energies(x, v, w, pint, pf, cnt, dtot, prm):
     out[5] = q[2]
     out[6] = q[3]
     out[7] = dtot[D_BREAK]
-    out[8] = dtot[D_FORM]
+    out[8] = dtot[D_FORM] + q[8]
     out[9] = dtot[D_ROLL] + q[4]
     out[10] = dtot[D_SLIDE] + q[5]
     out[11] = dtot[D_TWIST] + q[6]

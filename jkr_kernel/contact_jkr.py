@@ -82,6 +82,32 @@ def jkr_y(d: float) -> float:
 
 
 @njit(cache=True, nogil=True)
+def jkr_y_warm(d: float, y0: float) -> float:
+    """Same root as :func:`jkr_y`, started from a previous solution ``y0`` (time stepping).
+
+    Plain Newton steps are taken while f'(y) = 12 y^3 - 2 >= 1 (away from the pull-off fold,
+    where the quadratic-convergence constant f''/(2 f') <= 18 y^2 is bounded); the iteration stops
+    once a step is below 1e-9 y, after which the error is below ~1e-17 y. Anywhere near the fold,
+    or without a usable start, the monotone solver :func:`jkr_y` is used.
+    """
+    if d <= -D_CRIT:
+        return Y_CRIT
+    if not (y0 > Y_CRIT):
+        return jkr_y(d)
+    y = y0
+    for _ in range(8):
+        y3 = y * y * y
+        fp = 12.0 * y3 - 2.0
+        if fp < 1.0:
+            return jkr_y(d)
+        step = (3.0 * y3 * y - 2.0 * y - d) / fp
+        y -= step
+        if abs(step) < 1e-9 * y:
+            return y
+    return jkr_y(d)
+
+
+@njit(cache=True, nogil=True)
 def jkr_force_y(y: float, f_c: float) -> float:
     """Normal force F = 4 F_c (y^6 - y^3) [N] (eq. 8), positive repulsive."""
     y3 = y * y * y

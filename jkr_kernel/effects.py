@@ -156,7 +156,8 @@ class KernelSpec:
 
         Columns: force on grain i (3); torques on i and j (3+3) if any tangential effect;
         pointers n1, n2 (3+3) if JKR rolling/sliding; twist angle (1); Hertz shear history (3);
-        stored energy at breaking (1, JKR); per-channel dissipation accumulators (1 each).
+        normal damping force on i at the last evaluation (3, with damping); energy booked at
+        breaking (1) and at formation (1); per-channel dissipation accumulators (1 each).
         Disabled effects have no columns at all.
         """
         cols: dict[str, int] = {}
@@ -178,8 +179,10 @@ class KernelSpec:
             add("PHI", 1)
         if self.history:
             add("XI", 3)
-        if not self.hertz:
-            add("EBRK", 1)
+        if self.damping:
+            add("FD", 3)
+        add("EBRK", 1)
+        add("DF", 1)
         if self.rolling:
             add("DR", 1)
         if self.sliding:

@@ -67,7 +67,8 @@ ST_CAPACITY = 3     # a table could not grow
 # --- contact flags (pint[:, 2]) ----------------------------------------------------------
 FLAG_LIVE = 0
 FLAG_BROKEN = 1
-FLAG_NEW = 2
+FLAG_NEW = 2        # made in this step (no pointer rotation; books -U at formation)
+FLAG_FRESH = 3      # made in the previous step (books the formation step's kinetic work)
 
 #: grains / contacts per parallel work block. Sums are formed per block in index order and the
 #: block results added serially, so results do not depend on the thread count or scheduling.

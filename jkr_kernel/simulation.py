@@ -186,7 +186,7 @@ class Simulation:
         self._nbr = build_half_list(self._x, self._prm[P.P_CUTOFF], self._nbr, self._nnbr)
         gs = np.zeros(1, np.int64)
         k.compute_forces(self._x, self._v, self._w, self._f, self._t, self._slots, self._nslot,
-                         self._pint, self._pf, self._cnt, self._dtot, self._prm, gs)
+                         self._pint, self._pf, self._cnt, self._dtot, self._prm, True, gs)
         if gs[0] >= 0:
             self._raise_nan(int(gs[0]), 0)
         self.step = 0
@@ -404,8 +404,8 @@ class Simulation:
     # ------------------------------------------------------------------ outputs
     def energies(self) -> dict[str, float]:
         """Energy bookkeeping of the current (synchronised) state [J]; see energy.py."""
-        vec = self.kernel.energies(self._x, self._v, self._w, self._pint, self._pf, self._cnt,
-                                   self._dtot, self._prm)
+        vec = self.kernel.energies(self._x, self._v, self._w, self._f, self._t, self._pint,
+                                   self._pf, self._cnt, self._dtot, self._prm)
         return energy_dict(vec)
 
     def energy_history(self) -> dict[str, np.ndarray]:
@@ -445,4 +445,4 @@ class Simulation:
         gs = np.zeros(1, np.int64)
         self.kernel.compute_forces(self._x, self._v, self._w, self._f, self._t, self._slots,
                                    self._nslot, self._pint, self._pf, self._cnt, self._dtot,
-                                   self._prm, gs)
+                                   self._prm, False, gs)

@@ -188,17 +188,33 @@ def reanchor_free_sliding(n1, n2, nc):
 def rotation_matrix(tx, ty, tz):
     """Rodrigues rotation matrix (row-major 9-tuple) for the rotation vector theta = omega dt.
 
-    Uses sin(t)/t and 2 sin^2(t/2)/t^2 so that small angles keep full precision; the matrix is
+    R = cos(t) I + (sin(t)/t) [theta]x + ((1 - cos t)/t^2) theta theta^T. For t^2 < 0.01 (the
+    normal case, omega dt << 1) the three coefficients are evaluated from their Taylor series in
+    t^2 truncated after the t^10 term (error < 1e-17); otherwise with sin/cos. The matrix is
     orthogonal to round-off, so rotated pointers keep unit length.
     """
     t2 = tx * tx + ty * ty + tz * tz
-    if t2 == 0.0:
-        return (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-    t = math.sqrt(t2)
-    c = math.cos(t)
-    s = math.sin(t) / t
-    h = math.sin(0.5 * t)
-    k = 2.0 * h * h / t2
+    if t2 < 0.01:
+        c = 1.0 + t2 * (-0.5 + t2 * (1.0 / 24.0 + t2 * (-1.0 / 720.0 + t2 * (1.0 / 40320.0
+                                                                              - t2 / 3628800.0))))
+        s = 1.0 + t2 * (-1.0 / 6.0 + t2 * (1.0 / 120.0 + t2 * (-1.0 / 5040.0 + t2 * (1.0 / 362880.0
+                                                                                   - t2 / 39916800.0))))
+        k = 0.5 + t2 * (-1.0 / 24.0 + t2 * (1.0 / 720.0 + t2 * (-1.0 / 40320.0 + t2 * (1.0 / 3628800.0
+                                                                                      - t2 / 479001600.0))))
+    else:
+        t = math.sqrt(t2)
+        c = math.cos(t)
+        s = math.sin(t) / t
+        h = math.sin(0.5 * t)
+        k = 2.0 * h * h / t2
     return (c + k * tx * tx, k * tx * ty - s * tz, k * tx * tz + s * ty,
             k * ty * tx + s * tz, c + k * ty * ty, k * ty * tz - s * tx,
             k * tz * tx - s * ty, k * tz * ty + s * tx, c + k * tz * tz)
+
+
+@njit(cache=True, nogil=True)
+def renormalized(a):
+    """a / |a| for |a| = 1 + O(1e-15), by one Newton step for 1/sqrt (no sqrt, no division)."""
+    q = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+    g = 1.5 - 0.5 * q
+    return (a[0] * g, a[1] * g, a[2] * g)

@@ -150,3 +150,5 @@ def post(path: str, to: str | None) -> None:
 def main() -> None:
     """Entry point of ``python -m orchestrator`` and the ``demorch`` script."""
     cli(prog_name="python -m orchestrator")
+from .campaign.cli import campaign as _campaign_group  # noqa: E402
+cli.add_command(_campaign_group)

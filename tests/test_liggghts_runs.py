@@ -161,3 +161,18 @@ def test_busy_case_is_refused(tmp_path, pair_scene):
     with CaseLock(directory):
         with pytest.raises(CaseBusyError):
             api.run(pair_scene, tmp_path)
+
+
+def test_frictionless_bed_settles_denser(tmp_path, small_bed):
+    """mu = 0 packs towards random close packing, mu = 0.5 towards loose packing (PHYSICS.md §2:
+    porosity rises with friction). 1000 grains each; the gap measured on bed-quick (8000 grains)
+    is 0.044 in porosity and 1.3 in coordination, so 0.015 and 0.5 leave room for the noise of
+    a bulk window of ~500 grains."""
+    small_bed["grains"]["count"] = 1000
+    small_bed["container"]["hi"] = [0.02, 0.02, 0.08]
+    rough = api.run(small_bed, tmp_path)
+    smooth_scene = {**small_bed, "effects": ["gravity", "walls"],
+                    "contact": {k: v for k, v in small_bed["contact"].items() if k != "friction"}}
+    smooth = api.run(smooth_scene, tmp_path)
+    assert smooth.metrics["porosity"] < rough.metrics["porosity"] - 0.015
+    assert smooth.metrics["mean_coordination"] > rough.metrics["mean_coordination"] + 0.5

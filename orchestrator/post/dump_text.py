@@ -750,8 +750,11 @@ def _check_complete(data: bytes, header: FrameHeader, path, line0: int) -> None:
 
 
 def read_dump(source, **kwargs) -> list[Frame]:
-    """All frames of ``source`` as a list (see :class:`DumpReader` for the arguments)."""
-    return list(DumpReader(source, **kwargs))
+    """All frames of ``source`` as a list (see :class:`DumpReader` for the arguments).
+
+    One pass (``list(reader)`` would first call ``len(reader)``, an index pass).
+    """
+    return list(iter(DumpReader(source, **kwargs)))
 
 
 def iter_dump(source, **kwargs) -> Iterator[Frame]:

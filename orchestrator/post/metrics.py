@@ -12,9 +12,10 @@ Conventions and tolerances
 * :func:`sphere_box_volumes` is exact up to quadrature round-off (tested to
   < 1e-10 relative): spheres cut by one pair of parallel faces use the
   spherical-cap formula; spheres cut by faces of two or three axes integrate
-  the exact disk-rectangle area along z with Gauss-Legendre nodes, split at
-  every z where the disk touches an edge line or passes a corner and mapped
-  with a cosine substitution that smooths the square-root behaviour there.
+  the exact disk-rectangle area along z = r sin(t) with 16-node Gauss-Legendre
+  rules, split at every t where the disk touches an edge line or passes a
+  corner and mapped with a cosine substitution that smooths the
+  (t - t*)**1.5 behaviour there.
 * Contacts (:func:`contact_pairs`): grains i, j touch when
   ``|x_i - x_j| <= (r_i + r_j) + contact_tolerance * (r_i + r_j) / 2``, i.e.
   the gap is at most ``contact_tolerance`` times the pair's mean radius
@@ -90,21 +91,21 @@ def _cap_below(t: np.ndarray, r: np.ndarray) -> np.ndarray:
 def _half_plane_area(a: np.ndarray, rho: np.ndarray) -> np.ndarray:
     """Area of {x > a} in the disk of radius rho (a clipped to [-rho, rho])."""
     a = np.clip(a, -rho, rho)
-    safe = np.where(rho > 0, rho, 1.0)
-    return np.where(rho > 0, rho**2 * np.arccos(a / safe) - a * np.sqrt(np.maximum(rho**2 - a**2, 0.0)), 0.0)
+    s = np.sqrt(np.maximum(rho * rho - a * a, 0.0))
+    return rho * rho * np.arctan2(s, a) - a * s  # arctan2(s, a) = arccos(a / rho), well conditioned
 
 
 def _corner_area(a: np.ndarray, b: np.ndarray, rho: np.ndarray) -> np.ndarray:
     """Area of {x > a, y > b} in the disk of radius rho, for a, b >= 0."""
-    rho2 = rho**2
-    safe = np.where(rho > 0, rho, 1.0)
-    inside = (a * a + b * b < rho2) & (rho > 0)
+    rho2 = rho * rho
+    inside = a * a + b * b < rho2
     a = np.minimum(a, rho)
     b = np.minimum(b, rho)
     X = np.sqrt(np.maximum(rho2 - b * b, 0.0))
     sa = np.sqrt(np.maximum(rho2 - a * a, 0.0))
-    val = (0.5 * (X * b + rho2 * np.arcsin(np.minimum(X / safe, 1.0)))
-           - 0.5 * (a * sa + rho2 * np.arcsin(np.minimum(a / safe, 1.0)))
+    # integral of (sqrt(rho^2 - x^2) - b) dx for x in [a, X]; arcsin(X / rho) = arctan2(X, b)
+    val = (0.5 * (X * b + rho2 * np.arctan2(X, b))
+           - 0.5 * (a * sa + rho2 * np.arctan2(a, sa))
            - b * (X - a))
     return np.where(inside, np.maximum(val, 0.0), 0.0)
 
@@ -127,19 +128,29 @@ def _rect_disk_area(x0, x1, y0, y1, rho):
 
 
 def _volumes_by_quadrature(a0: np.ndarray, a1: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Ball-box volumes, box [a0, a1] relative to the centres, by z-quadrature."""
-    zl = np.maximum(a0[:, 2], -r)
-    zh = np.minimum(a1[:, 2], r)
+    """Ball-box volumes, box [a0, a1] relative to the centres, by quadrature along z.
+
+    With z = r sin(t) the disk radius is r cos(t), an entire function of t, so
+    the only non-smooth points are where the disk touches an edge line or passes
+    a corner of the rectangle; the t-range is split there and each piece gets
+    Gauss-Legendre nodes through a cosine map that smooths the (t - t*)**1.5
+    behaviour at its ends.
+    """
+    t_lo = np.arcsin(np.clip(a0[:, 2] / r, -1.0, 1.0))
+    t_hi = np.arcsin(np.clip(a1[:, 2] / r, -1.0, 1.0))
     xs = (a0[:, 0], a1[:, 0])
     ys = (a0[:, 1], a1[:, 1])
     d = [np.abs(v) for v in xs + ys] + [np.hypot(x, y) for x in xs for y in ys]
-    zstar = [np.sqrt(np.maximum(r * r - di * di, 0.0)) for di in d]
-    edges = np.stack([zl, zh] + zstar + [-z for z in zstar], axis=1)
-    edges = np.sort(np.clip(edges, zl[:, None], zh[:, None]), axis=1)  # (M, 18)
-    lo_e, width = edges[:, :-1], np.diff(edges, axis=1)  # (M, 17)
-    z = lo_e[:, :, None] + width[:, :, None] * _S  # (M, 17, 16)
-    w = width[:, :, None] * _DS
-    rho = np.sqrt(np.maximum(r[:, None, None] ** 2 - z * z, 0.0))
+    # where the disk radius r cos(t) equals d (none when d >= r: put those at -pi/2, clipped away)
+    tstar = [np.where(di < r, np.arccos(np.clip(di / r, 0.0, 1.0)), -0.5 * np.pi) for di in d]
+    mid = np.zeros_like(t_lo)  # also split at the equator: no piece longer than pi/2
+    edges = np.stack([t_lo, t_hi, mid] + tstar + [-t for t in tstar], axis=1)
+    edges = np.sort(np.clip(edges, t_lo[:, None], t_hi[:, None]), axis=1)  # (M, 19)
+    lo_e, width = edges[:, :-1], np.diff(edges, axis=1)  # (M, 18)
+    t = lo_e[:, :, None] + width[:, :, None] * _S  # (M, 18, n)
+    rr = r[:, None, None]
+    rho = rr * np.cos(t)
+    w = width[:, :, None] * _DS * rho  # dz = r cos(t) dt
     e = (slice(None), None, None)
     area = _rect_disk_area(a0[:, 0][e], a1[:, 0][e], a0[:, 1][e], a1[:, 1][e], rho)
     return np.sum(area * w, axis=(1, 2))
@@ -495,7 +506,8 @@ def bed_height(positions, radii, *, method: str = "solid_fraction", lo_xy=None, 
         Horizontal window (m); grains whose centre is outside are ignored.
         Default: the extent of the grains.
     slab : float, optional
-        Slab thickness for the profile (m); default a quarter of the median radius.
+        Slab thickness for the profile (m); default 2/9 of the median radius
+        (the smoothing window, one diameter, is then 9 slabs, centred).
     cell_size : float, optional
         Grid cell for ``"surface_median"`` (m); default two median diameters.
 
@@ -522,14 +534,15 @@ def bed_height(positions, radii, *, method: str = "solid_fraction", lo_xy=None, 
         return float(np.nanmedian(h))
     if method != "solid_fraction":
         raise ValueError(f"unknown method {method!r}: use 'solid_fraction' or 'surface_median'")
-    dz = slab or 0.25 * rmed
+    dz = slab or 2.0 * rmed / 9.0  # one diameter = 9 slabs (an odd, centred window)
     z0 = float((p[:, 2] - r).min()) - dz
     z1 = float((p[:, 2] + r).max()) + 2 * dz
     k = int(np.ceil((z1 - z0) / dz))
     edges = z0 + dz * np.arange(k + 1)
     area = float(np.prod(hi_xy - lo_xy))
     phi = solid_fraction_profile(p, r, edges, area)
-    smooth = _running_mean(phi, max(1, int(round(2.0 * rmed / dz))))
+    width = max(1, int(round(2.0 * rmed / dz)))
+    smooth = _running_mean(phi, width if width % 2 else width + 1)
     dense = smooth >= 0.5 * smooth.max()
     bulk = float(np.median(smooth[dense]))
     level = 0.5 * bulk

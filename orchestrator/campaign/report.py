@@ -1,0 +1,331 @@
+"""Campaign reports: figures from the results table (PNG, Agg) and a markdown summary.
+
+Figures are pluggable.  A figure function takes the results DataFrame (and keyword options from
+the campaign's ``report.figures`` entry) and returns a matplotlib ``Figure``, a dict
+``{suffix: Figure}`` for several, or ``None`` when it has nothing to draw::
+
+    from orchestrator.campaign.report import register_figure
+
+    @register_figure("ejecta_curve")
+    def ejecta_curve(table, *, metric="metric.ejecta_mass_kg"):
+        ...
+        return fig
+
+A campaign lists figures by name, optionally with options::
+
+    [report]
+    figures = ["case_table", {name = "metric_vs_param", metric = "restitution_normal",
+               x = "contact.restitution", by = "pair.speed"}]
+
+A name ``"package.module:function"`` imports the function on use, so figures living with the
+scene that needs them work without being registered here; modules in :data:`PLUGIN_MODULES`
+are imported (when present) before names are looked up.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import importlib
+import math
+import os
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import pandas as pd
+
+from ..rundir import atomic_write_text
+from .errors import CampaignError
+from .table import FIXED
+
+FigureFunction = Callable[..., Any]
+_REGISTRY: dict[str, FigureFunction] = {}
+#: Modules that register figures when imported (missing ones are skipped).
+PLUGIN_MODULES: list[str] = []
+FIGURES_DIR = "figures"
+REPORT_FILE = "report.md"
+
+
+def register_figure(name: str) -> Callable[[FigureFunction], FigureFunction]:
+    """Decorator: register a figure function under ``name``."""
+    def deco(fn: FigureFunction) -> FigureFunction:
+        _REGISTRY[name] = fn
+        return fn
+    return deco
+
+
+def _import_plugins() -> None:
+    for mod in PLUGIN_MODULES:
+        try:
+            importlib.import_module(mod)
+        except ModuleNotFoundError:
+            continue
+
+
+def known_figures() -> list[str]:
+    """Names of the registered figures."""
+    _import_plugins()
+    return sorted(_REGISTRY)
+
+
+def get_figure(name: str) -> FigureFunction:
+    """The figure function called ``name`` (or ``module:function``)."""
+    if ":" in name:
+        mod, _, attr = name.partition(":")
+        try:
+            return getattr(importlib.import_module(mod), attr)
+        except (ImportError, AttributeError) as err:
+            raise CampaignError([("report.figures", name, f"cannot import: {err}")]) from err
+    _import_plugins()
+    if name not in _REGISTRY:
+        raise CampaignError([("report.figures", name,
+                              f"unknown figure; known: {', '.join(known_figures())}")])
+    return _REGISTRY[name]
+
+
+# ---------------------------------------------------------------------------------------------
+# helpers for figure functions
+
+def param_columns(table: pd.DataFrame) -> list[str]:
+    """The varied-parameter columns of a table."""
+    return [c for c in table.columns if c not in FIXED and not c.startswith(("metric.", "upstream."))]
+
+
+def varying(table: pd.DataFrame, columns: list[str]) -> list[str]:
+    """Those of ``columns`` that take more than one value in ``table``."""
+    return [c for c in columns if table[c].dropna().astype(str).nunique() > 1]
+
+
+def numeric_metrics(table: pd.DataFrame) -> list[str]:
+    """``metric.*`` columns with at least one finite number (bools excluded)."""
+    out = []
+    for c in table.columns:
+        if not c.startswith("metric."):
+            continue
+        vals = [v for v in table[c].tolist() if isinstance(v, (int, float, np.number))
+                and not isinstance(v, (bool, np.bool_))]
+        if any(math.isfinite(float(v)) for v in vals):
+            out.append(c)
+    return out
+
+
+def _metric_column(table: pd.DataFrame, name: str) -> str:
+    for cand in (name, f"metric.{name}"):
+        if cand in table.columns:
+            return cand
+    raise CampaignError([("report.figures.metric", name,
+                          f"no such column; metrics: {', '.join(numeric_metrics(table))}")])
+
+
+def _param_column(table: pd.DataFrame, name: str, what: str) -> str:
+    for cand in (name, f"param.{name}"):
+        if cand in table.columns:
+            return cand
+    raise CampaignError([(f"report.figures.{what}", name,
+                          f"no such parameter column; parameters: {', '.join(param_columns(table))}")])
+
+
+def _finished(table: pd.DataFrame) -> pd.DataFrame:
+    return table[table["status"] == "finished"]
+
+
+# ---------------------------------------------------------------------------------------------
+# generic figures
+
+@register_figure("metric_vs_param")
+def metric_vs_param(table: pd.DataFrame, *, metric: str | list[str] | None = None,
+                    x: str | None = None, by: str | None = None,
+                    step: str | None = None) -> dict[str, Any] | None:
+    """Metrics against a varied parameter, one line per value of another parameter.
+
+    Parameters
+    ----------
+    metric
+        Metric name(s) (``restitution_normal`` or ``metric.restitution_normal``); default:
+        every numeric metric that varies (at most 9, one panel each).
+    x
+        Parameter on the x axis; default: the first varied numeric parameter.
+    by
+        Parameter to group lines by; default: the next varied parameter (none if there is none).
+    step
+        Draw this step only; default: one figure per step.
+    """
+    from matplotlib.figure import Figure
+
+    out: dict[str, Any] = {}
+    steps = [step] if step is not None else list(dict.fromkeys(table["step"]))
+    for st in steps:
+        sub = _finished(table[table["step"] == st])
+        if sub.empty:
+            continue
+        params = varying(sub, param_columns(sub))
+        numeric = [c for c in params if pd.api.types.is_numeric_dtype(sub[c])]
+        xcol = _param_column(sub, x, "x") if x else (numeric or params or [None])[0]
+        if xcol is None:
+            continue
+        gcol = _param_column(sub, by, "by") if by else next((c for c in params if c != xcol), None)
+        if metric is None:
+            metrics = [c for c in numeric_metrics(sub) if sub[c].astype(float).nunique() > 1][:9]
+        else:
+            metrics = [_metric_column(sub, m) for m in ([metric] if isinstance(metric, str) else metric)]
+        if not metrics:
+            continue
+        ncols = min(3, len(metrics))
+        nrows = math.ceil(len(metrics) / ncols)
+        fig = Figure(figsize=(4.2 * ncols, 3.2 * nrows), layout="constrained")
+        groups = [(None, sub)] if gcol is None else list(sub.groupby(gcol, sort=True))
+        for i, mcol in enumerate(metrics):
+            ax = fig.add_subplot(nrows, ncols, i + 1)
+            for gval, grp in groups:
+                grp = grp.sort_values(xcol)
+                label = None if gcol is None else f"{gcol} = {gval}"
+                ax.plot(grp[xcol], grp[mcol].astype(float), "o-", label=label)
+            ax.set_xlabel(xcol)
+            ax.set_ylabel(mcol.removeprefix("metric."))
+            ax.grid(alpha=0.3)
+            if gcol is not None and i == 0:
+                ax.legend(fontsize="small")
+        fig.suptitle(f"step {st}" if len(steps) > 1 else str(table["campaign"].iloc[0]))
+        out[st if len(steps) > 1 else ""] = fig
+    return out or None
+
+
+def _fmt(v: Any) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    if isinstance(v, (float, np.floating)):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def summary_columns(table: pd.DataFrame, max_metrics: int = 6) -> list[str]:
+    """Columns for a compact view: step, case id, status, varied parameters, a few metrics."""
+    params = varying(table, param_columns(table)) or param_columns(table)
+    metrics = [c for c in numeric_metrics(table) if table[c].astype(float).nunique() > 1]
+    return ["step", "case_id", "status"] + params + metrics[:max_metrics]
+
+
+@register_figure("case_table")
+def case_table(table: pd.DataFrame, *, columns: list[str] | None = None,
+               max_rows: int = 60) -> Any:
+    """A table of all cases (step, case id, status, parameters, a few metrics) as a figure."""
+    from matplotlib.figure import Figure
+
+    cols = columns or summary_columns(table)
+    shown = table[cols].head(max_rows)
+    fig = Figure(figsize=(max(6.0, 1.6 * len(cols)), 0.8 + 0.28 * (len(shown) + 1)))
+    ax = fig.add_subplot(1, 1, 1)
+    ax.axis("off")
+    cells = [[_fmt(v) for v in row] for row in shown.itertuples(index=False)]
+    tab = ax.table(cellText=cells or [[""] * len(cols)],
+                   colLabels=[c.removeprefix("metric.") for c in cols], loc="upper center")
+    tab.auto_set_font_size(False)
+    tab.set_fontsize(7)
+    if len(table) > max_rows:
+        ax.set_title(f"first {max_rows} of {len(table)} cases", fontsize=8)
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# the report
+
+def _save(result: Any, name: str, folder: Path) -> list[Path]:
+    if result is None:
+        return []
+    figs = result if isinstance(result, dict) else {"": result}
+    paths = []
+    for suffix, fig in figs.items():
+        stem = f"{name}-{suffix}" if suffix else name
+        path = folder / f"{stem.replace('/', '_')}.png"
+        tmp = folder / f".{path.name}.tmp.png"
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+        paths.append(path)
+    return paths
+
+
+def draw_figures(table: pd.DataFrame, figures: list[str | dict[str, Any]], folder: Path) -> list[Path]:
+    """Draw every listed figure into ``folder``; returns the PNG paths."""
+    import matplotlib
+    matplotlib.use("Agg")
+    folder.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+    for entry in figures:
+        opts = dict(entry) if isinstance(entry, dict) else {"name": entry}
+        name = opts.pop("name")
+        fn = get_figure(name)
+        paths += _save(fn(table, **opts), name.split(":")[-1], folder)
+    return paths
+
+
+def markdown_table(df: pd.DataFrame) -> str:
+    """A GitHub markdown table of ``df`` (values formatted to 4 significant digits)."""
+    head = "| " + " | ".join(c.removeprefix("metric.") for c in df.columns) + " |"
+    rule = "|" + "---|" * len(df.columns)
+    body = ["| " + " | ".join(_fmt(v).replace("|", "\\|").replace("\n", " ") for v in row) + " |"
+            for row in df.itertuples(index=False)]
+    return "\n".join([head, rule, *body])
+
+
+def _range(values: pd.Series) -> str:
+    vals = values.dropna()
+    if pd.api.types.is_numeric_dtype(vals) and len(vals):
+        return f"{_fmt(vals.min())} .. {_fmt(vals.max())}"
+    uniq = [str(v) for v in vals.unique()]
+    return "{" + ", ".join(uniq[:6]) + (", ..." if len(uniq) > 6 else "") + "}"
+
+
+def summary_markdown(name: str, description: str, table: pd.DataFrame, figures: list[Path],
+                     folder: Path) -> str:
+    """The text of ``report.md``."""
+    counts = table["status"].value_counts().to_dict()
+    lines = [f"# Campaign `{name}`", ""]
+    if description:
+        lines += [description, ""]
+    lines += [f"{len(table)} cases: " + ", ".join(f"{n} {s}" for s, n in counts.items()), ""]
+    for st, sub in table.groupby("step", sort=False):
+        params = varying(sub, param_columns(sub))
+        desc = ", ".join(f"`{p}` {_range(sub[p])}" for p in params) or "no varied parameters"
+        wall = sub["wall_time_s"].dropna()
+        engine = f"; engine time {wall.sum():.1f} s in total" if len(wall) else ""
+        lines.append(f"- step `{st}`: {len(sub)} cases; {desc}{engine}")
+    lines += ["", "## Cases", "", markdown_table(table[summary_columns(table)]), ""]
+    failed = table[table["status"].isin(["failed", "skipped"])]
+    if len(failed):
+        lines += ["## Failed cases", ""]
+        for row in failed.itertuples(index=False):
+            r = row._asdict()
+            lines.append(f"- `{r['key']}` [{r['case_id']}]: {r['error']}")
+        lines.append("")
+    if figures:
+        lines += ["## Figures", ""]
+        lines += [f"![{p.stem}]({p.relative_to(folder)})" for p in figures]
+        lines.append("")
+    stamp = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    lines += [f"_written {stamp} from `results.h5`_", ""]
+    return "\n".join(lines)
+
+
+def campaign_report(source: Any, out: str | os.PathLike[str] | None = None) -> Path:
+    """Draw the campaign's figures and write ``report.md`` into its folder; returns its path.
+
+    ``source`` is a campaign folder or a definition (found under ``out``, default ``runs``).
+    """
+    from .folder import campaign_folder, is_campaign_folder, read_spec
+    from .runner import DEFAULT_ROOT
+    from .spec import load_campaign
+    from .table import read_table
+
+    if isinstance(source, (str, Path)) and Path(source).is_dir() and is_campaign_folder(source):
+        folder = Path(source)
+        camp = load_campaign(read_spec(folder))
+    else:
+        camp = load_campaign(source)
+        folder = campaign_folder(out if out is not None else DEFAULT_ROOT, camp.name)
+    if not (folder / "results.h5").exists() and not (folder / "results.csv").exists():
+        raise CampaignError([("campaign", camp.name, f"no results table in {folder}: run the "
+                              "campaign first")], camp.source)
+    table = read_table(folder)
+    figures = draw_figures(table, camp.figures, folder / FIGURES_DIR)
+    path = folder / REPORT_FILE
+    atomic_write_text(path, summary_markdown(camp.name, camp.description, table, figures, folder))
+    return path
