@@ -23,8 +23,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from jkr_kernel.contact_jkr import (D_CRIT, hertz_energy, hertz_force, jkr_energy, jkr_force_y,
-                                    jkr_y)
+from jkr_kernel.contact_jkr import (hertz_energy, hertz_force, jkr_energy, jkr_force_y, jkr_y,
+                                    jkr_y_warm)
 from jkr_kernel.neighbors import build_half_list
 from jkr_kernel.params import (BLOCK, D_BREAK, D_DAMP, D_FORM, D_ROLL, D_SLIDE, D_TWIST,
                                FLAG_BROKEN, FLAG_FRESH, FLAG_LIVE, FLAG_NEW, K_BROKEN, K_FORMED, K_NPAIR,
@@ -33,9 +33,9 @@ from jkr_kernel.params import (BLOCK, D_BREAK, D_DAMP, D_FORM, D_ROLL, D_SLIDE, 
                                P_HALF_SKIN2, P_INERTIA, P_KR, P_KS, P_KT, P_MASS, P_MAX_OVERLAP,
                                P_MU, P_PHIC, P_RADIUS, P_RED_M, P_RED_R, P_XIR2, P_XIS2, S_CODE,
                                S_DONE, S_INDEX, S_INDEX2, ST_CAPACITY, ST_NAN, ST_OK, ST_OVERLAP)
-from jkr_kernel.tangential import (cross, dot, normalized, reanchor_free_rolling,
+from jkr_kernel.tangential import (cross, dot, normalized, reanchor_free_rolling, renormalized,
                                    reanchor_free_sliding, roll_correct, rolling_displacement,
-                                   rolling_torques, rotation_matrix, slide_correct,
+                                   rolling_torques, rotate_vector, slide_correct,
                                    sliding_displacement, sliding_force_torques)
 
 # <<spec>>
@@ -50,20 +50,21 @@ POINTERS = True
 HISTORY = False
 TORQUES = True
 C_F = 0
-C_TI = 3
-C_TJ = 6
-C_N1 = 9
-C_N2 = 12
-C_PHI = 15
+C_Y = 3
+C_TI = 4
+C_TJ = 7
+C_N1 = 10
+C_N2 = 13
+C_PHI = 16
 C_XI = -1
 C_FD = -1
-C_EBRK = 16
-C_DF = 17
-C_DR = 18
-C_DS = 19
-C_DT = 20
+C_EBRK = 17
+C_DF = 18
+C_DR = 19
+C_DS = 20
+C_DT = 21
 C_DD = -1
-NC = 21
+NC = 22
 # <</spec>>
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
@@ -80,13 +81,6 @@ def _put(a, row, c, v):
     a[row, c] = v[0]
     a[row, c + 1] = v[1]
     a[row, c + 2] = v[2]
-
-
-@njit(cache=True, nogil=True)
-def _rot_apply(rot, g, v):
-    return (rot[g, 0] * v[0] + rot[g, 1] * v[1] + rot[g, 2] * v[2],
-            rot[g, 3] * v[0] + rot[g, 4] * v[1] + rot[g, 5] * v[2],
-            rot[g, 6] * v[0] + rot[g, 7] * v[1] + rot[g, 8] * v[2])
 
 
 @njit(cache=True, nogil=True)
@@ -131,7 +125,7 @@ def _normal_energy(delta, prm):
 
 # ============================================================================ drift
 @njit(cache=True, nogil=True)
-def _kick_drift_block(b, x, v, w, f, t, rot, xref, blkmax, prm):
+def _kick_drift_block(b, x, v, w, f, t, xref, blkmax, prm):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
@@ -146,10 +140,6 @@ def _kick_drift_block(b, x, v, w, f, t, rot, xref, blkmax, prm):
         if TORQUES:
             for d in range(3):
                 w[i, d] += hi_ * t[i, d]
-        if POINTERS:
-            r = rotation_matrix(w[i, 0] * dt, w[i, 1] * dt, w[i, 2] * dt)
-            for k in range(9):
-                rot[i, k] = r[k]
         dx = x[i, 0] - xref[i, 0]
         dy = x[i, 1] - xref[i, 1]
         dz = x[i, 2] - xref[i, 2]
@@ -160,21 +150,22 @@ def _kick_drift_block(b, x, v, w, f, t, rot, xref, blkmax, prm):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _kick_drift_par(x, v, w, f, t, rot, xref, blkmax, prm):
+def _kick_drift_par(x, v, w, f, t, xref, blkmax, prm):
     for b in prange(blkmax.shape[0]):
-        _kick_drift_block(b, x, v, w, f, t, rot, xref, blkmax, prm)
+        _kick_drift_block(b, x, v, w, f, t, xref, blkmax, prm)
 
 
 @njit(cache=True, nogil=True)
-def kick_drift(x, v, w, f, t, rot, xref, blkmax, prm):
-    """Half kick v += dt F/(2m), omega += dt T/(2I); drift x += dt v; per-grain rotations.
+def kick_drift(x, v, w, f, t, xref, blkmax, prm):
+    """Half kick v += dt F/(2m), omega += dt T/(2I); drift x += dt v (the rotation of each grain
+    by omega dt is applied to its contact pointers in the pair loop).
 
     Returns the largest squared displacement since the last neighbour-list build [m^2].
     """
     if blkmax.shape[0] == 1:
-        _kick_drift_block(0, x, v, w, f, t, rot, xref, blkmax, prm)
+        _kick_drift_block(0, x, v, w, f, t, xref, blkmax, prm)
     else:
-        _kick_drift_par(x, v, w, f, t, rot, xref, blkmax, prm)
+        _kick_drift_par(x, v, w, f, t, xref, blkmax, prm)
     most = 0.0
     for b in range(blkmax.shape[0]):
         if blkmax[b] > most:
@@ -244,7 +235,7 @@ def _previous_energy(p, i, j, x, v, pf, prm):
 
 
 @njit(cache=True, nogil=True)
-def _pair_block(b, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat):
+def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
     lo = b * BLOCK
     hi = min(npair, lo + BLOCK)
     r = prm[P_RADIUS]
@@ -307,8 +298,9 @@ def _pair_block(b, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat):
             n1 = _vec(pf, p, C_N1)
             n2 = _vec(pf, p, C_N2)
             if advance_state:
-                n1 = normalized(_rot_apply(rot, i, n1))
-                n2 = normalized(_rot_apply(rot, j, n2))
+                # the drift rotated grain g by omega_g dt (omega constant during the drift)
+                n1 = renormalized(rotate_vector(n1, w[i, 0] * dt, w[i, 1] * dt, w[i, 2] * dt))
+                n2 = renormalized(rotate_vector(n2, w[j, 0] * dt, w[j, 1] * dt, w[j, 2] * dt))
         phi = 0.0
         if TWISTING:
             phi = pf[p, C_PHI]
@@ -327,7 +319,9 @@ def _pair_block(b, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat):
         if HERTZ:
             fn = hertz_force(delta, prm[P_ESTAR], red_r)
         else:
-            fn = jkr_force_y(jkr_y(delta / prm[P_DELTA0]), prm[P_FC])
+            y = jkr_y_warm(delta / prm[P_DELTA0], pf[p, C_Y])
+            pf[p, C_Y] = y
+            fn = jkr_force_y(y, prm[P_FC])
         if DAMPING:
             vn = ((v[j, 0] - v[i, 0]) * nc[0] + (v[j, 1] - v[i, 1]) * nc[1]
                   + (v[j, 2] - v[i, 2]) * nc[2])
@@ -452,22 +446,22 @@ def _pair_block(b, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _pair_par(nb, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat):
+def _pair_par(nb, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
     for b in prange(nb):
-        _pair_block(b, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat)
+        _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
 
 
 @njit(cache=True, nogil=True)
-def pair_forces(npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat):
+def pair_forces(npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
     """Evaluate all contacts; return (number broken, first over-compressed contact or -1).
 
     ``rotate`` is True inside a time step (pointers rotate, bookkeeping runs) and False for a
     static evaluation of the current state."""
     nb = _nblocks(npair)
     if nb == 1:
-        _pair_block(0, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat)
+        _pair_block(0, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
     elif nb > 1:
-        _pair_par(nb, npair, x, v, w, f, t, rot, pint, pf, prm, rotate, pstat)
+        _pair_par(nb, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
     nbroken = 0
     ovl = -1
     for b in range(nb):
@@ -769,10 +763,9 @@ def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, 
     in one half kick only, so the half kick that energies() counts as "already applied" is
     removed from the total here.
     """
-    rot = np.zeros((1, 9))
     npair = cnt[K_NPAIR]
     pstat = np.zeros((_nblocks(npair) + 1, 2), np.int64)
-    pair_forces(npair, x, v, w, f, t, rot, pint, pf, prm, False, pstat)
+    pair_forces(npair, x, v, w, f, t, pint, pf, prm, False, pstat)
     gstat = np.zeros(_nblocks(x.shape[0]), np.int64)
     gstat_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, False, gstat)
     if DAMPING and init:
@@ -787,7 +780,7 @@ def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, 
 
 
 @njit(cache=True, nogil=True)
-def advance(x, v, w, f, t, xref, rot, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
+def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
             nsteps, status):
     """Advance ``nsteps`` velocity-Verlet steps; stop early on a numerical problem.
 
@@ -806,7 +799,7 @@ def advance(x, v, w, f, t, xref, rot, slots, nslot, nbr, nnbr, pint, pf, cnt, dt
     status[S_INDEX2] = -1
     status[S_DONE] = 0
     for s in range(nsteps):
-        most = kick_drift(x, v, w, f, t, rot, xref, blkmax, prm)
+        most = kick_drift(x, v, w, f, t, xref, blkmax, prm)
         if most > half_skin2:
             nbr = build_half_list(x, prm[P_CUTOFF], nbr, nnbr)
             for i in range(n):
@@ -818,7 +811,7 @@ def advance(x, v, w, f, t, xref, rot, slots, nslot, nbr, nnbr, pint, pf, cnt, dt
         if pstat.shape[0] < _nblocks(pint.shape[0]) + 1:
             pstat = np.zeros((_nblocks(pint.shape[0]) + 1, 2), np.int64)
         npair = cnt[K_NPAIR]
-        nbroken, ovl = pair_forces(npair, x, v, w, f, t, rot, pint, pf, prm, True, pstat)
+        nbroken, ovl = pair_forces(npair, x, v, w, f, t, pint, pf, prm, True, pstat)
         if nbroken > 0:
             remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat)
         bad = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, True, gstat)

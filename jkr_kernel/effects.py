@@ -154,7 +154,8 @@ class KernelSpec:
     def layout(self) -> dict[str, int]:
         """Column offsets of the per-contact float table for this spec; 'NC' is the width.
 
-        Columns: force on grain i (3); torques on i and j (3+3) if any tangential effect;
+        Columns: force on grain i (3); JKR contact-radius root y = sqrt(a/a0) of the last
+        evaluation (1, warm start of the solve); torques on i and j (3+3) if any tangential effect;
         pointers n1, n2 (3+3) if JKR rolling/sliding; twist angle (1); Hertz shear history (3);
         normal damping force on i at the last evaluation (3, with damping); energy booked at
         breaking (1) and at formation (1); per-channel dissipation accumulators (1 each).
@@ -169,6 +170,8 @@ class KernelSpec:
             c += width
 
         add("F", 3)
+        if not self.hertz:
+            add("Y", 1)
         if self.torques:
             add("TI", 3)
             add("TJ", 3)

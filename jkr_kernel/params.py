@@ -72,4 +72,4 @@ FLAG_FRESH = 3      # made in the previous step (books the formation step's kine
 
 #: grains / contacts per parallel work block. Sums are formed per block in index order and the
 #: block results added serially, so results do not depend on the thread count or scheduling.
-BLOCK = 256
+BLOCK = 64

@@ -164,7 +164,6 @@ class Simulation:
         self._x, self._v, self._w = x, v, w
         self._f = np.zeros((n, 3))
         self._t = np.zeros((n, 3)) if spec.torques else np.zeros((0, 3))
-        self._rot = np.zeros((n, 9)) if spec.pointers else np.zeros((0, 9))
         self._xref = x.copy()
         self._nslot = np.zeros(n, np.int32)
         self._slots = np.zeros((n, 8), np.int32)
@@ -183,6 +182,7 @@ class Simulation:
         k = self.kernel
         self._pint, self._pf, self._slots = k.add_contacts(
             pairs, self._x, self._pint, self._pf, self._slots, self._nslot, self._cnt, self._prm)
+        self._cnt[P.K_FORMED] = 0   # count only contacts made during the run
         self._nbr = build_half_list(self._x, self._prm[P.P_CUTOFF], self._nbr, self._nnbr)
         gs = np.zeros(1, np.int64)
         k.compute_forces(self._x, self._v, self._w, self._f, self._t, self._slots, self._nslot,
@@ -339,7 +339,7 @@ class Simulation:
         k = self.kernel
         st = self._status
         self._slots, self._nbr, self._pint, self._pf = k.advance(
-            self._x, self._v, self._w, self._f, self._t, self._xref, self._rot, self._slots,
+            self._x, self._v, self._w, self._f, self._t, self._xref, self._slots,
             self._nslot, self._nbr, self._nnbr, self._pint, self._pf, self._cnt, self._dtot,
             self._prm, nsteps, st)
         self.step += int(st[P.S_DONE])

@@ -213,6 +213,31 @@ def rotation_matrix(tx, ty, tz):
 
 
 @njit(cache=True, nogil=True)
+def rotate_vector(n, tx, ty, tz):
+    """Rotate n by the rotation vector theta = (tx, ty, tz) (angle |theta|, right-handed):
+    n' = n + (sin t / t) theta x n + ((1 - cos t)/t^2) theta x (theta x n) (Rodrigues), with the
+    same series/libm split as :func:`rotation_matrix`. Length is preserved to round-off."""
+    t2 = tx * tx + ty * ty + tz * tz
+    if t2 < 0.01:
+        s = 1.0 + t2 * (-1.0 / 6.0 + t2 * (1.0 / 120.0 + t2 * (-1.0 / 5040.0 + t2 * (1.0 / 362880.0
+                                                                                   - t2 / 39916800.0))))
+        k = 0.5 + t2 * (-1.0 / 24.0 + t2 * (1.0 / 720.0 + t2 * (-1.0 / 40320.0 + t2 * (1.0 / 3628800.0
+                                                                                      - t2 / 479001600.0))))
+    else:
+        t = math.sqrt(t2)
+        s = math.sin(t) / t
+        h = math.sin(0.5 * t)
+        k = 2.0 * h * h / t2
+    cx = ty * n[2] - tz * n[1]
+    cy = tz * n[0] - tx * n[2]
+    cz = tx * n[1] - ty * n[0]
+    ddx = ty * cz - tz * cy
+    ddy = tz * cx - tx * cz
+    ddz = tx * cy - ty * cx
+    return (n[0] + s * cx + k * ddx, n[1] + s * cy + k * ddy, n[2] + s * cz + k * ddz)
+
+
+@njit(cache=True, nogil=True)
 def renormalized(a):
     """a / |a| for |a| = 1 + O(1e-15), by one Newton step for 1/sqrt (no sqrt, no division)."""
     q = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]

@@ -10,6 +10,7 @@ from typing import Any
 
 from . import __version__
 from .engines.base import Engine, get_engine
+from .errors import OrchestratorError
 from .plan import Plan, make_plan
 from .rundir import (FINISHED, RESULT_FILE, SCENE_FILE, CaseLock, atomic_write_json,
                      atomic_write_text, case_dir, case_id, clear_case, read_result)
@@ -85,21 +86,49 @@ def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
 
+def _case_id_of(sc: SceneModel, plan: Plan) -> str:
+    """Case id: the resolved scene, its engine, and the case ids of the scenes it starts from."""
+    data = scene_to_dict(sc)
+    if plan.dependencies:
+        data["__dependencies__"] = {name: _case_id_of(dep, make_plan(dep))
+                                    for name, dep in plan.dependencies.items()}
+    return case_id(data, plan.engine)
+
+
 def _prepare(scene: str | Path | dict | SceneModel, overrides: list[str] | None,
              engine: str | None) -> tuple[SceneModel, Plan, str]:
     sc = load_scene(scene, overrides)
     plan = make_plan(sc, engine)
-    cid = case_id(scene_to_dict(sc), plan.engine)
-    return sc, plan, cid
+    return sc, plan, _case_id_of(sc, plan)
+
+
+def _dependency_dir(dep: SceneModel, root: Path) -> Path:
+    return case_dir(root, dep.name, _case_id_of(dep, make_plan(dep)))
+
+
+def _attach_finished_dependencies(plan: Plan, root: Path) -> None:
+    """Point the plan at its dependencies' finished run directories, or explain what to run."""
+    for name, dep in plan.dependencies.items():
+        directory = _dependency_dir(dep, root)
+        res = read_result(directory)
+        if not res or res.get("status") != FINISHED:
+            raise OrchestratorError(
+                f"the {name} scene '{dep.name}' has not finished under {root} yet: run it first "
+                f"(python -m orchestrator run {dep.name} --out {root}) or run this scene, which "
+                "runs it for you")
+        plan.inputs[name] = str(directory)
 
 
 def render(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | None = None, *,
-           overrides: list[str] | None = None, engine: str | None = None, np: int = 1) -> Path:
+           overrides: list[str] | None = None, engine: str | None = None, np: int = 1,
+           root: str | os.PathLike[str] | None = None) -> Path:
     """Validate a scene and write its deck and resolved scene; run nothing.
 
-    Returns the directory written (``out``, default ``runs/<scene>/<case-id>``).
+    Returns the directory written (``out``, default ``runs/<scene>/<case-id>``).  A scene that
+    starts from another (an impact from its bed) needs that one finished under ``root``.
     """
     sc, plan, cid = _prepare(scene, overrides, engine)
+    _attach_finished_dependencies(plan, Path(root) if root is not None else DEFAULT_ROOT)
     eng = get_engine(plan.engine, np)
     text = eng.render(plan, cid)  # type: ignore[attr-defined]
     directory = Path(out) if out is not None else case_dir(DEFAULT_ROOT, sc.name, cid)
@@ -146,6 +175,9 @@ def run(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | Non
     existing = read_result(directory)
     if existing and existing.get("status") == FINISHED and not force:
         return Result.from_dict(existing, reused=True)
+    for dep in plan.dependencies.values():  # computed once, shared by every scene built on it
+        run(dep, root, np=np, timeout=timeout, progress=progress)
+    _attach_finished_dependencies(plan, root)
     # everything that can refuse the case happens before its directory exists
     eng.render(plan, cid)  # type: ignore[attr-defined]
     version = eng.version()

@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -147,8 +148,15 @@ def post(path: str, to: str | None) -> None:
         _fail(err, 2)
 
 
+def _terminate(signum: int, _frame: object) -> None:
+    """SIGTERM ends the command like Ctrl-C: running engines are stopped and the case is
+    marked ``interrupted``."""
+    raise SystemExit(128 + signum)
+
+
 def main() -> None:
     """Entry point of ``python -m orchestrator`` and the ``demorch`` script."""
+    signal.signal(signal.SIGTERM, _terminate)
     cli(prog_name="python -m orchestrator")
 from .campaign.cli import campaign as _campaign_group  # noqa: E402
 cli.add_command(_campaign_group)

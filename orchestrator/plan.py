@@ -11,11 +11,13 @@ from dataclasses import dataclass, field
 
 from .physics.timestep import Body, TimeStepChoice, choose_time_step
 from .scene.materials import Material
-from .scene.model import BedScene, PairScene, SceneModel
-from .scene.validate import resolve_material
+from .scene.model import BedScene, ImpactScene, PenetrationScene, ProjectileScene, PairScene, SceneModel
+from .scene.validate import load_bed_of, resolve_material
 
 #: LIGGGHTS refuses Young's moduli above this in SI units without ``hard_particles yes``.
 HARD_PARTICLE_LIMIT = 1.0e9
+#: ... and below this without ``soft_particles yes``.
+SOFT_PARTICLE_LIMIT = 5.0e6
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,10 @@ class Plan:
     timestep: TimeStepChoice
     grain_count: int
     notes: list[str] = field(default_factory=list)
+    #: Scenes this one starts from (``{"bed": BedScene}`` for an impact).
+    dependencies: dict[str, SceneModel] = field(default_factory=dict)
+    #: Run directories of the finished dependencies, filled in by the API before running.
+    inputs: dict[str, str] = field(default_factory=dict)
 
     def type_of(self, material_name: str) -> AtomType:
         """The atom type of a material."""
@@ -52,33 +58,47 @@ class Plan:
         return any(t.youngs_modulus > HARD_PARTICLE_LIMIT for t in self.types)
 
     @property
+    def soft_particles(self) -> bool:
+        """True when some modulus is below LIGGGHTS' lower limit (5e6 Pa)."""
+        return any(t.youngs_modulus < SOFT_PARTICLE_LIMIT for t in self.types)
+
+    @property
     def max_radius(self) -> float:
         """Largest grain radius, m."""
         s = self.scene
         if isinstance(s, BedScene):
             return max(s.grains.radii)
+        if isinstance(s, ProjectileScene):
+            return max(max(self.dependencies["bed"].grains.radii), s.projectile.radius)
         return max(s.pair.radius, s.pair.radius2)
 
 
-def _material_names(scene: SceneModel) -> list[str]:
+def _typed_materials(scene: SceneModel) -> list[tuple[str, Material]]:
+    """(name, material) per atom type, in type order: grains, walls, then the other body."""
+    out: list[tuple[str, Material]] = []
+
+    def add(owner: SceneModel, name: str) -> None:
+        if name not in [n for n, _ in out]:
+            out.append((name, resolve_material(owner, name)))
+
     if isinstance(scene, BedScene):
-        names = [scene.grains.material]
-        if scene.container.wall_material and scene.container.wall_material not in names:
-            names.append(scene.container.wall_material)
-        return names
-    names = [scene.pair.material]
-    if scene.pair.material2 not in names:
-        names.append(scene.pair.material2)
-    return names
+        add(scene, scene.grains.material)
+        add(scene, scene.container.wall_material or scene.grains.material)
+    elif isinstance(scene, ProjectileScene):
+        bed = load_bed_of(scene)
+        add(bed, bed.grains.material)
+        add(bed, bed.container.wall_material or bed.grains.material)
+        add(scene, scene.projectile.material)
+    else:
+        add(scene, scene.pair.material)
+        add(scene, scene.pair.material2)
+    return out
 
 
 def atom_types(scene: SceneModel) -> list[AtomType]:
     """Atom types in render order (1-based), moduli multiplied by ``contact.softening``."""
-    out = []
-    for i, name in enumerate(_material_names(scene), start=1):
-        mat = resolve_material(scene, name)
-        out.append(AtomType(i, name, mat, mat.youngs_modulus * scene.contact.softening))
-    return out
+    return [AtomType(i, name, mat, mat.youngs_modulus * scene.contact.softening)
+            for i, (name, mat) in enumerate(_typed_materials(scene), start=1)]
 
 
 def bed_grain_count(scene: BedScene) -> int:
@@ -102,17 +122,23 @@ def expected_speed(scene: SceneModel) -> float:
     if isinstance(scene, BedScene):
         g = scene.gravity.magnitude if scene.has("gravity") else 0.0
         return math.sqrt(scene.grains.insertion_speed**2 + 2.0 * g * scene.container.size[2])
+    if isinstance(scene, ProjectileScene):
+        return scene.projectile.speed
     return scene.pair.speed
 
 
+def _body(t: AtomType, radius: float) -> Body:
+    return Body(radius, t.material.density, t.youngs_modulus, t.material.poisson_ratio)
+
+
 def _bodies(scene: SceneModel, types: list[AtomType]) -> list[Body]:
-    if isinstance(scene, BedScene):
-        grain = types[0]
-        bodies = [Body(r, grain.material.density, grain.youngs_modulus, grain.material.poisson_ratio)
-                  for r in scene.grains.radii]
-        wall_name = scene.container.wall_material or scene.grains.material
-        w = next(t for t in types if t.name == wall_name)
-        bodies.append(Body(math.inf, w.material.density, w.youngs_modulus, w.material.poisson_ratio))
+    by_name = {t.name: t for t in types}
+    if isinstance(scene, (BedScene, *ProjectileScene)):
+        bed = load_bed_of(scene) if isinstance(scene, ProjectileScene) else scene
+        bodies = [_body(types[0], r) for r in bed.grains.radii]
+        bodies.append(_body(by_name[bed.container.wall_material or bed.grains.material], math.inf))
+        if isinstance(scene, ProjectileScene):
+            bodies.append(_body(by_name[scene.projectile.material], scene.projectile.radius))
         return bodies
     p = scene.pair
     t1 = next(t for t in types if t.name == p.material)
@@ -134,9 +160,16 @@ def make_plan(scene: SceneModel, engine: str | None = None) -> Plan:
     choice = choose_time_step(_bodies(scene, types), expected_speed(scene), dt=t.dt,
                               hertz_fraction=t.hertz_fraction, rayleigh_fraction=t.rayleigh_fraction,
                               allow_large_dt=t.allow_large_dt)
-    count = bed_grain_count(scene) if isinstance(scene, BedScene) else 2
+    deps: dict[str, SceneModel] = {}
+    if isinstance(scene, BedScene):
+        count = bed_grain_count(scene)
+    elif isinstance(scene, ProjectileScene):
+        deps["bed"] = load_bed_of(scene)
+        count = bed_grain_count(deps["bed"]) + 1
+    else:
+        count = 2
     notes = []
     if scene.contact.softening < 1.0:
         notes.append(f"softened grains: E_sim = {scene.contact.softening:g} x E_real")
     return Plan(scene=scene, engine=route_engine(scene, engine), types=types, timestep=choice,
-                grain_count=count, notes=notes)
+                grain_count=count, notes=notes, dependencies=deps)

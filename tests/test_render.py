@@ -73,6 +73,13 @@ def test_hard_particles_exactly_above_1e9(small_bed, softening, hard):
     assert has(deck_of(small_bed), r"^hard_particles yes$") is hard
 
 
+@pytest.mark.parametrize("softening,soft", [(5.0e6 / 9.55e10 * 1.001, False),
+                                            (5.0e6 / 9.55e10 * 0.999, True)])
+def test_soft_particles_exactly_below_5e6(small_bed, softening, soft):
+    small_bed["contact"]["softening"] = softening
+    assert has(deck_of(small_bed), r"^soft_particles yes$") is soft
+
+
 def test_wall_material_gets_its_own_type_and_pair_values(small_bed):
     small_bed["container"]["wall_material"] = "steel"
     small_bed["contact"]["pairs"] = [{"between": ["quartz", "steel"], "restitution": 0.9, "friction": 0.1}]

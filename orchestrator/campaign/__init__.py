@@ -8,15 +8,30 @@
     print(campaign_status(camp, out="runs").format())
 
 See ``orchestrator/campaign/README.md`` for the TOML format, the table and the folder layout.
+Names are imported on first use, so that a worker process unpickling
+:func:`.executors.run_case` does not pay for pandas and matplotlib helpers it never uses.
 """
-from .errors import CampaignBusyError, CampaignError
-from .expand import Case
-from .report import campaign_report, register_figure
-from .runner import run_campaign
-from .spec import Campaign, Step, campaign_preset_names, load_campaign
-from .status import CampaignStatus, campaign_status
-from .table import read_table
+from __future__ import annotations
 
-__all__ = ["Campaign", "CampaignBusyError", "CampaignError", "CampaignStatus", "Case", "Step",
-           "campaign_preset_names", "campaign_report", "campaign_status", "load_campaign",
-           "read_table", "register_figure", "run_campaign"]
+import importlib
+from typing import Any
+
+_WHERE = {
+    "CampaignBusyError": "errors", "CampaignError": "errors", "Case": "expand",
+    "campaign_report": "report", "register_figure": "report", "run_campaign": "runner",
+    "Campaign": "spec", "Step": "spec", "campaign_preset_names": "spec", "load_campaign": "spec",
+    "CampaignStatus": "status", "campaign_status": "status", "read_table": "table",
+}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module 'orchestrator.campaign' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

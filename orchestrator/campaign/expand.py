@@ -18,6 +18,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..engines.base import get_engine
 from ..errors import SceneError
 from ..plan import make_plan
 from ..rundir import FINISHED, case_dir, case_id, read_result
@@ -178,10 +179,22 @@ def _scene_problems(step: Step, combo: dict[str, Any], err: SceneError,
 # ---------------------------------------------------------------------------------------------
 # resolving one case
 
+def engine_check(plan: Any, cid: str, np: int) -> None:
+    """Let the case's engine refuse it now (the LIGGGHTS deck guard), as ``api.run`` would
+    before creating the case directory.  Engines without a ``render`` step are not asked."""
+    try:
+        eng = get_engine(plan.engine, np)
+    except ValueError as err:
+        raise SceneError([("engine", plan.engine, str(err))]) from err
+    render = getattr(eng, "render", None)
+    if render is not None:
+        render(plan, cid)
+
+
 def resolve_scene(step: Step, combo: dict[str, Any],
-                  lookup: Callable[[str], Any] | None = None) -> tuple[dict[str, Any], dict[str, Any],
-                                                                     str, str]:
-    """Build, substitute and validate one case's scene.
+                  lookup: Callable[[str], Any] | None = None, np: int = 1,
+                  check_engine: bool = True) -> tuple[dict[str, Any], dict[str, Any], str, str]:
+    """Build, substitute and validate one case's scene (and let its engine refuse it).
 
     Returns
     -------
@@ -192,7 +205,7 @@ def resolve_scene(step: Step, combo: dict[str, Any],
     Raises
     ------
     SceneError
-        The scene is invalid (fields named as in the scene).
+        The scene is invalid, or its engine refuses it (fields named as in the scene).
     PlaceholderError
         A placeholder cannot be resolved.
     """
@@ -212,7 +225,10 @@ def resolve_scene(step: Step, combo: dict[str, Any],
         except KeyError:
             params[name] = combo.get(name)
     data = scene_to_dict(sc)
-    return data, params, plan.engine, case_id(data, plan.engine)
+    cid = case_id(data, plan.engine)
+    if check_engine:
+        engine_check(plan, cid, np)
+    return data, params, plan.engine, cid
 
 
 def check_template(step: Step, combo: dict[str, Any]) -> list[tuple[str, object, str]]:
@@ -252,7 +268,7 @@ def _keys(step: Step, upstream_sets: list[list[Case]], n: int) -> list[tuple[str
     return out
 
 
-def expand_nodes(campaign: Campaign) -> list[Case]:
+def expand_nodes(campaign: Campaign, np: int = 1) -> list[Case]:
     """Every case of every step, structurally: independent steps resolved, duplicates kept.
 
     Raises
@@ -273,7 +289,7 @@ def expand_nodes(campaign: Campaign) -> list[Case]:
                         timeout=step.timeout)
             if not step.depends_on:
                 try:
-                    case.scene, case.params, case.engine, case.case_id = resolve_scene(step, combos[i])
+                    case.scene, case.params, case.engine, case.case_id = resolve_scene(step, combos[i], np=np)
                     case.scene_name = case.scene["name"]
                 except SceneError as err:
                     probs += _scene_problems(step, combos[i], err)
@@ -310,14 +326,15 @@ def upstream_lookup(campaign: Campaign, case: Case, results: dict[str, dict[str,
     return lookup
 
 
-def resolve_case(campaign: Campaign, case: Case, results: dict[str, dict[str, Any]]) -> Case:
+def resolve_case(campaign: Campaign, case: Case, results: dict[str, dict[str, Any]],
+                 np: int = 1) -> Case:
     """Resolve a dependent case in place from its earlier cases' results (see
     :func:`resolve_scene` for what is raised)."""
     step = campaign.step(case.step)
     combos = variation_combos(step)
     combo = combos[case.index]
     case.scene, case.params, case.engine, case.case_id = resolve_scene(
-        step, combo, upstream_lookup(campaign, case, results))
+        step, combo, upstream_lookup(campaign, case, results), np=np)
     case.scene_name = case.scene["name"]
     return case
 
@@ -335,7 +352,7 @@ def collapse(nodes: list[Case]) -> list[Case]:
     return out
 
 
-def expand_campaign(campaign: Campaign, root: str | Path | None = None) -> list[Case]:
+def expand_campaign(campaign: Campaign, root: str | Path | None = None, np: int = 1) -> list[Case]:
     """The campaign's cases in order, duplicates collapsed.
 
     Parameters
@@ -343,15 +360,17 @@ def expand_campaign(campaign: Campaign, root: str | Path | None = None) -> list[
     root
         A run root: dependent cases whose earlier cases finished there are resolved too.
         Without it (or while they have not finished) dependent cases stay unresolved.
+    np
+        MPI ranks the cases will run on (the engine's checks may depend on it).
     """
-    nodes = expand_nodes(campaign)
+    nodes = expand_nodes(campaign, np)
     if root is not None:
         results: dict[str, dict[str, Any]] = {}
         for case in nodes:
             if case.step and campaign.step(case.step).depends_on and \
                     all(k in results for k in case.upstream.values()):
                 try:
-                    resolve_case(campaign, case, results)
+                    resolve_case(campaign, case, results, np)
                 except (SceneError, PlaceholderError):
                     continue
             if case.resolved:

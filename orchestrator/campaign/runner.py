@@ -112,7 +112,7 @@ class CampaignRun:
         case = self.nodes[key]
         if not case.resolved:
             try:
-                resolve_case(self.campaign, case, self.results)
+                resolve_case(self.campaign, case, self.results, self.np)
             except (SceneError, PlaceholderError) as err:
                 self._node_failed(key, "failed", {"type": type(err).__name__, "message": str(err),
                                                   "error_line": None, "log_tail": ""})
@@ -281,7 +281,7 @@ def run_campaign(campaign: "str | Path | dict[str, Any] | Campaign",
     camp = load_campaign(campaign)
     if scheduler is None:
         check_cores(workers, np)
-    nodes = expand_nodes(camp)
+    nodes = expand_nodes(camp, np)
     root = Path(out if out is not None else DEFAULT_ROOT).resolve()
     folder = campaign_folder(root, camp.name)
     with CampaignLock(folder):

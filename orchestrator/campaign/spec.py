@@ -198,7 +198,7 @@ class Campaign:
         raise KeyError(f"campaign '{self.name}' has no step '{name}' "
                        f"(steps: {', '.join(s.name for s in self.steps)})")
 
-    def expand(self, root: str | Path | None = None) -> list[Any]:
+    def expand(self, root: str | Path | None = None, np: int = 1) -> list[Any]:
         """The campaign's cases, duplicates collapsed (see :func:`.expand.expand_campaign`).
 
         Cases of steps that depend on earlier steps are resolved when ``root`` holds the
@@ -206,7 +206,7 @@ class Campaign:
         """
         from .expand import expand_campaign
 
-        return expand_campaign(self, root)
+        return expand_campaign(self, root, np)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data with every base scene inline (what ``campaign.json`` holds)."""

@@ -79,6 +79,7 @@ class CampaignStatus:
 
 
 def _pid_alive(pid: Any) -> bool:
+    """Whether process ``pid`` exists on this machine and is not a zombie."""
     if not isinstance(pid, int) or pid <= 0:
         return False
     try:
@@ -86,8 +87,12 @@ def _pid_alive(pid: Any) -> bool:
     except ProcessLookupError:
         return False
     except PermissionError:
+        pass
+    try:  # Linux: a killed process stays a zombie until its (new) parent reaps it
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        return stat.rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except (OSError, IndexError):
         return True
-    return True
 
 
 def case_state(directory: Path) -> tuple[str, str, str | None, str]:

@@ -1,18 +1,30 @@
 """Exact, compiled parser for whitespace-separated numeric text blocks.
 
-This is the hot path of :mod:`orchestrator.post.dump_text`: one call parses
-the whole ``ITEM: ATOMS`` block of a frame (a ``uint8`` view of its bytes) into
-a flat ``float64`` array, checking on the way that every non-blank line holds
-exactly ``ncols`` values.
+This is the hot path of :mod:`orchestrator.post.dump_text`: one call of the
+numba-compiled :func:`parse_block` parses the whole ``ITEM: ATOMS`` block of a
+frame (a zero-copy ``uint8`` view of the file's bytes) into a column-major
+``float64`` table, checking on the way that every non-blank line holds exactly
+``ncols`` values.  :func:`parse_numbers` wraps it, splitting blocks above 4 MiB
+into line-aligned byte ranges parsed by a thread pool (the compiled code
+releases the GIL).
+
+Why a compiled parser: ``np.fromstring(block, sep=" ")`` and ``np.loadtxt``
+parse at 40-60 MB/s on this kind of text, ``pandas.read_csv`` (C engine) at
+150-500 MB/s; this parser runs at 400-800 MB/s per thread (see
+``benchmarks/bench_dump_reader.py`` and ``orchestrator/post/README.md``).
+Speed comes from a sentinel newline at the end of the block (no bounds checks
+in the inner loops), eight fraction digits at a time (SWAR on an unaligned
+64-bit load), a one-instruction 64x64->128-bit multiply (LLVM intrinsics), and
+writing each value straight to its column.
 
 Exactness
 ---------
 Every value is rounded *correctly* (the same double as Python's ``float()``),
 so text written with ``%.17g`` reads back bit for bit:
 
-* any mantissa ``m <= 2**53`` with a decimal exponent ``|q| <= 22`` take Clinger's fast path
-  (``float(m) * 10**q`` or ``float(m) / 10**-q``: both operands are exact
-  doubles, so the single IEEE operation rounds correctly);
+* a mantissa ``m <= 2**53`` with a decimal exponent ``|q| <= 22`` takes
+  Clinger's fast path (``float(m) * 10**q`` or ``float(m) / 10**-q``: both
+  operands are exact doubles, so the single IEEE operation rounds correctly);
 * every other mantissa of up to 19 digits takes the Eisel-Lemire algorithm
   (D. Lemire, "Number parsing at a gigabyte per second", Softw. Pract. Exp.
   51 (2021); with the 128-bit product it needs no fallback for 19 digits or
@@ -23,11 +35,12 @@ so text written with ``%.17g`` reads back bit for bit:
   are both converted; when they give the same double, that is the answer;
 * anything else -- ambiguous long mantissas, subnormal results,
   ``nan``/``inf``, words -- is *not* guessed: its byte span is returned and the
-  caller re-parses those few tokens with Python's ``float()``.
+  caller re-parses those few tokens with Python's ``float()`` (or, for words,
+  the whole block on a slower exact path).
 
 The tests compare this parser with ``float()`` on random doubles of all
-magnitudes (``%.17g``, ``%g``, ``repr``), negatives, zeros and the classic
-hard cases.
+magnitudes (``%.17g``, ``%.16g``, ``%.15g``, ``%g``, ``%.6e``, ``%.20e``,
+``%.25g``, ``repr``), negatives, zeros and the classic hard cases.
 """
 
 from __future__ import annotations
@@ -42,7 +55,7 @@ from numba import njit, types
 from numba.cpython.unsafe.numbers import leading_zeros
 from numba.extending import intrinsic
 
-__all__ = ["BlockResult", "ParseStatus", "default_threads", "parse_block", "parse_numbers"]
+__all__ = ["BlockResult", "ParseStatus", "count_newlines", "default_threads", "parse_block", "parse_numbers"]
 
 _SMALLEST_POW10 = -342
 _LARGEST_POW10 = 308
@@ -247,7 +260,7 @@ def _digits_careful(buf, i):
 
 
 @njit(cache=True, nogil=True)
-def parse_block(buf, ncols, out, fb_start, fb_end, fb_index, status, pow_hi, pow_lo, pow10):
+def parse_block(buf, ncols, nrows, row0, out, fb_start, fb_end, fb_index, status, pow_hi, pow_lo, pow10):
     """Parse whitespace-separated numbers from ``buf`` into ``out``.
 
     Parameters
@@ -257,9 +270,15 @@ def parse_block(buf, ncols, out, fb_start, fb_end, fb_index, status, pow_hi, pow
         lets the inner loops run without bounds checks).  Bytes ``<= 32``
         other than ``\\n`` count as blanks.
     ncols : int
-        Values expected on every non-blank line; ``<= 0`` disables the check.
+        Values expected on every non-blank line.  ``> 0``: ``out`` is filled
+        column-major, value j of non-blank line i going to
+        ``out[j * nrows + row0 + i]`` (so each column is a contiguous slice);
+        ``<= 0``: no line check, values in text order.
+    nrows, row0 : int
+        Rows of the whole table and the row of this block's first line
+        (a block may be one of several chunks of a table).
     out : ndarray of float64, shape (capacity,)
-        Receives the values in text order.  Tokens left to the caller hold NaN.
+        Receives the values.  Tokens left to the caller hold NaN.
     fb_start, fb_end, fb_index : ndarray of int64, shape (max_fallback,)
         For the ``status[NFALLBACK]`` tokens this parser did not convert: their
         byte span ``buf[fb_start[i]:fb_end[i]]`` and their index in ``out``.
@@ -300,9 +319,24 @@ def parse_block(buf, ncols, out, fb_start, fb_end, fb_index, status, pow_hi, pow
             i += 1
             continue
         start = i
-        if k >= cap:
-            _fail(status, 2, k, nlines, line, nfb, tokens)
-            return
+        if ncols > 0:
+            if tokens >= ncols:  # too many values on this line: count them, then fail
+                extra = tokens
+                while buf[i] != 10:
+                    if buf[i] > 32 and (i == 0 or buf[i - 1] <= 32):
+                        extra += 1
+                    i += 1
+                _fail(status, 1, k, nlines, line, nfb, extra)
+                return
+            if row0 + nlines >= nrows:
+                _fail(status, 2, k, nlines, line, nfb, tokens)
+                return
+            idx = tokens * nrows + row0 + nlines
+        else:
+            if k >= cap:
+                _fail(status, 2, k, nlines, line, nfb, tokens)
+                return
+            idx = k
         # ---- sign, leading zeros, digits, fraction
         neg = c == 45  # '-'
         if c == 45 or c == 43:
@@ -377,22 +411,22 @@ def parse_block(buf, ncols, out, fb_start, fb_end, fb_index, status, pow_hi, pow
                 bits, ok = _eisel_lemire(m, q, pow_hi, pow_lo)
                 bits2, ok2 = _eisel_lemire(m + one, q, pow_hi, pow_lo)
                 if ok and ok2 and bits == bits2:
-                    bits_view[k] = (bits | sign_bit) if neg else bits
+                    bits_view[idx] = (bits | sign_bit) if neg else bits
                 else:
                     good = False
             elif m == zero:
-                bits_view[k] = sign_bit if neg else zero
+                bits_view[idx] = sign_bit if neg else zero
             elif m <= two53 and -22 <= q <= 22:
                 v = np.float64(m)
                 if q < 0:
                     v = v / pow10[-q]
                 else:
                     v = v * pow10[q]
-                out[k] = -v if neg else v
+                out[idx] = -v if neg else v
             else:
                 bits, ok = _eisel_lemire(m, q, pow_hi, pow_lo)
                 if ok:
-                    bits_view[k] = (bits | sign_bit) if neg else bits
+                    bits_view[idx] = (bits | sign_bit) if neg else bits
                 else:
                     good = False
         if not good:
@@ -403,8 +437,8 @@ def parse_block(buf, ncols, out, fb_start, fb_end, fb_index, status, pow_hi, pow
                 return
             fb_start[nfb] = start
             fb_end[nfb] = i
-            fb_index[nfb] = k
-            out[k] = np.nan
+            fb_index[nfb] = idx
+            out[idx] = np.nan
             nfb += 1
         k += 1
         tokens += 1
@@ -415,6 +449,16 @@ def parse_block(buf, ncols, out, fb_start, fb_end, fb_index, status, pow_hi, pow
         nlines += 1
     _fail(status, 0, k, nlines, line, nfb, 0)
 
+
+
+@njit(cache=True, nogil=True)
+def count_newlines(buf):
+    """Number of ``b"\\n"`` bytes in a uint8 array (vectorised by LLVM, ~20 GB/s)."""
+    n = 0
+    for i in range(buf.size):
+        if buf[i] == 10:
+            n += 1
+    return n
 
 
 # --------------------------------------------------------------------------- Python side
@@ -431,18 +475,20 @@ class BlockResult:
 
     Attributes
     ----------
-    values : ndarray of float64, shape (nvalues,)
-        The values in text order; NaN where ``fallback`` lists a token.
+    values : ndarray of float64, shape (ncols * nrows,)
+        Column-major table: column j is ``values[j * nrows:(j + 1) * nrows]``;
+        NaN where ``fallback`` lists a token.  Complete only when ``error == OK``
+        and ``nlines == nrows``.
     nlines : int
         Non-blank lines parsed.
     error : int
         A :class:`ParseStatus` code (``OK`` = 0).
     error_line : int
-        0-based line of the block where the error was found.
+        0-based line of the block (blank lines included) where the error was found.
     error_tokens : int
         Tokens found on that line (for ``BAD_TOKEN_COUNT``).
     fallback : list of (start, end, index)
-        Tokens not converted: byte span in the block and index in ``values``.
+        Tokens not converted: byte span relative to the block, index in ``values``.
     """
 
     values: np.ndarray
@@ -471,87 +517,87 @@ def default_threads() -> int:
     return max(1, min(4, os.cpu_count() or 1))
 
 
-def _run_serial(arr: np.ndarray, ncols: int, capacity: int) -> BlockResult:
-    out = np.empty(capacity, dtype=np.float64)
-    fb = np.empty((3, _MAX_FALLBACK), dtype=np.int64)
+def _new_fallback(k: int = 1) -> np.ndarray:
+    return np.empty((k, 3, _MAX_FALLBACK), dtype=np.int64)
+
+
+def _fallback_list(fb: np.ndarray, n: int, shift: int = 0) -> list[tuple[int, int, int]]:
+    return list(zip((fb[0, :n] + shift).tolist(), (fb[1, :n] + shift).tolist(), fb[2, :n].tolist()))
+
+
+def _run_serial(arr: np.ndarray, ncols: int, nrows: int) -> BlockResult:
+    out = np.empty(ncols * nrows, dtype=np.float64)
+    fb = _new_fallback()[0]
     status = np.zeros(6, dtype=np.int64)
-    parse_block(arr, ncols, out, fb[0], fb[1], fb[2], status, POW5_HI, POW5_LO, _POW10)
-    nfb = int(status[ParseStatus.NFALLBACK])
+    parse_block(arr, ncols, nrows, 0, out, fb[0], fb[1], fb[2], status, POW5_HI, POW5_LO, _POW10)
     return BlockResult(
-        values=out[: status[ParseStatus.NVALUES]],
+        values=out,
         nlines=int(status[ParseStatus.NLINES]),
         error=int(status[ParseStatus.ERROR]),
         error_line=int(status[ParseStatus.ERROR_LINE]),
         error_tokens=int(status[ParseStatus.ERROR_TOKENS]),
-        fallback=list(zip(fb[0, :nfb].tolist(), fb[1, :nfb].tolist(), fb[2, :nfb].tolist())),
+        fallback=_fallback_list(fb, int(status[ParseStatus.NFALLBACK])),
     )
 
 
-def parse_numbers(data: bytes, start: int, ncols: int, nrows: int, threads: int = 1) -> BlockResult:
-    """Parse the numeric text ``data[start:]`` (ending with ``b"\\n"``).
+def parse_numbers(buf, start: int, end: int, ncols: int, nrows: int, threads: int = 1) -> BlockResult:
+    """Parse the numeric table ``buf[start:end]`` (``ncols`` values per line).
 
     Parameters
     ----------
-    data : bytes
-        Buffer whose tail from ``start`` is the block; ``data[-1]`` must be ``b"\\n"``.
-    start : int
-        Offset of the block in ``data``.
+    buf : bytes, bytearray, mmap or any buffer with ``find``
+        Holds the block; ``buf[end - 1]`` must be ``b"\\n"``.  Not copied.
+    start, end : int
+        Byte range of the block.
     ncols : int
-        Values per line.
+        Values per line (> 0).
     nrows : int
-        Lines expected (sizes the output; more values than ``nrows * ncols``
-        give ``ParseStatus.OVERFLOW``).
+        Lines expected; more give ``ParseStatus.OVERFLOW``.
     threads : int
-        Threads for blocks above 4 MiB; lines are split into equal byte ranges.
-        Any irregularity found in parallel is re-parsed serially so that the
-        reported error is the first one.
+        Threads for blocks above 4 MiB, each parsing a line-aligned byte range
+        (the compiled parser releases the GIL).  Any irregularity found in
+        parallel is re-parsed serially, so the reported error is the first one.
 
     Returns
     -------
     BlockResult
     """
-    if not data or data[-1:] != b"\n":
-        raise ValueError("block must end with a newline")
-    arr = np.frombuffer(data, dtype=np.uint8, offset=start)
-    capacity = nrows * ncols
-    nbytes = arr.size
+    if end <= start or buf[end - 1:end] != b"\n":
+        raise ValueError("block must be non-empty and end with a newline")
+    if ncols <= 0:
+        raise ValueError("ncols must be positive")
+    arr = np.frombuffer(buf, dtype=np.uint8, count=end - start, offset=start)
+    nbytes = end - start
     if threads <= 1 or nbytes < _PARALLEL_MIN_BYTES or nrows < 2 * threads:
-        return _run_serial(arr, ncols, capacity)
-    # line-aligned chunks
+        return _run_serial(arr, ncols, nrows)
     bounds = [0]
     for c in range(1, threads):
-        j = data.find(b"\n", start + nbytes * c // threads)
+        j = buf.find(b"\n", start + nbytes * c // threads, end)
         bounds.append(max(bounds[-1], j + 1 - start))
     bounds.append(nbytes)
-    newlines = [data.count(b"\n", start + bounds[c], start + bounds[c + 1]) for c in range(threads)]
-    offsets = np.concatenate([[0], np.cumsum(newlines)]) * ncols
-    if offsets[-1] != capacity:
-        return _run_serial(arr, ncols, capacity)
-    out = np.empty(capacity, dtype=np.float64)
-    fb = np.empty((threads, 3, _MAX_FALLBACK), dtype=np.int64)
+    newlines = [int(count_newlines(arr[bounds[c]:bounds[c + 1]])) for c in range(threads)]
+    rows0 = np.concatenate([[0], np.cumsum(newlines)])
+    if rows0[-1] != nrows:
+        return _run_serial(arr, ncols, nrows)
+    out = np.empty(ncols * nrows, dtype=np.float64)
+    fb = _new_fallback(threads)
     status = np.zeros((threads, 6), dtype=np.int64)
     pool = _get_pool(threads)
     futures = [
-        pool.submit(parse_block, arr[bounds[c]:bounds[c + 1]], ncols, out[offsets[c]:offsets[c + 1]],
+        pool.submit(parse_block, arr[bounds[c]:bounds[c + 1]], ncols, nrows, int(rows0[c]), out,
                     fb[c, 0], fb[c, 1], fb[c, 2], status[c], POW5_HI, POW5_LO, _POW10)
         for c in range(threads)
     ]
     for f in futures:
         f.result()
     regular = all(
-        status[c, ParseStatus.ERROR] == ParseStatus.OK
-        and status[c, ParseStatus.NLINES] == newlines[c]
-        and status[c, ParseStatus.NVALUES] == offsets[c + 1] - offsets[c]
+        status[c, ParseStatus.ERROR] == ParseStatus.OK and status[c, ParseStatus.NLINES] == newlines[c]
         for c in range(threads)
     )
     if not regular:
-        return _run_serial(arr, ncols, capacity)
+        return _run_serial(arr, ncols, nrows)
     fallback = []
     for c in range(threads):
-        nfb = int(status[c, ParseStatus.NFALLBACK])
-        fallback.extend(
-            (s + bounds[c], e + bounds[c], k + int(offsets[c]))
-            for s, e, k in zip(fb[c, 0, :nfb].tolist(), fb[c, 1, :nfb].tolist(), fb[c, 2, :nfb].tolist())
-        )
-    return BlockResult(values=out, nlines=int(sum(newlines)), error=ParseStatus.OK,
-                       error_line=0, error_tokens=0, fallback=fallback)
+        fallback.extend(_fallback_list(fb[c], int(status[c, ParseStatus.NFALLBACK]), bounds[c]))
+    return BlockResult(values=out, nlines=nrows, error=ParseStatus.OK, error_line=0, error_tokens=0,
+                       fallback=fallback)

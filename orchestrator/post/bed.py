@@ -15,17 +15,17 @@ from . import metrics
 
 #: Distance kept from walls, floor and surface, in grain diameters.
 WINDOW_MARGIN_DIAMETERS = 2.0
-#: Cells of the surface height map, in grain diameters.
-SURFACE_CELL_DIAMETERS = 2.0
 
 
 def bed_window(positions: np.ndarray, radii: np.ndarray, lo: list[float], hi: list[float],
                walls: list[str]) -> tuple[np.ndarray, np.ndarray, float]:
-    """The bulk window (lo, hi) in m and the bed height (m above the floor)."""
+    """The bulk window (lo, hi) in m and the bed height (m above the floor).
+
+    The free surface is where the smoothed solid-fraction profile falls to half its bulk
+    value (:func:`orchestrator.post.metrics.bed_height`).
+    """
     d = 2.0 * float(radii.max())
-    cell = SURFACE_CELL_DIAMETERS * d
-    heights, _, _ = metrics.surface_height_map(positions, radii, lo[:2], hi[:2], cell)
-    top = float(np.nanmedian(heights))
+    top = float(metrics.bed_height(positions, radii, lo_xy=lo[:2], hi_xy=hi[:2]))
     margin = WINDOW_MARGIN_DIAMETERS * d
     wlo = np.array(lo, dtype=float)
     whi = np.array(hi, dtype=float)

@@ -25,18 +25,26 @@ What the reader accepts
 
 How it reads
 ------------
-Iterating a :class:`DumpReader` streams: it reads the file in 16 MiB chunks and
-holds one frame's text and arrays at a time.  The frame index (byte offset,
-line, timestep and header of every frame) is built lazily -- by ``len()``,
-``reader[i]``, ``frame_at(t)`` or as a by-product of a full iteration -- and
-gives random access by seeking to the frame.  (In a ``.gz`` file a backward seek
-decompresses again from the start.)
+Iterating a :class:`DumpReader` streams.  A plain file is memory-mapped: frame
+boundaries are found with ``mmap.find`` and each atom block is parsed in place
+(no copy of the text); the pages of a frame are released
+(``madvise(MADV_DONTNEED)``) once it is parsed, so resident memory stays at
+about one frame whatever the file size.  A gzip file is decompressed in 16 MiB
+chunks, holding one frame's text plus one chunk.  The frame index (byte
+offset, line, timestep and header of every frame) is built lazily -- by
+``len()``, ``reader[i]``, ``frame_at(t)`` or as a by-product of a full
+iteration -- and gives random access by seeking to the frame.  (In a ``.gz``
+file a backward seek decompresses again from the start.)  Note that
+``list(reader)`` calls ``len()`` first (an index pass over the headers);
+:func:`read_dump` does not.
 
 Each atom block is parsed by one call of a compiled parser
 (:mod:`orchestrator.post._fastparse`) over the block's bytes, exact to the last
 bit (``%.17g`` text round-trips), split over threads for blocks above 4 MiB.
 A block with words in it (e.g. the LAMMPS ``element`` column) falls back to a
 vectorised ``bytes.split`` path; those columns come back as ``str`` arrays.
+Columns are views of one column-major table per frame (integer columns are
+converted copies).
 
 Faults
 ------
@@ -52,7 +60,9 @@ from __future__ import annotations
 
 import glob as _glob
 import gzip
+import mmap
 import os
+import re
 import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -79,6 +89,7 @@ _TS_ITEM = b"ITEM: TIMESTEP"
 _NEXT_TS = b"\nITEM: TIMESTEP"
 _PRE_ITEMS = (b"ITEM: TIME", b"ITEM: UNITS")  # LAMMPS writes these before TIMESTEP
 _GZIP_MAGIC = b"\x1f\x8b"
+_PAGE = mmap.PAGESIZE
 
 
 # ----------------------------------------------------------------------------- data
@@ -191,12 +202,12 @@ def _open_binary(path: Path) -> IO[bytes]:
 # ----------------------------------------------------------------------------- header
 
 
-def _line_at(data: bytes, pos: int) -> tuple[bytes, int, bool]:
-    """(line without EOL, position after it, whether it ended with a newline)."""
-    e = data.find(b"\n", pos)
+def _line_at(buf, pos: int, end: int) -> tuple[bytes, int, bool]:
+    """(line without EOL, position after it, whether it ended with a newline) in ``buf[:end]``."""
+    e = buf.find(b"\n", pos, end)
     if e < 0:
-        return data[pos:].rstrip(b"\r"), len(data), False
-    return data[pos:e].rstrip(b"\r"), e + 1, True
+        return bytes(buf[pos:end]).rstrip(b"\r"), end, False
+    return bytes(buf[pos:e]).rstrip(b"\r"), e + 1, True
 
 
 def _dedupe(names: list[str]) -> tuple[str, ...]:
@@ -240,26 +251,28 @@ def _parse_box(item: str, lines: list[bytes], path, line0: int) -> Box:
     return Box.from_bounds(bounds, tilt, boundary)
 
 
-def parse_header(data: bytes, path, line0: int) -> FrameHeader:
-    """Parse the header of the frame that starts at ``data[0]``.
+def parse_header(buf, start: int, end: int, path, line0: int) -> FrameHeader:
+    """Parse the header of the frame that starts at ``buf[start]``.
 
     Parameters
     ----------
-    data : bytes
-        Text starting at the frame's first ``ITEM:`` line.
+    buf : bytes, mmap or bytearray
+        Holds the frame in ``buf[start:end]``.
+    start, end : int
+        Byte range of the frame (its first ITEM line up to the next frame).
     path : str or Path
         For messages.
     line0 : int
-        1-based line number of ``data[0]`` in the file.
+        1-based line number of ``buf[start]`` in the file.
 
     Raises
     ------
     DumpHeaderError
         Corrupt header.
     _Truncated
-        The data ends inside the header.
+        The range ends inside the header.
     """
-    pos = 0
+    pos = start
     line = line0
     timestep = natoms = None
     box = None
@@ -267,17 +280,17 @@ def parse_header(data: bytes, path, line0: int) -> FrameHeader:
 
     def value_line(item: str) -> tuple[str, int]:
         nonlocal pos, line
-        raw, pos2, complete = _line_at(data, pos)
-        if not complete and pos2 >= len(data):
+        raw, pos2, complete = _line_at(buf, pos, end)
+        if not complete:
             raise _Truncated(line, f"file ends inside the header ({item})")
         pos = pos2
         line += 1
         return raw.decode(errors="replace").strip(), line - 1
 
     while True:
-        if pos >= len(data):
+        if pos >= end:
             raise _Truncated(line, "file ends before 'ITEM: ATOMS'")
-        raw, pos2, complete = _line_at(data, pos)
+        raw, pos2, complete = _line_at(buf, pos, end)
         text = raw.decode(errors="replace").strip()
         if not text:  # tolerate blank lines between items
             if not complete:
@@ -287,10 +300,10 @@ def parse_header(data: bytes, path, line0: int) -> FrameHeader:
         if not text.startswith("ITEM:"):
             raise DumpHeaderError(path, f"expected an 'ITEM:' line, found {text[:60]!r}", line)
         item_line = line
+        if not complete:
+            raise _Truncated(line, f"file ends inside {text[:40]!r}")
+        pos, line = pos2, line + 1
         if text.startswith("ITEM: ATOMS"):
-            if not complete:
-                raise _Truncated(line, "file ends inside 'ITEM: ATOMS'")
-            pos, line = pos2, line + 1
             names = text.split()[2:]
             if not names:
                 raise DumpHeaderError(path, "'ITEM: ATOMS' lists no columns", item_line)
@@ -298,10 +311,7 @@ def parse_header(data: bytes, path, line0: int) -> FrameHeader:
                                       ("ITEM: BOX BOUNDS", box)) if v is None]
             if missing:
                 raise DumpHeaderError(path, f"'ITEM: ATOMS' before {', '.join(missing)}", item_line)
-            return FrameHeader(timestep, natoms, box, _dedupe(names), time, units, pos, line - line0)
-        if not complete:
-            raise _Truncated(line, f"file ends inside {text!r}")
-        pos, line = pos2, line + 1
+            return FrameHeader(timestep, natoms, box, _dedupe(names), time, units, pos - start, line - line0)
         if text == "ITEM: TIMESTEP":
             v, vl = value_line(text)
             try:
@@ -319,8 +329,8 @@ def parse_header(data: bytes, path, line0: int) -> FrameHeader:
         elif text.startswith("ITEM: BOX BOUNDS"):
             box_lines = []
             for _ in range(3):
-                raw, pos2, complete = _line_at(data, pos)
-                if not complete and pos2 >= len(data):
+                raw, pos2, complete = _line_at(buf, pos, end)
+                if not complete:
                     raise _Truncated(line, "file ends inside the box bounds")
                 box_lines.append(raw)
                 pos, line = pos2, line + 1
@@ -342,25 +352,22 @@ def parse_header(data: bytes, path, line0: int) -> FrameHeader:
 # ----------------------------------------------------------------------------- atoms
 
 
-def _columns_from_values(values: np.ndarray, header: FrameHeader, path, line0: int) -> dict[str, np.ndarray]:
-    """Split the flat (N*ncols,) values into contiguous named columns."""
-    n, names = header.natoms, header.columns
-    table = values.reshape(n, len(names)).T.copy()  # (ncols, N), each row contiguous
-    cols: dict[str, np.ndarray] = {}
-    for j, name in enumerate(names):
-        col = table[j]
-        if name in INTEGER_COLUMNS:
-            col = _as_int(col, name, path, line0)
-        cols[name] = col
-    return cols
-
-
 def _as_int(col: np.ndarray, name: str, path, line0: int) -> np.ndarray:
     as_int = col.astype(np.int64)
     bad = np.flatnonzero(as_int != col)
     if bad.size:
         raise DumpAtomsError(path, f"column {name!r} must hold integers, found {col[bad[0]]!r}", line0 + int(bad[0]))
     return as_int
+
+
+def _columns_from_table(values: np.ndarray, header: FrameHeader, path, line0: int) -> dict[str, np.ndarray]:
+    """Name the rows of the column-major (ncols * N,) table; integer columns become int64."""
+    table = values.reshape(len(header.columns), header.natoms)
+    cols: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header.columns):
+        col = table[j]
+        cols[name] = _as_int(col, name, path, line0) if name in INTEGER_COLUMNS else col
+    return cols
 
 
 def _slow_columns(block: bytes, header: FrameHeader, path, line0: int) -> dict[str, np.ndarray]:
@@ -393,25 +400,25 @@ def _raise_bad_line(block: bytes, header: FrameHeader, path, line0: int):
     raise DumpAtomsError(path, f"atom block does not hold {header.natoms} lines of {ncols} values", line0)
 
 
-def parse_atoms(data: bytes, start: int, header: FrameHeader, path, line0: int, at_eof: bool,
+def parse_atoms(buf, start: int, end: int, header: FrameHeader, path, line0: int, at_eof: bool,
                 threads: int) -> dict[str, np.ndarray]:
-    """Parse the atom block ``data[start:]`` of a frame into columns.
+    """Parse the atom block ``buf[start:end]`` of a frame into columns.
 
-    ``line0`` is the file line of ``data[start]``.  Raises :class:`_Truncated`
+    ``line0`` is the file line of ``buf[start]``.  Raises :class:`_Truncated`
     when the block is incomplete and ``at_eof``, :class:`DumpAtomsError` otherwise.
     """
     ncols, n = len(header.columns), header.natoms
     if n == 0:
-        if data[start:].strip():
+        if bytes(buf[start:end]).strip():
             raise DumpAtomsError(path, "atom lines after 'ITEM: NUMBER OF ATOMS' 0", line0)
         return {name: np.empty(0, dtype=np.int64 if name in INTEGER_COLUMNS else np.float64)
                 for name in header.columns}
-    if not data.endswith(b"\n"):
-        data = data + b"\n"  # sentinel for the compiled parser (rare: last frame without EOL)
-    res = _fastparse.parse_numbers(data, start, ncols, n, threads)
+    if end <= start or buf[end - 1:end] != b"\n":
+        buf, start, end = bytes(buf[start:end]) + b"\n", 0, end - start + 1  # rare: no final EOL
+    res = _fastparse.parse_numbers(buf, start, end, ncols, n, threads)
     S = _fastparse.ParseStatus
     if res.error == S.BAD_TOKEN_COUNT:
-        if at_eof and data[start:].rstrip().count(b"\n") == res.error_line:
+        if at_eof and bytes(buf[start:end]).rstrip().count(b"\n") == res.error_line:
             raise _Truncated(line0 + res.error_line, "last atom line is incomplete")
         raise DumpAtomsError(path, f"atom line has {res.error_tokens} values, expected {ncols} "
                              f"({' '.join(header.columns)})", line0 + res.error_line)
@@ -419,38 +426,38 @@ def parse_atoms(data: bytes, start: int, header: FrameHeader, path, line0: int, 
         raise DumpAtomsError(path, f"more than the declared {n} atom lines "
                              f"(timestep {header.timestep})", line0 + res.error_line)
     if res.error == S.TOO_MANY_FALLBACKS:
-        return _slow_columns(data[start:], header, path, line0)
+        return _slow_columns(bytes(buf[start:end]), header, path, line0)
     if res.nlines < n:
         if at_eof:
             raise _Truncated(line0 + res.nlines, f"{res.nlines} of {n} atom lines")
+        nl = int(_fastparse.count_newlines(np.frombuffer(buf, np.uint8, end - start, start)))
         raise DumpAtomsError(path, f"timestep {header.timestep} declares {n} atoms but has "
-                             f"{res.nlines} atom lines", line0 + data.count(b"\n", start))
+                             f"{res.nlines} atom lines", line0 + nl)
     values = res.values
     for s, e, k in res.fallback:
         try:
-            values[k] = float(data[start + s:start + e])
+            values[k] = float(buf[start + s:start + e])
         except ValueError:
-            return _slow_columns(data[start:], header, path, line0)
-    return _columns_from_values(values, header, path, line0)
+            return _slow_columns(bytes(buf[start:end]), header, path, line0)
+    return _columns_from_table(values, header, path, line0)
 
 
 # ----------------------------------------------------------------------------- frames in a buffer
 
 
-def parse_frame(data: bytes, path, offset: int, line0: int, at_eof: bool, threads: int = 1,
+def parse_frame(buf, start: int, end: int, path, line0: int, at_eof: bool, threads: int = 1,
                 header: FrameHeader | None = None) -> Frame:
-    """Parse one whole frame held in ``data`` (from its first ITEM line to the next frame)."""
+    """Parse the whole frame ``buf[start:end]`` (from its first ITEM line to the next frame)."""
     if header is None:
-        header = parse_header(data, path, line0)
-    cols = parse_atoms(data, header.size, header, path, line0 + header.lines, at_eof, threads)
-    return Frame(header.timestep, header.box, cols, header.time, f"{path}@{offset}")
+        header = parse_header(buf, start, end, path, line0)
+    cols = parse_atoms(buf, start + header.size, end, header, path, line0 + header.lines, at_eof, threads)
+    return Frame(header.timestep, header.box, cols, header.time, f"{path}@{start}")
 
 
 def _frame_start_before(buf, j: int) -> int:
     """Move a frame start at ``buf[j]`` (an ``ITEM: TIMESTEP`` line) back over
     the ``ITEM: TIME``/``ITEM: UNITS`` items LAMMPS writes before it."""
     while j > 0:
-        # the two lines before j
         e = j - 1  # the '\n' ending the value line
         s_val = buf.rfind(b"\n", 0, e) + 1
         if s_val <= 0:
@@ -464,14 +471,13 @@ def _frame_start_before(buf, j: int) -> int:
     return j
 
 
-def _check_start(buf: bytearray, path, eof: bool) -> None:
-    """Raise EmptyDumpError / NotADumpError unless ``buf`` (file start, leading blanks
-    removed) begins like a text dump."""
-    if not buf:
+def _check_start(head: bytes, path) -> None:
+    """Raise EmptyDumpError / NotADumpError unless ``head`` (file start, leading
+    blanks removed) begins like a text dump."""
+    if not head:
         raise EmptyDumpError(path, "the file is empty; expected LAMMPS/LIGGGHTS 'dump custom' text")
-    if not buf.startswith(b"ITEM:") and (len(buf) >= 5 or eof):
-        head = bytes(buf[:512])
-        if b"\x00" in head or head.startswith(_GZIP_MAGIC):
+    if not head.startswith(b"ITEM:"):
+        if b"\x00" in head[:512] or head.startswith(_GZIP_MAGIC):
             kind = "binary data"
         else:
             kind = repr(head.split(b"\n")[0][:60].decode(errors="replace"))
@@ -479,28 +485,57 @@ def _check_start(buf: bytearray, path, eof: bool) -> None:
                             f"{kind}, expected 'ITEM: TIMESTEP'", 1)
 
 
-def _iter_frame_bytes(f: IO[bytes], path, chunk: int = CHUNK_BYTES) -> Iterator[tuple[int, int, bytes, bool]]:
-    """Yield ``(offset, line, frame_bytes, at_eof)`` for consecutive frames of ``f``.
+_LEADING_BLANKS = re.compile(rb"\s*")
 
-    ``frame_bytes`` runs from a frame's first item to the next frame's first
-    item (or the end of file, then ``at_eof`` is True); ``line`` is the 1-based
-    line of its first byte.  Memory: one frame plus one chunk.
-    """
+
+def _lines_in(buf, start: int, end: int) -> int:
+    return int(_fastparse.count_newlines(np.frombuffer(buf, np.uint8, end - start, start)))
+
+
+def _spans_mmap(mm: mmap.mmap, path) -> Iterator[tuple]:
+    """Frame spans of a memory-mapped file (no copies; consumed pages are released)."""
+    n = len(mm)
+    start = _LEADING_BLANKS.match(mm).end()
+    _check_start(mm[start:start + 512], path)
+    line = 1 + _lines_in(mm, 0, start)
+    while start < n:
+        ts = mm.find(_TS_ITEM, start, min(n, start + 4096))
+        j = mm.find(_NEXT_TS, ts + 1 if ts >= 0 else start)
+        end = n if j < 0 else _frame_start_before(mm, j + 1)
+        yield mm, start, end, start, line, j < 0
+        line += _lines_in(mm, start, end)
+        _release(mm, start, end)
+        start = end
+
+
+def _release(mm: mmap.mmap, start: int, end: int) -> None:
+    """Drop the fully consumed pages of [start, end) from this process's RSS."""
+    a = -(-start // _PAGE) * _PAGE
+    b = (end // _PAGE) * _PAGE
+    if b > a and hasattr(mm, "madvise"):
+        try:
+            mm.madvise(mmap.MADV_DONTNEED, a, b - a)
+        except (OSError, ValueError):  # pragma: no cover - platform without madvise
+            pass
+
+
+def _spans_stream(f: IO[bytes], path, chunk: int | None = None) -> Iterator[tuple]:
+    """Frame spans of a stream (gzip), read in chunks: one frame plus one chunk in memory."""
+    chunk = chunk or CHUNK_BYTES
     buf = bytearray(f.read(chunk))
     eof = len(buf) < chunk
-    lead = len(buf) - len(buf.lstrip())
+    lead = _LEADING_BLANKS.match(buf).end()
     while lead == len(buf) and not eof:  # a file starting with many blank bytes
         more = f.read(chunk)
         eof = len(more) < chunk
         buf += more
-        lead = len(buf) - len(buf.lstrip())
+        lead = _LEADING_BLANKS.match(buf).end()
     offset = lead
-    line = 1 + buf.count(b"\n", 0, lead)
+    line = 1 + bytes(buf[:lead]).count(b"\n")
     del buf[:lead]
-    _check_start(buf, path, eof)
+    _check_start(bytes(buf[:512]), path)
     while buf:
-        # this frame starts at buf[0]; search for the next one after its own TIMESTEP item
-        ts = buf.find(_TS_ITEM)
+        ts = buf.find(_TS_ITEM, 0, 4096)
         search = ts + 1 if ts >= 0 else 0
         while True:
             j = buf.find(_NEXT_TS, search)
@@ -510,18 +545,78 @@ def _iter_frame_bytes(f: IO[bytes], path, chunk: int = CHUNK_BYTES) -> Iterator[
             more = f.read(chunk)
             eof = len(more) < chunk
             buf += more
-        if j < 0:
-            yield offset, line, bytes(buf), True
-            return
-        end = _frame_start_before(buf, j + 1)
-        frame = bytes(buf[:end])
+        end = len(buf) if j < 0 else _frame_start_before(buf, j + 1)
+        view = memoryview(buf)
+        part = view[:end]
+        frame = bytes(part)
+        part.release()
+        view.release()
         del buf[:end]
-        yield offset, line, frame, False
+        yield frame, 0, end, offset, line, j < 0
         offset += end
-        line += frame.count(b"\n")
+        line += _lines_in(frame, 0, end)
 
 
-# ----------------------------------------------------------------------------- reader
+def _is_gzip(path: Path) -> bool:
+    with open(path, "rb") as f:
+        return f.read(2) == _GZIP_MAGIC
+
+
+class _File:
+    """One dump file opened for reading: memory-mapped if plain, a gzip stream otherwise."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.gzip = _is_gzip(path)
+        self._f: IO[bytes] | None = None
+        self._mm: mmap.mmap | None = None
+
+    def spans(self) -> Iterator[tuple]:
+        """``(buf, start, end, offset, line, at_eof)`` for each frame, in order (a fresh pass)."""
+        if self.gzip:
+            with gzip.open(self.path, "rb") as f:
+                yield from _spans_stream(f, self.path)
+            return
+        with open(self.path, "rb") as f:
+            if os.fstat(f.fileno()).st_size == 0:
+                raise EmptyDumpError(self.path, "the file is empty; expected LAMMPS/LIGGGHTS 'dump custom' text")
+            mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        try:
+            yield from _spans_mmap(mm, self.path)
+        finally:
+            _close_mmap(mm)
+
+    def read(self, offset: int, size: int) -> tuple:
+        """``(buf, start, end)`` holding the bytes [offset, offset + size) (random access)."""
+        if self.gzip:
+            if self._f is None:
+                self._f = gzip.open(self.path, "rb")
+            self._f.seek(offset)
+            data = self._f.read(size)
+            return data, 0, len(data)
+        if self._mm is None:
+            with open(self.path, "rb") as f:
+                self._mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        return self._mm, offset, min(offset + size, len(self._mm))
+
+    def release(self, start: int, end: int) -> None:
+        if self._mm is not None:
+            _release(self._mm, start, end)
+
+    def close(self) -> None:
+        if self._f is not None:
+            self._f.close()
+            self._f = None
+        if self._mm is not None:
+            _close_mmap(self._mm)
+            self._mm = None
+
+
+def _close_mmap(mm: mmap.mmap) -> None:
+    try:
+        mm.close()
+    except BufferError:  # pragma: no cover - a numpy view is still alive; the GC will unmap it
+        pass
 
 
 class DumpReader:
@@ -562,7 +657,7 @@ class DumpReader:
             self._order_series()
         self._flat: list[IndexEntry] | None = None
         self._by_timestep: dict[int, int] | None = None
-        self._handles: dict[int, IO[bytes]] = {}
+        self._files: dict[int, _File] = {}
 
     # -- series ordering ------------------------------------------------------------
     def _order_series(self) -> None:
@@ -590,10 +685,10 @@ class DumpReader:
 
     # -- resources --------------------------------------------------------------------
     def close(self) -> None:
-        """Close the file handles kept for random access."""
-        for f in self._handles.values():
+        """Close the files and maps kept for random access."""
+        for f in self._files.values():
             f.close()
-        self._handles.clear()
+        self._files.clear()
 
     def __enter__(self) -> DumpReader:
         return self
@@ -618,28 +713,27 @@ class DumpReader:
     def _iter_file(self, k: int, parse: bool) -> Iterator[tuple[IndexEntry, Frame | None]]:
         path = self.paths[k]
         entries: list[IndexEntry] = []
-        complete = False
-        with _open_binary(path) as f:
-            for offset, line, data, at_eof in _iter_frame_bytes(f, path):
-                try:
-                    header = parse_header(data, path, line)
-                    frame = None
-                    if parse:
-                        frame = parse_frame(data, path, offset, line, at_eof, self.threads, header)
-                    elif at_eof:
-                        _check_complete(data, header, path, line)
-                except _Truncated as t:
-                    if not at_eof:
-                        raise DumpHeaderError(path, t.why, t.line) from None
-                    warnings.warn(TruncatedDumpWarning(
-                        f"{path}:{t.line}: last frame is incomplete ({t.why}); "
-                        f"returning the {len(entries)} complete frame(s) before it"), stacklevel=4)
-                    break
-                entry = IndexEntry(k, offset, len(data), line, header)
-                entries.append(entry)
-                yield entry, frame
-            complete = True
-        if complete and self._file_index[k] is None:
+        for buf, start, end, offset, line, at_eof in _File(path).spans():
+            try:
+                header = parse_header(buf, start, end, path, line)
+                frame = None
+                if parse:
+                    frame = parse_frame(buf, start, end, path, line, at_eof, self.threads, header)
+                    frame.source = f"{path}@{offset}"
+                elif at_eof:
+                    _check_complete(buf, start, end, header, path, line)
+            except _Truncated as t:
+                if not at_eof:
+                    raise DumpHeaderError(path, t.why, t.line) from None
+                warnings.warn(TruncatedDumpWarning(
+                    f"{path}:{t.line}: last frame is incomplete ({t.why}); "
+                    f"returning the {len(entries)} complete frame(s) before it"), stacklevel=4)
+                break
+            entry = IndexEntry(k, offset, end - start, line, header)
+            entries.append(entry)
+            yield entry, frame
+        # reached only when the whole file was read (not when the caller stopped early)
+        if self._file_index[k] is None:
             self._file_index[k] = entries
 
     def __iter__(self) -> Iterator[Frame]:
@@ -672,23 +766,25 @@ class DumpReader:
     def __len__(self) -> int:
         return len(self.index)
 
-    def _handle(self, k: int) -> IO[bytes]:
-        f = self._handles.get(k)
+    def _file(self, k: int) -> _File:
+        f = self._files.get(k)
         if f is None:
-            f = self._handles[k] = _open_binary(self.paths[k])
+            f = self._files[k] = _File(self.paths[k])
         return f
 
     def read_entry(self, entry: IndexEntry) -> Frame:
         """Parse the frame an index entry points to."""
-        f = self._handle(entry.file)
-        f.seek(entry.offset)
-        data = f.read(entry.size)
+        f = self._file(entry.file)
+        buf, start, end = f.read(entry.offset, entry.size)
         path = self.paths[entry.file]
         at_eof = self._file_index[entry.file][-1] is entry  # type: ignore[index]
         try:
-            frame = parse_frame(data, path, entry.offset, entry.line, at_eof, self.threads, entry.header)
+            frame = parse_frame(buf, start, end, path, entry.line, at_eof, self.threads, entry.header)
         except _Truncated as t:
             raise DumpAtomsError(path, f"frame changed since it was indexed ({t.why})", t.line) from None
+        finally:
+            f.release(start, end)
+        frame.source = f"{path}@{entry.offset}"
         return self._finish(frame)
 
     def __getitem__(self, i):
@@ -733,17 +829,18 @@ class DumpReader:
         return f"DumpReader({self.describe()!r}, frames={n})"
 
 
-def _check_complete(data: bytes, header: FrameHeader, path, line0: int) -> None:
+def _check_complete(buf, start: int, end: int, header: FrameHeader, path, line0: int) -> None:
     """Index pass, last frame of a file: raise _Truncated if its atom block is short."""
-    block = data[header.size:]
+    bstart = start + header.size
     n, ncols = header.natoms, len(header.columns)
     if n == 0:
         return
-    nl = block.count(b"\n")
+    nl = _lines_in(buf, bstart, end)
     if nl >= n:
         return
-    if nl == n - 1 and not block.endswith(b"\n"):
-        tail = block[block.rfind(b"\n") + 1:]
+    if nl == n - 1 and buf[end - 1:end] != b"\n":
+        r = buf.rfind(b"\n", bstart, end)
+        tail = bytes(buf[(r + 1 if r >= 0 else bstart):end])
         if len(tail.split()) == ncols:
             return
     raise _Truncated(line0 + header.lines + nl, f"{nl} of {n} atom lines")

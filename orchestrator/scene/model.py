@@ -13,6 +13,12 @@ Scene kinds
 ``pair``
     Two grains on a collision course (head-on or oblique), no container; used for contact-law
     checks and the cross-check between engines.
+``impact``
+    A projectile fired into a bed settled by a ``bed`` scene (run first, or reused); the run
+    stops when the grains' kinetic energy has decayed (the crater has stopped growing).
+``penetration``
+    A large sphere pushed at low speed into a settled bed; its depth, speed and contact force
+    are recorded to fit the granular drag law.
 """
 from __future__ import annotations
 
@@ -287,5 +293,83 @@ class PairScene(SceneBase):
     pair: PairSetup
 
 
-Scene = Annotated[Union[BedScene, PairScene], Field(discriminator="kind")]
-SceneModel = Union[BedScene, PairScene]
+class BedSource(_Strict):
+    """Where an impact or penetration scene gets its settled bed: a bed scene (preset name or
+    TOML path, with overrides) that is run first, or reused when it already finished."""
+
+    scene: str = Field(min_length=1, description="bed preset name or TOML path")
+    set: list[str] = Field(default_factory=list, description="FIELD=VALUE overrides of the bed")
+
+
+class Projectile(_Strict):
+    """A spherical projectile fired at the bed's surface."""
+
+    material: str = Field(min_length=1)
+    radius: float = Field(gt=0, description="m")
+    speed: float = Field(gt=0, description="impact speed, m/s")
+    angle: float = Field(default=90.0, gt=0, le=90, description="degrees above the horizontal")
+    gap: float = Field(default=0.5, ge=0, description="initial gap above the surface, projectile radii")
+
+
+class ImpactControl(_Strict):
+    """When the impact run stops: the kinetic energy of all grains has fallen below
+    ``ke_fraction`` of the projectile's impact energy (the crater cannot grow any more) after
+    at least ``min_time``; ``max_time`` caps the run."""
+
+    ke_fraction: float = Field(default=1e-3, gt=0, lt=1)
+    check_every: int = Field(default=2000, gt=0, description="steps between checks")
+    min_time: float = Field(default=0.02, ge=0, description="s")
+    max_time: float = Field(default=0.5, gt=0, description="s")
+    ejecta_every: int = Field(default=200, gt=0,
+                              description="steps between dumps of the grains above the surface")
+    profile_every: int = Field(default=5000, gt=0,
+                               description="steps between full dumps (crater profile in time)")
+
+
+class PenetrationControl(_Strict):
+    """When a penetration run stops: the projectile has slowed below ``stop_speed_fraction`` of
+    its impact speed (after ``min_time``), or ``max_time``.  The projectile's depth, velocity and
+    total force are recorded every ``track_every`` steps; no full dumps unless output asks."""
+
+    stop_speed_fraction: float = Field(default=0.02, gt=0, lt=1)
+    check_every: int = Field(default=500, gt=0, description="steps between checks")
+    min_time: float = Field(default=0.005, ge=0, description="s")
+    max_time: float = Field(default=0.2, gt=0, description="s")
+    track_every: int = Field(default=20, gt=0, description="steps between projectile records")
+
+
+class _ProjectileIntoBed(SceneBase):
+    """A projectile fired into a bed settled by a bed scene."""
+
+    bed: BedSource
+    projectile: Projectile
+
+
+class ImpactScene(_ProjectileIntoBed):
+    """Projectile impact cratering into a settled bed."""
+
+    kind: Literal["impact"]
+    crater: ImpactControl = Field(default_factory=ImpactControl)
+
+    @property
+    def control(self) -> ImpactControl:
+        """The run-control section."""
+        return self.crater
+
+
+class PenetrationScene(_ProjectileIntoBed):
+    """Low-speed penetration of a large sphere into a settled bed (granular drag)."""
+
+    kind: Literal["penetration"]
+    penetration: PenetrationControl = Field(default_factory=PenetrationControl)
+
+    @property
+    def control(self) -> PenetrationControl:
+        """The run-control section."""
+        return self.penetration
+
+
+ProjectileScene = (ImpactScene, PenetrationScene)
+Scene = Annotated[Union[BedScene, PairScene, ImpactScene, PenetrationScene],
+                  Field(discriminator="kind")]
+SceneModel = Union[BedScene, PairScene, ImpactScene, PenetrationScene]

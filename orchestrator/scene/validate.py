@@ -13,7 +13,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from ..errors import SceneError
 from .materials import Material, library
-from .model import BedScene, PairScene, Scene, SceneModel
+from .model import BedScene, ImpactScene, PairScene, PenetrationScene, ProjectileScene, Scene, SceneModel
 
 _ADAPTER: TypeAdapter = TypeAdapter(Scene)
 
@@ -51,7 +51,7 @@ def problems_from_pydantic(err: ValidationError, data: Any) -> list[tuple[str, o
         reason = e["msg"]
         if e["type"] == "union_tag_invalid" or e["type"] == "union_tag_not_found":
             field, value = "kind", (data.get("kind", _MISSING) if isinstance(data, dict) else data)
-            reason = "scene kind must be one of 'bed', 'pair'"
+            reason = "scene kind must be one of 'bed', 'pair', 'impact', 'penetration'"
         elif e["type"] == "extra_forbidden":
             reason = "unknown field (misspelt, or not part of this section)"
         elif e["type"] == "literal_error" and field.startswith("effects"):
@@ -80,10 +80,12 @@ def _check_materials(scene: SceneModel) -> list[tuple[str, object, str]]:
         refs.append(("grains.material", scene.grains.material))
         if scene.container.wall_material is not None:
             refs.append(("container.wall_material", scene.container.wall_material))
-    else:
+    elif isinstance(scene, PairScene):
         refs.append(("pair.material", scene.pair.material))
         if scene.pair.other_material is not None:
             refs.append(("pair.other_material", scene.pair.other_material))
+    elif isinstance(scene, ProjectileScene):
+        refs.append(("projectile.material", scene.projectile.material))
     for i, pc in enumerate(scene.contact.pairs):
         for j, n in enumerate(pc.between):
             refs.append((f"contact.pairs[{i}].between[{j}]", n))
@@ -139,6 +141,39 @@ def _check_pair(scene: PairScene) -> list[tuple[str, object, str]]:
     return probs
 
 
+def load_bed_of(scene: ImpactScene | PenetrationScene) -> BedScene:
+    """The bed scene an impact or penetration scene starts from, validated (errors prefixed with ``bed``)."""
+    from .loader import load_scene
+
+    try:
+        bed = load_scene(scene.bed.scene, scene.bed.set)
+    except SceneError as err:
+        raise SceneError([(f"bed.scene -> {f}", v, r) for f, v, r in err.problems]) from err
+    if not isinstance(bed, BedScene):
+        raise SceneError([("bed.scene", scene.bed.scene, f"is a '{bed.kind}' scene, not a 'bed'")])
+    return bed
+
+
+def _check_impact(scene: ImpactScene | PenetrationScene) -> list[tuple[str, object, str]]:
+    probs: list[tuple[str, object, str]] = []
+    try:
+        bed = load_bed_of(scene)
+    except SceneError as err:
+        return list(err.problems)
+    for effect in ("gravity", "walls"):
+        if not scene.has(effect):
+            probs.append(("effects", scene.effects, f"an impact into a settled bed needs '{effect}'"))
+    if scene.contact.softening != bed.contact.softening:
+        probs.append(("contact.softening", scene.contact.softening,
+                      f"differs from the bed's ({bed.contact.softening!r}); switching stiffness "
+                      "between bed and impact is not supported: use the same softening"))
+    lx, ly, _ = bed.container.size
+    if 2.0 * scene.projectile.radius >= 0.5 * min(lx, ly):
+        probs.append(("projectile.radius", scene.projectile.radius,
+                      f"too large for the bed's box ({lx:.4g} m x {ly:.4g} m)"))
+    return probs
+
+
 def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneModel:
     """Validate a scene given as a plain dict (parsed TOML), returning the scene object.
 
@@ -156,6 +191,8 @@ def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneMode
         probs += _check_bed(scene)
     elif isinstance(scene, PairScene):
         probs += _check_pair(scene)
+    elif isinstance(scene, ProjectileScene):
+        probs += _check_impact(scene)
     if probs:
         raise SceneError(probs, source)
     return scene

@@ -149,14 +149,17 @@ def test_iteration_builds_the_index_without_a_second_pass():
     assert len(reader) == 3
 
 
-def test_streaming_reads_frame_by_frame(tmp_path, monkeypatch):
-    """Iteration holds one frame: a small chunk size still yields identical frames."""
+def test_gzip_stream_reads_frame_by_frame(tmp_path, monkeypatch):
+    """The chunked (gzip) path holds one frame plus one chunk: tiny chunks give the same frames."""
     from orchestrator.post import dump_text
 
+    gz = tmp_path / "d.gz"
+    gz.write_bytes(gzip.compress((DATA / "multi_changing_n.dump").read_bytes()))
     monkeypatch.setattr(dump_text, "CHUNK_BYTES", 64)
-    frames = list(DumpReader(DATA / "multi_changing_n.dump"))
+    frames = list(DumpReader(gz))
     assert [f.n_atoms for f in frames] == [2, 3, 1]
     assert frames[1]["x"].tolist() == [0.07, 0.011, 0.041]
+    assert [e.line for e in DumpReader(gz).index] == [1, 12, 24]
 
 
 def test_truncated_last_frame_warns_and_keeps_complete_frames():

@@ -15,7 +15,7 @@ def _parse(tokens: list[str]):
     out = np.empty(len(tokens) + 1)
     fb = np.empty((3, 8192), dtype=np.int64)
     st = np.zeros(6, dtype=np.int64)
-    fp.parse_block(arr, 0, out, fb[0], fb[1], fb[2], st, fp.POW5_HI, fp.POW5_LO, fp._POW10)
+    fp.parse_block(arr, 0, 0, 0, out, fb[0], fb[1], fb[2], st, fp.POW5_HI, fp.POW5_LO, fp._POW10)
     return out[: st[0]].copy(), set(fb[2, : st[4]].tolist()), st
 
 
@@ -65,15 +65,20 @@ def test_hard_cases_and_syntax():
 
 def test_line_structure_is_checked():
     text = b"1 2 3\n4 5 6\n7 8\n"
-    res = fp.parse_numbers(text, 0, 3, 3)
+    res = fp.parse_numbers(text, 0, len(text), 3, 3)
     assert res.error == fp.ParseStatus.BAD_TOKEN_COUNT and res.error_line == 2 and res.error_tokens == 2
-    res = fp.parse_numbers(b"1 2 3\n\n4 5 6\n", 0, 3, 2)
+    text = b"1 2 3\n4 5 6 7 8\n"
+    res = fp.parse_numbers(text, 0, len(text), 3, 2)
+    assert res.error == fp.ParseStatus.BAD_TOKEN_COUNT and res.error_line == 1 and res.error_tokens == 5
+    res = fp.parse_numbers(b"1 2 3\n\n4 5 6\n", 0, 13, 3, 2)
     assert res.error == 0 and res.nlines == 2
-    assert res.values.tolist() == [1, 2, 3, 4, 5, 6]
-    res = fp.parse_numbers(b"1 2 3\n4 5 6\n", 0, 3, 1)
+    assert res.values.tolist() == [1, 4, 2, 5, 3, 6]  # column-major
+    res = fp.parse_numbers(b"1 2 3\n4 5 6\n", 0, 12, 3, 1)
     assert res.error == fp.ParseStatus.OVERFLOW
+    res = fp.parse_numbers(b"xx\n9 8\n", 3, 7, 2, 1)  # a block inside a bigger buffer
+    assert res.values.tolist() == [9, 8]
     with pytest.raises(ValueError):
-        fp.parse_numbers(b"1 2 3", 0, 3, 1)
+        fp.parse_numbers(b"1 2 3", 0, 5, 3, 1)
 
 
 def test_threads_split_gives_same_values():
@@ -81,7 +86,11 @@ def test_threads_split_gives_same_values():
     v = rng.normal(size=(400_000, 3))
     text = "".join("%.17g %.17g %.17g\n" % tuple(row) for row in v.tolist()).encode()
     assert len(text) > 4 << 20
-    one = fp.parse_numbers(text, 0, 3, len(v), threads=1)
-    four = fp.parse_numbers(text, 0, 3, len(v), threads=4)
-    assert one.error == four.error == 0
-    assert one.values.tobytes() == four.values.tobytes() == v.ravel().tobytes()
+    one = fp.parse_numbers(text, 0, len(text), 3, len(v), threads=1)
+    four = fp.parse_numbers(text, 0, len(text), 3, len(v), threads=4)
+    assert one.error == four.error == 0 and four.nlines == len(v)
+    assert one.values.tobytes() == four.values.tobytes() == v.T.ravel().tobytes()
+
+
+def test_count_newlines():
+    assert fp.count_newlines(np.frombuffer(b"a\nb\n\nc", dtype=np.uint8)) == 3

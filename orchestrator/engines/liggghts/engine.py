@@ -7,7 +7,7 @@ from typing import Any
 
 from ...errors import InputRejectedError, OutputUnreadableError, RunFailedError
 from ...plan import Plan
-from ...scene.model import BedScene, PairScene
+from ...scene.model import BedScene, ImpactScene, PenetrationScene, ProjectileScene, PairScene
 from ..base import Execution, ProgressCallback
 from . import logparse
 from .profile import LiggghtsProfile, signal_name
@@ -16,6 +16,7 @@ from .render import FINAL_FILE, TRAJECTORY_FILE, render_deck
 DECK_FILE = "in.deck"
 _SETTLED = re.compile(r"ORCHESTRATOR_SETTLED settled=(\w+) step=(\d+) ke_grain=(\S+)")
 _DONE = re.compile(r"ORCHESTRATOR_DONE step=(\d+)")
+_STOPPED = re.compile(r"ORCHESTRATOR_STOPPED stopped=(\w+) step=(\d+)")
 _INSERTED = re.compile(r"a total of (\d+) particle templates")
 
 
@@ -32,6 +33,7 @@ class LiggghtsEngine:
         self.profile = profile or LiggghtsProfile()
         self._deck_text = ""
         self._max_steps = 0
+        self._context: dict[str, Any] = {}
 
     def version(self) -> str:
         """LIGGGHTS' version, e.g. ``'LIGGGHTS-PUBLIC 3.8.0'``."""
@@ -39,15 +41,22 @@ class LiggghtsEngine:
 
     def render(self, plan: Plan, case_id: str) -> str:
         """The deck text of a plan (guarded)."""
+        return self._render(plan, case_id).text
+
+    def _render(self, plan: Plan, case_id: str):
         deck = render_deck(plan, case_id, self.profile.np)
         self._max_steps = int(deck.context.get("max_steps", 0))
-        return deck.text
+        self._context = deck.context
+        return deck
 
     def prepare(self, plan: Plan, directory: Path, case_id: str) -> None:
-        """Render the deck into ``directory/in.deck``."""
+        """Render the deck into ``directory/in.deck`` (and the files it reads)."""
         self.profile.resolve_binary()
-        self._deck_text = self.render(plan, case_id)
-        (directory / DECK_FILE).write_text(self._deck_text)
+        deck = self._render(plan, case_id)
+        self._deck_text = deck.text
+        (directory / DECK_FILE).write_text(deck.text)
+        for name, text in deck.files.items():
+            (directory / name).write_text(text)
 
     def execute(self, plan: Plan, directory: Path, *, timeout: float | None = None,
                 progress: ProgressCallback | None = None) -> Execution:
@@ -69,7 +78,7 @@ class LiggghtsEngine:
         lost = logparse.lost_atoms(screen)
         done = _DONE.search(screen)
         steps = int(done.group(1)) if done else 0
-        metrics, more_warnings, info = self._collect(plan, directory, screen)
+        metrics, more_warnings, info = self._collect(plan, directory, screen, self._context)
         if lost:
             more_warnings.append(f"{lost} atoms lost during the run")
         info["lost_atoms"] = lost
@@ -103,7 +112,8 @@ class LiggghtsEngine:
                                  returncode=returncode, log_tail=_tail(text))
 
     @staticmethod
-    def _collect(plan: Plan, directory: Path, screen: str) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
+    def _collect(plan: Plan, directory: Path, screen: str,
+                 context: dict[str, Any]) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
         scene = plan.scene
         warnings: list[str] = []
         info: dict[str, Any] = {}
@@ -135,5 +145,27 @@ class LiggghtsEngine:
             traj = directory / TRAJECTORY_FILE
             metrics = pair_analysis.analyse_trajectory(traj, plan.timestep.dt,
                                                        plan.timestep.tau_hertz, scene)
+            return metrics, warnings, info
+        if isinstance(scene, ProjectileScene):
+            m = _STOPPED.search(screen)
+            stopped = bool(m and m.group(1) == "yes")
+            bed_dir, bed = Path(plan.inputs["bed"]), plan.dependencies["bed"]
+            if isinstance(scene, ImpactScene):
+                from ...post import crater as analysis
+
+                if not stopped:
+                    warnings.append(f"grains still moving at crater.max_time = {scene.crater.max_time:g} s "
+                                    "(kinetic energy above crater.ke_fraction of the impact energy)")
+                metrics = analysis.analyse_impact(directory, bed_dir, scene, bed, context,
+                                                  plan.timestep.dt)
+            else:
+                from ...post import penetration as analysis
+
+                if not stopped:
+                    warnings.append(f"projectile still moving at penetration.max_time = "
+                                    f"{scene.penetration.max_time:g} s")
+                metrics = analysis.analyse_penetration(directory, bed_dir, scene, context,
+                                                       plan.timestep.dt)
+            metrics["stopped_by_criterion"] = stopped
             return metrics, warnings, info
         raise OutputUnreadableError(f"no analysis for scene kind {scene.kind!r}")

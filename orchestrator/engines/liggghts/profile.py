@@ -114,7 +114,9 @@ class LiggghtsProfile:
             on_output: Callable[[str], None] | None = None, poll_s: float = 0.5) -> ProcessOutcome:
         """Run a deck in ``workdir``; stdout to ``screen.txt``, stderr to ``stderr.txt``.
 
-        ``on_output`` receives each new chunk of screen text while the process runs (progress).
+        ``on_output`` receives each new chunk of the log while the process runs (progress; the
+        log is flushed at every thermo line by ``thermo_modify flush yes``, the screen file is
+        block-buffered by the C library).
         A timeout or Ctrl-C kills the whole process group; a timeout raises RunFailedError.
         """
         argv = self.argv(deck_name)
@@ -124,14 +126,14 @@ class LiggghtsProfile:
             proc = subprocess.Popen(argv, cwd=workdir, stdout=out, stderr=err,
                                     stdin=subprocess.DEVNULL, start_new_session=True)
             try:
-                self._wait(proc, screen, timeout, on_output, poll_s, t0)
+                self._wait(proc, log, timeout, on_output, poll_s, t0)
             except BaseException:
                 _kill_group(proc)
                 raise
         return ProcessOutcome(proc.returncode, time.perf_counter() - t0, screen, stderr, log, argv)
 
     @staticmethod
-    def _wait(proc: subprocess.Popen, screen: Path, timeout: float | None,
+    def _wait(proc: subprocess.Popen, watched: Path, timeout: float | None,
               on_output: Callable[[str], None] | None, poll_s: float, t0: float) -> None:
         offset = 0
         while True:
@@ -140,8 +142,8 @@ class LiggghtsProfile:
                 done = True
             except subprocess.TimeoutExpired:
                 done = False
-            if on_output is not None:
-                with open(screen, "rb") as fh:
+            if on_output is not None and watched.exists():
+                with open(watched, "rb") as fh:
                     fh.seek(offset)
                     chunk = fh.read()
                 offset += len(chunk)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +18,7 @@ import numpy as np
 from ... import __version__
 from ...errors import ImpossibleCombinationError
 from ...plan import Plan
-from ...scene.model import BedScene, PairScene
+from ...scene.model import BedScene, ImpactScene, PenetrationScene, ProjectileScene, PairScene
 
 #: Files the deck writes, relative to the run directory.
 TRAJECTORY_FILE = "trajectory.dump"
@@ -133,6 +133,8 @@ class Deck:
     text: str
     template: str
     context: dict[str, Any]
+    #: Other input files the deck reads, name -> text (e.g. the bed's data file).
+    files: dict[str, str] = field(default_factory=dict)
 
 
 def guard(plan: Plan, np_ranks: int = 1) -> None:
@@ -198,6 +200,7 @@ def _common_context(plan: Plan, case_id: str) -> dict[str, Any]:
         "case_id": case_id,
         "effects": effects,
         "hard_particles": plan.hard_particles,
+        "soft_particles": plan.soft_particles,
         "types": [{"index": t.index, "name": t.name, "youngs_modulus": t.youngs_modulus,
                    "poisson_ratio": t.material.poisson_ratio} for t in plan.types],
         "ntypes": len(plan.types),
@@ -303,11 +306,17 @@ def render_deck(plan: Plan, case_id: str, np_ranks: int = 1) -> Deck:
     """Guard and render the deck of a plan."""
     guard(plan, np_ranks)
     s = plan.scene
+    files: dict[str, str] = {}
     if isinstance(s, BedScene):
         template, ctx = "bed.deck.j2", bed_context(plan, case_id)
     elif isinstance(s, PairScene):
         template, ctx = "pair.deck.j2", pair_context(plan, case_id)
+    elif isinstance(s, ProjectileScene):
+        from .impact_setup import impact_context
+
+        template = "impact.deck.j2" if isinstance(s, ImpactScene) else "penetration.deck.j2"
+        ctx, files = impact_context(plan, case_id, _common_context(plan, case_id))
     else:  # pragma: no cover - the scene union is closed
         raise ImpossibleCombinationError([("kind", s.kind, "no LIGGGHTS deck for this kind")])
     text = environment().get_template(template).render(**ctx)
-    return Deck(text=text, template=template, context=ctx)
+    return Deck(text=text, template=template, context=ctx, files=files)

@@ -1,0 +1,145 @@
+"""Setting up an impact: the settled bed as a LAMMPS data file plus the projectile, and the
+template values of ``impact.deck.j2``.
+
+The bed is read from the bed case's full-precision ``final.dump`` (restart files keep neither
+materials nor fixes, and cannot grow the number of atom types for the projectile).  Contact
+history is not carried over; the bed is at rest, so the first steps only re-mobilise friction.
+"""
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...errors import OrchestratorError
+from ...plan import Plan
+from ...post.dump_text import DumpReader
+from ...post.metrics import bed_height
+from ...scene.model import BedScene, ImpactScene, ProjectileScene
+from .render import FINAL_FILE, dump_format
+
+DATA_FILE = "bed.data"
+TRACK_FILE = "projectile.txt"
+EJECTA_FILE = "ejecta.dump"
+EJECTA_COLUMNS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius"]
+
+
+def impact_point(bed: BedScene) -> tuple[float, float]:
+    """Where the projectile hits: the centre of the bed's floor, m."""
+    c = bed.container
+    return (0.5 * (c.lo[0] + c.hi[0]), 0.5 * (c.lo[1] + c.hi[1]))
+
+
+def projectile_start(positions: np.ndarray, radii: np.ndarray, centre: tuple[float, float],
+                     radius: float, angle_deg: float, gap: float) -> tuple[np.ndarray, np.ndarray]:
+    """Start position (m) and unit direction of a projectile aimed at ``centre`` on the surface.
+
+    The contact point is the top of the highest grain under the projectile's footprint; the
+    projectile starts ``gap`` radii back along its path from touching there.
+    """
+    th = math.radians(angle_deg)
+    direction = np.array([math.cos(th), 0.0, -math.sin(th)])
+    d_xy = np.hypot(positions[:, 0] - centre[0], positions[:, 1] - centre[1])
+    under = d_xy < radius + radii
+    z_top = float((positions[under, 2] + radii[under]).max()) if under.any() \
+        else float((positions[:, 2] + radii).max())
+    touch = np.array([centre[0], centre[1], z_top + radius])
+    return touch - direction * (gap * radius), direction
+
+
+def data_file_text(ids: np.ndarray, types: np.ndarray, radii: np.ndarray, densities: np.ndarray,
+                   x: np.ndarray, v: np.ndarray, w: np.ndarray, ntypes: int,
+                   lo: list[float], hi: list[float]) -> str:
+    """A LAMMPS data file for ``atom_style granular`` (id type diameter density x y z), with
+    velocities (id vx vy vz omegax omegay omegaz), written at full precision."""
+    out = io.StringIO()
+    out.write("LAMMPS data file: settled bed and projectile (dem-orchestrator)\n\n")
+    out.write(f"{len(ids)} atoms\n{ntypes} atom types\n\n")
+    for k, axis in enumerate("xyz"):
+        out.write(f"{lo[k]!r} {hi[k]!r} {axis}lo {axis}hi\n")
+    out.write("\nAtoms\n\n")
+    atoms = np.column_stack([ids, types, 2.0 * radii, densities, x])
+    np.savetxt(out, atoms, fmt=["%d", "%d"] + ["%.17g"] * 5)
+    out.write("\nVelocities\n\n")
+    np.savetxt(out, np.column_stack([ids, v, w]), fmt=["%d"] + ["%.17g"] * 6)
+    return out.getvalue()
+
+
+def impact_context(plan: Plan, case_id: str, common: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
+    """Template values and the data file of an impact plan (its bed must have finished)."""
+    from .render import _walls
+
+    s = plan.scene
+    assert isinstance(s, ProjectileScene)
+    bed: BedScene = plan.dependencies["bed"]  # type: ignore[assignment]
+    if "bed" not in plan.inputs:
+        raise OrchestratorError("the impact's bed has not been run yet (plan.inputs['bed'] unset)")
+    final = Path(plan.inputs["bed"]) / FINAL_FILE
+    with DumpReader(final, sort_by_id=True) as reader:
+        fr = reader[-1]
+    x, r = fr.positions, fr["radius"]
+    v = np.column_stack([fr["vx"], fr["vy"], fr["vz"]])
+    w = np.column_stack([fr["omegax"], fr["omegay"], fr["omegaz"]])
+    p = s.projectile
+    centre = impact_point(bed)
+    start, direction = projectile_start(x, r, centre, p.radius, p.angle, p.gap)
+    ptype = plan.type_of(p.material)
+    pdensity = ptype.material.density
+    pid = int(fr["id"].max()) + 1
+    c = bed.container
+    hi = list(c.hi)
+    hi[2] = max(hi[2], float(start[2]) + 4.0 * p.radius)
+    grain = plan.type_of(bed.grains.material)
+    ids = np.append(fr["id"], pid)
+    types = np.append(fr["type"], ptype.index)
+    radii = np.append(r, p.radius)
+    dens = np.append(np.full(len(r), grain.material.density), pdensity)
+    xs = np.vstack([x, start])
+    vs = np.vstack([v, p.speed * direction])
+    ws = np.vstack([w, np.zeros(3)])
+    data = data_file_text(ids, types, radii, dens, xs, vs, ws, len(plan.types), list(c.lo), hi)
+    surface = float(bed_height(x, r, lo_xy=c.lo[:2], hi_xy=c.hi[:2]))
+    m_p = 4.0 / 3.0 * math.pi * p.radius**3 * pdensity
+    e_imp = 0.5 * m_p * p.speed**2
+    dt = plan.timestep.dt
+    cr = s.control
+    min_steps = max(1, math.ceil(cr.min_time / dt))
+    max_checks = max(1, math.ceil((cr.max_time - cr.min_time) / (cr.check_every * dt)))
+    common.update({
+        "boundary": " ".join(["f" if "x" in c.walls else "p", "f" if "y" in c.walls else "p",
+                              "f" if "ceiling" in c.walls else "fm"]),
+        "walls": _walls(bed, plan.type_of(c.wall_material or bed.grains.material).index),
+        "data_file": DATA_FILE,
+        "bed_name": bed.name,
+        "bed_grains": len(r),
+        "projectile": {"id": pid, "material": p.material, "radius": p.radius, "speed": p.speed,
+                       "angle": p.angle, "mass": m_p, "start": start.tolist()},
+        "track_file": TRACK_FILE,
+        "surface_z": surface,
+        "impact_energy": e_imp,
+        "min_steps": min_steps,
+        "check_every_steps": cr.check_every,
+        "max_checks": max_checks,
+        "max_steps": min_steps + max_checks * cr.check_every,
+        "impact_centre": list(centre),
+    })
+    if isinstance(s, ImpactScene):
+        common.update({
+            "track_every": cr.ejecta_every,
+            "ejecta": {"every": cr.ejecta_every, "file": EJECTA_FILE, "columns": EJECTA_COLUMNS,
+                       "format": dump_format(EJECTA_COLUMNS, 12)},
+            "ke_fraction": cr.ke_fraction,
+            "ke_stop": cr.ke_fraction * e_imp,
+        })
+        # the crater profile in time needs full frames
+        cols = s.output.columns if s.output.dump_every is not None else \
+            ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius"]
+        common["dump"] = {"every": cr.profile_every, "file": "trajectory.dump", "columns": cols,
+                          "format": dump_format(cols, s.output.precision)}
+    else:
+        common.update({"track_every": cr.track_every,
+                       "stop_speed": cr.stop_speed_fraction * p.speed})
+    return common, {DATA_FILE: data}

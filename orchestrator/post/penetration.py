@@ -1,0 +1,121 @@
+"""Granular drag on a penetrating sphere: fit F(v) = 1/2 C_D rho_t S v^2 + b v + c (review Fig. 4).
+
+The projectile's record (``projectile.txt``: step, position, velocity, total force) gives the
+contact force F_c = F - m g; the drag is its component against the motion, -F_c . v/|v|.  The fit
+uses the samples from first contact (the projectile's lowest point reaches the initial surface)
+until the speed falls below ``FIT_MIN_SPEED_FRACTION`` of the impact speed (the last, quasi-static
+stage is set by depth-dependent friction, not by speed).  Uncertainties come from a moving-block
+bootstrap over the time series, because successive force samples are strongly correlated.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .crater import bed_bulk_density
+
+FIT_MIN_SPEED_FRACTION = 0.1
+BOOTSTRAP_SAMPLES = 300
+TRACK_COLUMNS = ["step", "x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"]
+
+
+def read_track(path: Path) -> dict[str, np.ndarray]:
+    """The projectile record written by the deck's ``fix print``."""
+    data = np.loadtxt(path, comments="#", ndmin=2)
+    return {n: data[:, i] for i, n in enumerate(TRACK_COLUMNS)}
+
+
+def drag_series(track: dict[str, np.ndarray], mass: float, gravity: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Speed (m/s) and drag force opposing the motion (N) of every record."""
+    v = np.column_stack([track["vx"], track["vy"], track["vz"]])
+    f = np.column_stack([track["fx"], track["fy"], track["fz"]]) - mass * gravity
+    speed = np.linalg.norm(v, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        drag = -np.einsum("ij,ij->i", f, v) / speed
+    return speed, drag
+
+
+def fit_drag(speed: np.ndarray, drag: np.ndarray, rho_t: float, area: float) -> np.ndarray:
+    """Least-squares (C_D, b, c) of drag = 1/2 C_D rho_t S v^2 + b v + c."""
+    A = np.column_stack([0.5 * rho_t * area * speed**2, speed, np.ones_like(speed)])
+    coef, *_ = np.linalg.lstsq(A, drag, rcond=None)
+    return coef
+
+
+def block_bootstrap(speed: np.ndarray, drag: np.ndarray, rho_t: float, area: float,
+                    rng: np.random.Generator, samples: int = BOOTSTRAP_SAMPLES) -> np.ndarray:
+    """Standard deviations of (C_D, b, c) from a moving-block bootstrap (block ~ n^(1/3))."""
+    n = len(speed)
+    block = max(2, int(round(n ** (1.0 / 3.0))) * 2)
+    starts_max = n - block
+    if starts_max <= 0:
+        return np.full(3, np.nan)
+    fits = []
+    for _ in range(samples):
+        starts = rng.integers(0, starts_max + 1, size=math.ceil(n / block))
+        idx = (starts[:, None] + np.arange(block)[None, :]).ravel()[:n]
+        fits.append(fit_drag(speed[idx], drag[idx], rho_t, area))
+    return np.std(np.array(fits), axis=0, ddof=1)
+
+
+def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str, Any],
+                        dt: float) -> dict[str, Any]:
+    """Drag-law fit and penetration depth of a penetration case; writes PNG plots."""
+    p = scene.projectile
+    mass = context["projectile"]["mass"]
+    g = np.array(scene.gravity.direction, dtype=float)
+    g = scene.gravity.magnitude * g / np.linalg.norm(g) if scene.has("gravity") else np.zeros(3)
+    track = read_track(case / "projectile.txt")
+    surface = context["surface_z"]
+    depth = surface - (track["z"] - p.radius)
+    speed, drag = drag_series(track, mass, g)
+    rho_t = bed_bulk_density(bed_dir)
+    area = math.pi * p.radius**2
+    sel = (depth > 0) & (speed > FIT_MIN_SPEED_FRACTION * p.speed) & np.isfinite(drag)
+    out: dict[str, Any] = {"bulk_density_kg_m3": rho_t, "cross_section_m2": area,
+                           "max_depth_m": float(depth.max()), "final_depth_m": float(depth[-1]),
+                           "final_speed_m_s": float(speed[-1]), "samples_in_fit": int(sel.sum())}
+    if sel.sum() < 10:
+        out["fit"] = None
+        return out
+    coef = fit_drag(speed[sel], drag[sel], rho_t, area)
+    err = block_bootstrap(speed[sel], drag[sel], rho_t, area, np.random.default_rng(scene.seed))
+    out.update({"drag_coefficient": float(coef[0]), "drag_coefficient_err": float(err[0]),
+                "linear_coefficient_N_s_per_m": float(coef[1]), "linear_coefficient_err": float(err[1]),
+                "constant_force_N": float(coef[2]), "constant_force_err": float(err[2]),
+                "fit_speed_range_m_s": [float(speed[sel].min()), float(speed[sel].max())]})
+    _plots(case, speed, drag, sel, coef, rho_t, area, depth, track["step"] * dt, out)
+    (case / "penetration.json").write_text(json.dumps({
+        "time_s": (track["step"] * dt).tolist(), "depth_m": depth.tolist(),
+        "speed_m_s": speed.tolist(), "drag_N": drag.tolist(), "in_fit": sel.tolist()}))
+    return out
+
+
+def _plots(case: Path, speed, drag, sel, coef, rho_t, area, depth, time, m) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
+    a1.plot(speed[sel], drag[sel], ".", ms=2, alpha=0.5, label="DEM (in fit)")
+    a1.plot(speed[~sel], drag[~sel], ".", ms=2, alpha=0.3, color="0.6", label="DEM (outside fit)")
+    v = np.linspace(0, speed[sel].max(), 100)
+    a1.plot(v, 0.5 * coef[0] * rho_t * area * v**2 + coef[1] * v + coef[2], "k-",
+            label=f"fit: C_D = {m['drag_coefficient']:.2f} ± {m['drag_coefficient_err']:.2f}")
+    for cd, ls in ((0.5, ":"), (1.0, "--"), (2.0, "-.")):
+        a1.plot(v, 0.5 * cd * rho_t * area * v**2, ls, color="tab:red", lw=0.8,
+                label=f"1/2 C_D rho S v^2, C_D = {cd:g}")
+    a1.set_xlabel("speed (m/s)")
+    a1.set_ylabel("drag force (N)")
+    a1.legend(fontsize=6)
+    a2.plot(time * 1e3, depth * 1e3)
+    a2.set_xlabel("time (ms)")
+    a2.set_ylabel("depth of lowest point (mm)")
+    fig.tight_layout()
+    fig.savefig(case / "drag.png", dpi=120)
+    plt.close(fig)

@@ -1,0 +1,115 @@
+"""Impact into a small settled bed: the bed runs once, the crater is measured, plots appear."""
+from __future__ import annotations
+
+import copy
+
+import pytest
+import tomli_w
+
+from conftest import SMALL_BED, needs_liggghts
+from orchestrator import api
+from orchestrator.errors import OrchestratorError, SceneError
+from orchestrator.scene import load_scene
+
+pytestmark = needs_liggghts
+
+
+def _scenes(tmp_path):
+    bed = copy.deepcopy(SMALL_BED)
+    bed.update(name="bed-for-impact")
+    bed["grains"].update(radius=1.5e-3, count=700)
+    bed["container"]["hi"] = [0.03, 0.03, 0.12]
+    bed["contact"]["softening"] = 1e-3
+    bed_path = tmp_path / "bed.toml"
+    bed_path.write_text(tomli_w.dumps(bed))
+    impact = {
+        "name": "impact-test", "kind": "impact", "effects": ["gravity", "walls", "friction"],
+        "bed": {"scene": str(bed_path)},
+        "projectile": {"material": "quartz", "radius": 3e-3, "speed": 3.0},
+        "contact": {"restitution": 0.5, "friction": 0.5, "softening": 1e-3},
+        "crater": {"check_every": 1000, "min_time": 0.02, "max_time": 0.12, "ejecta_every": 100,
+                   "profile_every": 2000},
+        "output": {"thermo_every": 1000},
+    }
+    return bed, impact
+
+
+@pytest.fixture(scope="module")
+def impact_result(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("impact")
+    _, impact = _scenes(tmp)
+    return api.run(impact, tmp / "runs"), tmp
+
+
+def test_impact_runs_its_bed_once_and_makes_a_crater(impact_result):
+    res, tmp = impact_result
+    assert res.status == "finished"
+    beds = list((tmp / "runs" / "bed-for-impact").iterdir())
+    assert len(beds) == 1  # the bed ran once
+    m = res.metrics
+    # a 3 m/s, 3 mm sphere into 1.5 mm grains digs a bowl deeper than a grain radius, whose
+    # deepest ring lies under the impact point (within one projectile radius)
+    assert m["crater_depth_m"] > 1.5e-3
+    assert m["crater_deepest_at_m"] <= 3e-3
+    assert m["projectile_penetration_m"] > 0
+    for png in ("crater_profile.png", "ejecta_curve.png"):
+        assert (res.path / png).stat().st_size > 1000
+
+
+def test_impact_deck_reads_the_bed_and_renders_only_its_effects(impact_result):
+    res, _ = impact_result
+    deck = (res.path / "in.deck").read_text()
+    cmds = [ln.strip() for ln in deck.splitlines() if ln.strip() and not ln.startswith("#")]
+    assert "read_data bed.data" in cmds
+    assert not any("insert/pack" in c or "create_atoms" in c for c in cmds)
+    assert not any("cohesion" in c or "rolling_friction" in c for c in cmds)
+    assert any(c.startswith("dump_modify ejecta") and "thresh z >" in c for c in cmds)
+
+
+def test_second_impact_on_same_bed_reuses_it(impact_result):
+    res, tmp = impact_result
+    _, impact = _scenes(tmp)
+    impact["contact"]["friction"] = 0.1
+    impact["crater"]["max_time"] = 0.03
+    impact["crater"]["min_time"] = 0.01
+    res2 = api.run(impact, tmp / "runs")
+    assert res2.case_id != res.case_id
+    assert len(list((tmp / "runs" / "bed-for-impact").iterdir())) == 1
+
+
+def test_impact_refuses_stiffness_switch(tmp_path):
+    _, impact = _scenes(tmp_path)
+    impact["contact"]["softening"] = 1e-2
+    with pytest.raises(SceneError, match="softening"):
+        load_scene(impact)
+
+
+def test_render_of_impact_needs_finished_bed(tmp_path):
+    _, impact = _scenes(tmp_path)
+    with pytest.raises(OrchestratorError, match="has not finished"):
+        api.render(impact, tmp_path / "deck", root=tmp_path / "nothing")
+
+
+def test_penetration_fits_drag_and_dumps_nothing_else(impact_result):
+    _, tmp = impact_result
+    _, impact = _scenes(tmp)
+    pen = {k: v for k, v in impact.items() if k != "crater"}
+    pen.update(name="penetration-test", kind="penetration",
+               projectile={"material": "steel", "radius": 4e-3, "speed": 4.0, "gap": 0.1},
+               penetration={"max_time": 0.05, "min_time": 0.002, "check_every": 200,
+                            "track_every": 5})
+    res = api.run(pen, tmp / "runs")
+    m = res.metrics
+    assert res.status == "finished"
+    assert m["max_depth_m"] > 1e-3 and m["samples_in_fit"] >= 10
+    assert np_isfinite(m["drag_coefficient"]) and m["drag_coefficient_err"] > 0
+    files = {p.name for p in res.path.iterdir()}
+    assert "drag.png" in files and "projectile.txt" in files
+    assert "trajectory.dump" not in files and "ejecta.dump" not in files
+    deck = (res.path / "in.deck").read_text()
+    assert "dump trajectory" not in deck and "dump ejecta" not in deck
+
+
+def np_isfinite(x) -> bool:
+    import math
+    return x is not None and math.isfinite(x)
