@@ -147,17 +147,24 @@ def pass_loadtxt(path: Path, ranges) -> int:
     return atoms
 
 
-def best_time(fn, repeat: int, warm: Path | None = None) -> tuple[float, int]:
-    """Best wall time of ``fn()`` over ``repeat`` runs, re-reading ``warm`` into the
-    page cache before each (this VM reclaims cold page-cache pages within seconds)."""
-    best, result = float("inf"), 0
+def best_time(fn, repeat: int, warm: Path | None = None) -> tuple[float, float, int]:
+    """Best wall and CPU (process) time of ``fn()`` over ``repeat`` runs.
+
+    ``warm`` is re-read into the page cache before each run (this VM reclaims
+    cold page-cache pages within seconds).  CPU time is the robust measure on a
+    loaded machine for single-threaded passes; for a multi-threaded pass it is
+    the sum over threads.
+    """
+    best, best_cpu, result = float("inf"), float("inf"), 0
     for _ in range(repeat):
         if warm is not None:
             _warm_cache(warm)
+        c0 = time.process_time()
         t0 = time.perf_counter()
         result = fn()
         best = min(best, time.perf_counter() - t0)
-    return best, result
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    return best, best_cpu, result
 
 
 # ----------------------------------------------------------------------------- memory
@@ -251,17 +258,19 @@ def main(argv=None) -> None:
         results["pandas C, sep='\\s+'"] = best_time(lambda: pass_pandas(path, ranges, r"\s+"), args.repeat, path)
         if not args.skip_loadtxt:
             results["numpy.loadtxt"] = best_time(lambda: pass_loadtxt(path, ranges), 1, path)
-        for label, (_, atoms) in results.items():
+        for label, (_, _, atoms) in results.items():
             assert atoms == natoms, (label, atoms, natoms)
-        pandas_best = min(results["pandas C, sep=' '"][0], results["pandas C, sep='\\s+'"][0])
-        for label, (t, _) in results.items():
+        pandas_wall = min(results["pandas C, sep=' '"][0], results["pandas C, sep='\\s+'"][0])
+        pandas_cpu = min(results["pandas C, sep=' '"][1], results["pandas C, sep='\\s+'"][1])
+        for label, (t, c, _) in results.items():
             rows.append((f"{name} ({VARIANTS[name]})", f"{size_mb:.0f} MB, {len(ranges)} fr", label,
-                         size_mb / t, pandas_best / t))
-    print(f"{'file':<14} {'size':<16} {'pass':<24} {'MB/s':>8} {'x pandas':>9}")
-    print("-" * 75)
-    for f, s, label, mbs, ratio in rows:
-        print(f"{f:<14} {s:<16} {label:<24} {mbs:8.0f} {ratio:9.2f}")
-    print("\n(x pandas: time of the faster pandas configuration / time of the pass)\n")
+                         size_mb / t, pandas_wall / t, size_mb / c, pandas_cpu / c))
+    print(f"{'file':<14} {'size':<16} {'pass':<24} {'MB/s':>7} {'x pandas':>9} {'CPU MB/s':>9} {'x pandas':>9}")
+    print("-" * 94)
+    for f, s_, label, mbs, ratio, cmbs, cratio in rows:
+        print(f"{f:<14} {s_:<16} {label:<24} {mbs:7.0f} {ratio:9.2f} {cmbs:9.0f} {cratio:9.2f}")
+    print("\nMB/s: file size / wall time; CPU MB/s: file size / process CPU time (all threads).")
+    print("x pandas: time of the faster pandas configuration / time of the pass (wall, then CPU).\n")
 
     for name, path in paths.items():
         for th in sorted({1, threads}):

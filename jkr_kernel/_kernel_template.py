@@ -26,12 +26,12 @@ from numba import njit, prange
 from jkr_kernel.contact_jkr import (hertz_energy, hertz_force, jkr_energy, jkr_force_y, jkr_y,
                                     jkr_y_warm)
 from jkr_kernel.neighbors import build_half_list
-from jkr_kernel.params import (BLOCK, D_BREAK, D_DAMP, D_FORM, D_ROLL, D_SLIDE, D_TWIST,
+from jkr_kernel.params import (BLOCK, PAR_MIN, D_BREAK, D_DAMP, D_FORM, D_ROLL, D_SLIDE, D_TWIST,
                                FLAG_BROKEN, FLAG_FRESH, FLAG_LIVE, FLAG_NEW, K_BROKEN, K_FORMED, K_NPAIR,
                                K_REBUILDS, K_STEP, NCHAN, P_BETA, P_CUTOFF, P_DELTA0, P_DELTAC,
                                P_DT, P_ESTAR, P_ETA, P_FC, P_FORM, P_GSTAR, P_GX, P_GY, P_GZ,
                                P_HALF_SKIN2, P_INERTIA, P_KR, P_KS, P_KT, P_MASS, P_MAX_OVERLAP,
-                               P_MU, P_PHIC, P_RADIUS, P_RED_M, P_RED_R, P_XIR2, P_XIS2, S_CODE,
+                               P_MU, P_PAR, P_PHIC, P_RADIUS, P_RED_M, P_RED_R, P_XIR2, P_XIS2, S_CODE,
                                S_DONE, S_INDEX, S_INDEX2, ST_CAPACITY, ST_NAN, ST_OK, ST_OVERLAP)
 from jkr_kernel.tangential import (cross, dot, normalized, reanchor_free_rolling, renormalized,
                                    reanchor_free_sliding, roll_correct, rolling_displacement,
@@ -86,6 +86,15 @@ def _put(a, row, c, v):
 @njit(cache=True, nogil=True)
 def _nblocks(n):
     return (n + BLOCK - 1) // BLOCK
+
+
+@njit(cache=True, nogil=True)
+def _parallel(n, prm):
+    """Enter a parallel region only for enough work: waking worker threads costs far more
+    than a few blocks of work, and on a busy machine a descheduled worker stalls the region.
+    prm[P_PAR] is set by the caller from numba.get_num_threads() (calling that inside the
+    kernel would make it uncacheable)."""
+    return n >= PAR_MIN and prm[P_PAR] > 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -162,10 +171,11 @@ def kick_drift(x, v, w, f, t, xref, blkmax, prm):
 
     Returns the largest squared displacement since the last neighbour-list build [m^2].
     """
-    if blkmax.shape[0] == 1:
-        _kick_drift_block(0, x, v, w, f, t, xref, blkmax, prm)
-    else:
+    if _parallel(x.shape[0], prm):
         _kick_drift_par(x, v, w, f, t, xref, blkmax, prm)
+    else:
+        for b in range(blkmax.shape[0]):
+            _kick_drift_block(b, x, v, w, f, t, xref, blkmax, prm)
     most = 0.0
     for b in range(blkmax.shape[0]):
         if blkmax[b] > most:
@@ -347,20 +357,42 @@ def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
                 n1, n2 = reanchor_free_rolling(n1, n2, nc)
             if ROLLING and not SLIDING:
                 n1, n2 = reanchor_free_sliding(n1, n2, nc)
+            # Plastic steps. The drift has carried the spring from the limit to |d| > d_c;
+            # Verlet applies the force at the limit at both ends of the step, so the kinetic
+            # energy it removed is k d_c (|d| - d_c) (the work against the capped force), which
+            # is what is booked (Seizinger's form). Booking (k/2)(|d|^2 - d_c^2) instead would
+            # count (k/2)(v dt)^2 too much in every plastic step, an O(dt) drift of the total.
+            # The small change a correction makes in the other spring is booked exactly.
             if SLIDING:
                 z, wn = sliding_displacement(n1, n2, nc, r)
                 z2 = dot(z, z)
                 if z2 > prm[P_XIS2]:
-                    e0 = _sr_energy(n1, n2, nc, prm)
-                    n1, n2 = slide_correct(n1, n2, nc, math.sqrt(prm[P_XIS2] / z2))
-                    pf[p, C_DS] += e0 - _sr_energy(n1, n2, nc, prm)
+                    zc = math.sqrt(prm[P_XIS2])
+                    zm = math.sqrt(z2)
+                    e_other = 0.0
+                    if ROLLING:
+                        q = rolling_displacement(n1, n2, red_r)
+                        e_other = 0.5 * prm[P_KR] * dot(q, q)
+                    n1, n2 = slide_correct(n1, n2, nc, zc / zm)
+                    if ROLLING:
+                        q = rolling_displacement(n1, n2, red_r)
+                        e_other -= 0.5 * prm[P_KR] * dot(q, q)
+                    pf[p, C_DS] += prm[P_KS] * zc * (zm - zc) + e_other
             if ROLLING:
                 xi = rolling_displacement(n1, n2, red_r)
                 x2 = dot(xi, xi)
                 if x2 > prm[P_XIR2]:
-                    e0 = _sr_energy(n1, n2, nc, prm)
-                    n1, n2 = roll_correct(n1, n2, math.sqrt(prm[P_XIR2] / x2))
-                    pf[p, C_DR] += e0 - _sr_energy(n1, n2, nc, prm)
+                    xc = math.sqrt(prm[P_XIR2])
+                    xm = math.sqrt(x2)
+                    e_other = 0.0
+                    if SLIDING:
+                        q, _wn = sliding_displacement(n1, n2, nc, r)
+                        e_other = 0.5 * prm[P_KS] * dot(q, q)
+                    n1, n2 = roll_correct(n1, n2, xc / xm)
+                    if SLIDING:
+                        q, _wn = sliding_displacement(n1, n2, nc, r)
+                        e_other -= 0.5 * prm[P_KS] * dot(q, q)
+                    pf[p, C_DR] += prm[P_KR] * xc * (xm - xc) + e_other
                 xi = rolling_displacement(n1, n2, red_r)
                 a, c_ = rolling_torques(n1, n2, xi, red_r, prm[P_KR])
                 ti = (ti[0] + a[0], ti[1] + a[1], ti[2] + a[2])
@@ -377,7 +409,7 @@ def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
             phic = prm[P_PHIC]
             if phi > phic or phi < -phic:
                 lim = phic if phi > 0.0 else -phic
-                pf[p, C_DT] += 0.5 * prm[P_KT] * (phi * phi - lim * lim)
+                pf[p, C_DT] += prm[P_KT] * phic * (abs(phi) - phic)
                 phi = lim
             pf[p, C_PHI] = phi
             kp = prm[P_KT] * phi
@@ -415,13 +447,15 @@ def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
             fmax = prm[P_MU] * abs(fn)
             ftm = math.sqrt(dot(ft, ft))
             if ftm > fmax:
-                e0 = 0.5 * kt * dot(xi, xi)
+                m_before = math.sqrt(dot(xi, xi))
                 sc = fmax / ftm
                 ft = (ft[0] * sc, ft[1] * sc, ft[2] * sc)
                 if kt > 0.0:
                     xi = (-(ft[0] + gt * vt[0]) / kt, -(ft[1] + gt * vt[1]) / kt,
                           -(ft[2] + gt * vt[2]) / kt)
-                pf[p, C_DS] += e0 - 0.5 * kt * dot(xi, xi)
+                m_after = math.sqrt(dot(xi, xi))
+                # work against the capped spring force (same reasoning as the JKR springs)
+                pf[p, C_DS] += kt * m_after * max(0.0, m_before - m_after)
             _put(pf, p, C_XI, xi)
             fj = (fj[0] + ft[0], fj[1] + ft[1], fj[2] + ft[2])
             tq = cross(nc, ft)
@@ -458,10 +492,11 @@ def pair_forces(npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
     ``rotate`` is True inside a time step (pointers rotate, bookkeeping runs) and False for a
     static evaluation of the current state."""
     nb = _nblocks(npair)
-    if nb == 1:
-        _pair_block(0, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
-    elif nb > 1:
+    if _parallel(npair, prm):
         _pair_par(nb, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
+    else:
+        for b in range(nb):
+            _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
     nbroken = 0
     ovl = -1
     for b in range(nb):
@@ -544,10 +579,11 @@ def reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
 
     Returns the first grain index with a non-finite state, or -1.
     """
-    if gstat.shape[0] == 1:
-        _reduce_block(0, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
-    else:
+    if _parallel(x.shape[0], prm):
         _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
+    else:
+        for b in range(gstat.shape[0]):
+            _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
     for b in range(gstat.shape[0]):
         if gstat[b] >= 0:
             return gstat[b]
@@ -665,10 +701,11 @@ def detect_new(x, nbr, nnbr, slots, nslot, pint, pf, cnt, dtot, prm, counts):
     form = prm[P_FORM]
     form2 = form * form
     nb = counts.shape[0]
-    if nb == 1:
-        _count_block(0, x, nbr, nnbr, slots, nslot, pint, form2, counts)
-    else:
+    if _parallel(x.shape[0], prm):
         _count_par(x, nbr, nnbr, slots, nslot, pint, form2, counts)
+    else:
+        for b in range(nb):
+            _count_block(b, x, nbr, nnbr, slots, nslot, pint, form2, counts)
     for b in range(nb):
         if counts[b] == 0:
             continue
@@ -801,7 +838,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, p
     for s in range(nsteps):
         most = kick_drift(x, v, w, f, t, xref, blkmax, prm)
         if most > half_skin2:
-            nbr = build_half_list(x, prm[P_CUTOFF], nbr, nnbr)
+            nbr = build_half_list(x, prm[P_CUTOFF], nbr, nnbr, prm[P_PAR] > 0.0)
             for i in range(n):
                 for d in range(3):
                     xref[i, d] = x[i, d]
@@ -923,7 +960,13 @@ def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm):
     npair = cnt[K_NPAIR]
     og = np.zeros((_nblocks(x.shape[0]), 3))
     op = np.zeros((_nblocks(npair), 9))
-    _energy_par(npair, x, v, w, f, t, pint, pf, prm, og, op)
+    if _parallel(x.shape[0] + npair, prm):
+        _energy_par(npair, x, v, w, f, t, pint, pf, prm, og, op)
+    else:
+        for b in range(og.shape[0]):
+            _energy_grain_block(b, x, v, w, prm, og)
+        for b in range(op.shape[0]):
+            _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, op)
     g = np.zeros(3)
     q = np.zeros(9)
     for b in range(og.shape[0]):

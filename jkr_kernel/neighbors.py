@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .params import BLOCK
+from .params import BLOCK, PAR_MIN
 
 
 @njit(cache=True, nogil=True)
@@ -154,7 +154,7 @@ def _fill_parallel(x, cut2, dims, wrap, coords, start, order, nbr, nnbr, most):
 
 
 @njit(cache=True, nogil=True)
-def build_half_list(x, cutoff, nbr, nnbr):
+def build_half_list(x, cutoff, nbr, nnbr, parallel=False):
     """(Re)build the half Verlet list; grows ``nbr`` when a grain has more neighbours.
 
     Parameters
@@ -163,6 +163,7 @@ def build_half_list(x, cutoff, nbr, nnbr):
     cutoff : float, list cutoff 2 r + skin [m].
     nbr : (N, cap) int32 neighbour table (output; may be replaced by a wider one).
     nnbr : (N,) int32 neighbour counts (output).
+    parallel : bool, use the parallel fill (large N, several threads).
 
     Returns
     -------
@@ -180,10 +181,11 @@ def build_half_list(x, cutoff, nbr, nnbr):
     most = np.zeros(nb, np.int64)
     cut2 = cutoff * cutoff
     for _ in range(8):
-        if nb == 1:
-            most[0] = _fill_block(0, x, cut2, dims, wrap, coords, start, order, nbr, nnbr)
-        else:
+        if parallel and n >= PAR_MIN:
             _fill_parallel(x, cut2, dims, wrap, coords, start, order, nbr, nnbr, most)
+        else:
+            for b in range(nb):
+                most[b] = _fill_block(b, x, cut2, dims, wrap, coords, start, order, nbr, nnbr)
         need = 0
         for b in range(nb):
             if most[b] > need:

@@ -31,7 +31,8 @@ P_HALF_SKIN2 = 23   # (skin/2)^2 [m^2]: rebuild threshold on squared displacemen
 P_CUTOFF = 24       # neighbour-list cutoff 2 r + skin [m]
 P_FORM = 25         # contact-making distance 2 r [m]
 P_MAX_OVERLAP = 26  # compression beyond which grains count as interpenetrated [m]
-NPARAM = 27
+P_PAR = 27          # 1.0: more than one numba thread is available (set before every call)
+NPARAM = 28
 
 # --- dissipation channels (global totals array) ------------------------------------------
 D_BREAK = 0         # energy stored in contacts when they break (normal + tangential springs)
@@ -73,3 +74,5 @@ FLAG_FRESH = 3      # made in the previous step (books the formation step's kine
 #: grains / contacts per parallel work block. Sums are formed per block in index order and the
 #: block results added serially, so results do not depend on the thread count or scheduling.
 BLOCK = 64
+#: smallest number of grains/contacts for which a loop enters a parallel region
+PAR_MIN = 2048

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any, Callable
 
+import numba
 import numpy as np
 
 from . import params as P
@@ -183,7 +184,9 @@ class Simulation:
         self._pint, self._pf, self._slots = k.add_contacts(
             pairs, self._x, self._pint, self._pf, self._slots, self._nslot, self._cnt, self._prm)
         self._cnt[P.K_FORMED] = 0   # count only contacts made during the run
-        self._nbr = build_half_list(self._x, self._prm[P.P_CUTOFF], self._nbr, self._nnbr)
+        self._sync_threads()
+        self._nbr = build_half_list(self._x, self._prm[P.P_CUTOFF], self._nbr, self._nnbr,
+                                    self._prm[P.P_PAR] > 0.0)
         gs = np.zeros(1, np.int64)
         k.compute_forces(self._x, self._v, self._w, self._f, self._t, self._slots, self._nslot,
                          self._pint, self._pf, self._cnt, self._dtot, self._prm, True, gs)
@@ -335,7 +338,11 @@ class Simulation:
                     break
         return self
 
+    def _sync_threads(self) -> None:
+        self._prm[P.P_PAR] = 1.0 if numba.get_num_threads() > 1 else 0.0
+
     def _advance(self, nsteps: int) -> None:
+        self._sync_threads()
         k = self.kernel
         st = self._status
         self._slots, self._nbr, self._pint, self._pf = k.advance(
@@ -404,6 +411,7 @@ class Simulation:
     # ------------------------------------------------------------------ outputs
     def energies(self) -> dict[str, float]:
         """Energy bookkeeping of the current (synchronised) state [J]; see energy.py."""
+        self._sync_threads()
         vec = self.kernel.energies(self._x, self._v, self._w, self._f, self._t, self._pint,
                                    self._pf, self._cnt, self._dtot, self._prm)
         return energy_dict(vec)

@@ -130,10 +130,11 @@ def render(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | 
     sc, plan, cid = _prepare(scene, overrides, engine)
     _attach_finished_dependencies(plan, Path(root) if root is not None else DEFAULT_ROOT)
     eng = get_engine(plan.engine, np)
-    text = eng.render(plan, cid)  # type: ignore[attr-defined]
+    files = eng.input_files(plan, cid)  # type: ignore[attr-defined]
     directory = Path(out) if out is not None else case_dir(DEFAULT_ROOT, sc.name, cid)
     directory.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(directory / "in.deck", text)
+    for name, text in files.items():
+        atomic_write_text(directory / name, text)
     atomic_write_text(directory / SCENE_FILE, dump_scene_toml(sc))
     return directory
 

@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 
 from .physics.timestep import Body, TimeStepChoice, choose_time_step
 from .scene.materials import Material
-from .scene.model import BedScene, ImpactScene, PenetrationScene, ProjectileScene, PairScene, SceneModel
+from .scene.model import (BedScene, HornScene, ImpactScene, PairScene, PenetrationScene,
+                          ProjectileScene, SceneModel)
 from .scene.validate import load_bed_of, resolve_material
 
 #: LIGGGHTS refuses Young's moduli above this in SI units without ``hard_particles yes``.
@@ -70,6 +71,8 @@ class Plan:
             return max(s.grains.radii)
         if isinstance(s, ProjectileScene):
             return max(max(self.dependencies["bed"].grains.radii), s.projectile.radius)
+        if isinstance(s, HornScene):
+            return s.grains.radius
         return max(s.pair.radius, s.pair.radius2)
 
 
@@ -89,6 +92,9 @@ def _typed_materials(scene: SceneModel) -> list[tuple[str, Material]]:
         add(bed, bed.grains.material)
         add(bed, bed.container.wall_material or bed.grains.material)
         add(scene, scene.projectile.material)
+    elif isinstance(scene, HornScene):
+        add(scene, scene.grains.material)
+        add(scene, scene.horn.wall_material)
     else:
         add(scene, scene.pair.material)
         add(scene, scene.pair.material2)
@@ -115,7 +121,8 @@ def expected_speed(scene: SceneModel) -> float:
     """Largest expected relative speed, m/s: the user's value, else an estimate.
 
     Bed: the insertion speed plus free fall over the container height, sqrt(v0^2 + 2 g H).
-    Pair: the approach speed.
+    Pair: the approach speed.  Impact/penetration: the projectile speed.  Horn: twice the
+    fastest launch speed (a grain rebounding from the wall meets an outgoing one).
     """
     if scene.time.max_relative_speed is not None:
         return scene.time.max_relative_speed
@@ -124,6 +131,9 @@ def expected_speed(scene: SceneModel) -> float:
         return math.sqrt(scene.grains.insertion_speed**2 + 2.0 * g * scene.container.size[2])
     if isinstance(scene, ProjectileScene):
         return scene.projectile.speed
+    if isinstance(scene, HornScene):
+        from .physics.launch import max_launch_speed
+        return 2.0 * max_launch_speed(scene)  # a rebounding grain meets an outgoing one
     return scene.pair.speed
 
 
@@ -140,6 +150,9 @@ def _bodies(scene: SceneModel, types: list[AtomType]) -> list[Body]:
         if isinstance(scene, ProjectileScene):
             bodies.append(_body(by_name[scene.projectile.material], scene.projectile.radius))
         return bodies
+    if isinstance(scene, HornScene):
+        return [_body(by_name[scene.grains.material], scene.grains.radius),
+                _body(by_name[scene.horn.wall_material], math.inf)]
     p = scene.pair
     t1 = next(t for t in types if t.name == p.material)
     t2 = next(t for t in types if t.name == p.material2)
@@ -166,6 +179,8 @@ def make_plan(scene: SceneModel, engine: str | None = None) -> Plan:
     elif isinstance(scene, ProjectileScene):
         deps["bed"] = load_bed_of(scene)
         count = bed_grain_count(deps["bed"]) + 1
+    elif isinstance(scene, HornScene):
+        count = scene.grains.count
     else:
         count = 2
     notes = []

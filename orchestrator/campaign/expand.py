@@ -289,7 +289,8 @@ def expand_nodes(campaign: Campaign, np: int = 1) -> list[Case]:
                         timeout=step.timeout)
             if not step.depends_on:
                 try:
-                    case.scene, case.params, case.engine, case.case_id = resolve_scene(step, combos[i], np=np)
+                    case.scene, case.params, case.engine, case.case_id = resolve_scene(
+                        step, combos[i], np=np)
                     case.scene_name = case.scene["name"]
                 except SceneError as err:
                     probs += _scene_problems(step, combos[i], err)
@@ -305,7 +306,8 @@ def expand_nodes(campaign: Campaign, np: int = 1) -> list[Case]:
     return nodes
 
 
-def upstream_lookup(campaign: Campaign, case: Case, results: dict[str, dict[str, Any]]) -> Callable[[str], Any]:
+def upstream_lookup(campaign: Campaign, case: Case,
+                    results: dict[str, dict[str, Any]]) -> Callable[[str], Any]:
     """The placeholder lookup of ``case``: ``results`` maps upstream case keys to result data."""
     def lookup(ref: str) -> Any:
         parts = ref.split(".", 2)

@@ -153,20 +153,25 @@ def metric_vs_param(table: pd.DataFrame, *, metric: str | list[str] | None = Non
 
     out: dict[str, Any] = {}
     steps = [step] if step is not None else list(dict.fromkeys(table["step"]))
+    missing: list[CampaignError] = []
     for st in steps:
         sub = _finished(table[table["step"] == st])
         if sub.empty:
             continue
         params = varying(sub, param_columns(sub))
         numeric = [c for c in params if pd.api.types.is_numeric_dtype(sub[c])]
-        xcol = _param_column(sub, x, "x") if x else (numeric or params or [None])[0]
+        try:  # a column named in the options may belong to another step only
+            xcol = _param_column(sub, x, "x") if x else (numeric or params or [None])[0]
+            gcol = _param_column(sub, by, "by") if by else next((c for c in params if c != xcol),
+                                                                 None)
+            metrics = [c for c in numeric_metrics(sub) if sub[c].astype(float).nunique() > 1][:9] \
+                if metric is None else \
+                [_metric_column(sub, m) for m in ([metric] if isinstance(metric, str) else metric)]
+        except CampaignError as err:
+            missing.append(err)
+            continue
         if xcol is None:
             continue
-        gcol = _param_column(sub, by, "by") if by else next((c for c in params if c != xcol), None)
-        if metric is None:
-            metrics = [c for c in numeric_metrics(sub) if sub[c].astype(float).nunique() > 1][:9]
-        else:
-            metrics = [_metric_column(sub, m) for m in ([metric] if isinstance(metric, str) else metric)]
         if not metrics:
             continue
         ncols = min(3, len(metrics))
@@ -186,6 +191,8 @@ def metric_vs_param(table: pd.DataFrame, *, metric: str | list[str] | None = Non
                 ax.legend(fontsize="small")
         fig.suptitle(f"step {st}" if len(steps) > 1 else str(table["campaign"].iloc[0]))
         out[st if len(steps) > 1 else ""] = fig
+    if not out and missing:
+        raise missing[0]
     return out or None
 
 
@@ -237,7 +244,7 @@ def _save(result: Any, name: str, folder: Path) -> list[Path]:
         stem = f"{name}-{suffix}" if suffix else name
         path = folder / f"{stem.replace('/', '_')}.png"
         tmp = folder / f".{path.name}.tmp.png"
-        fig.savefig(tmp, dpi=110)
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
         os.replace(tmp, path)
         paths.append(path)
     return paths

@@ -102,15 +102,18 @@ class ParseStatus:
 
     NVALUES = 0  #: values written to ``out``
     NLINES = 1  #: non-blank lines seen
-    ERROR = 2  #: 0 ok, 1 wrong token count on a line, 2 more values than ``out`` holds
-    ERROR_LINE = 3  #: 0-based line (counting blank lines) of the error
+    ERROR = 2  #: one of the codes below
+    ERROR_LINE = 3  #: 0-based line (counting blank lines) where parsing stopped
     NFALLBACK = 4  #: tokens left to the caller (spans in ``fb_start``/``fb_end``)
     ERROR_TOKENS = 5  #: tokens found on the offending line
+    STOP = 6  #: byte offset where parsing stopped (start of the stop line, or the end)
+    SIZE = 7
 
     OK = 0
-    BAD_TOKEN_COUNT = 1
-    OVERFLOW = 2
-    TOO_MANY_FALLBACKS = 3
+    BAD_TOKEN_COUNT = 1  #: a line without ``ncols`` values
+    OVERFLOW = 2  #: more lines than ``nrows``
+    TOO_MANY_FALLBACKS = 3  #: more unconverted tokens than the span arrays hold
+    SHORT = 4  #: (stop_at_item) an ``ITEM:`` line before ``nrows`` lines
 
 
 @intrinsic
@@ -189,13 +192,14 @@ def _eisel_lemire(w, q, pow_hi, pow_lo):
 
 
 @njit(cache=True, nogil=True)
-def _fail(status, code, k, nlines, line, nfb, tokens):
+def _fail(status, code, k, nlines, line, nfb, tokens, stop):
     status[0] = k
     status[1] = nlines
     status[2] = code
     status[3] = line
     status[4] = nfb
     status[5] = tokens
+    status[6] = stop
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -260,7 +264,8 @@ def _digits_careful(buf, i):
 
 
 @njit(cache=True, nogil=True)
-def parse_block(buf, ncols, nrows, row0, out, fb_start, fb_end, fb_index, status, pow_hi, pow_lo, pow10):
+def parse_block(buf, ncols, nrows, row0, stop_at_item, out, fb_start, fb_end, fb_index, status,
+                pow_hi, pow_lo, pow10):
     """Parse whitespace-separated numbers from ``buf`` into ``out``.
 
     Parameters
@@ -277,12 +282,16 @@ def parse_block(buf, ncols, nrows, row0, out, fb_start, fb_end, fb_index, status
     nrows, row0 : int
         Rows of the whole table and the row of this block's first line
         (a block may be one of several chunks of a table).
+    stop_at_item : bool
+        Stop at a line starting with ``I`` (the next ``ITEM:``): ``OK`` once
+        ``nrows`` lines are read, ``SHORT`` before; ``status[STOP]`` is where.
+        Lets the caller parse a frame without first searching for its end.
     out : ndarray of float64, shape (capacity,)
         Receives the values.  Tokens left to the caller hold NaN.
     fb_start, fb_end, fb_index : ndarray of int64, shape (max_fallback,)
         For the ``status[NFALLBACK]`` tokens this parser did not convert: their
         byte span ``buf[fb_start[i]:fb_end[i]]`` and their index in ``out``.
-    status : ndarray of int64, shape (6,)
+    status : ndarray of int64, shape (ParseStatus.SIZE,)
         See :class:`ParseStatus`.
     pow_hi, pow_lo, pow10 : ndarray
         Tables (:data:`POW5_HI`, :data:`POW5_LO`, exact 10**k for k <= 22).
@@ -297,6 +306,7 @@ def parse_block(buf, ncols, nrows, row0, out, fb_start, fb_end, fb_index, status
     tokens = 0
     nfb = 0
     i = 0
+    line_start = 0
     ten = np.uint64(10)
     e8 = np.uint64(100000000)
     zero = np.uint64(0)
@@ -308,17 +318,21 @@ def parse_block(buf, ncols, nrows, row0, out, fb_start, fb_end, fb_index, status
         if c == 10:
             if tokens != 0:
                 if ncols > 0 and tokens != ncols:
-                    _fail(status, 1, k, nlines, line, nfb, tokens)
+                    _fail(status, 1, k, nlines, line, nfb, tokens, i)
                     return
                 nlines += 1
             tokens = 0
             line += 1
             i += 1
+            line_start = i
             continue
         if c <= 32:
             i += 1
             continue
         start = i
+        if stop_at_item and c == 73 and tokens == 0:  # 'I': the next frame's ITEM line
+            _fail(status, 0 if row0 + nlines >= nrows else 4, k, nlines, line, nfb, 0, line_start)
+            return
         if ncols > 0:
             if tokens >= ncols:  # too many values on this line: count them, then fail
                 extra = tokens
@@ -326,15 +340,15 @@ def parse_block(buf, ncols, nrows, row0, out, fb_start, fb_end, fb_index, status
                     if buf[i] > 32 and (i == 0 or buf[i - 1] <= 32):
                         extra += 1
                     i += 1
-                _fail(status, 1, k, nlines, line, nfb, extra)
+                _fail(status, 1, k, nlines, line, nfb, extra, i)
                 return
             if row0 + nlines >= nrows:
-                _fail(status, 2, k, nlines, line, nfb, tokens)
+                _fail(status, 2, k, nlines, line, nfb, tokens, i)
                 return
             idx = tokens * nrows + row0 + nlines
         else:
             if k >= cap:
-                _fail(status, 2, k, nlines, line, nfb, tokens)
+                _fail(status, 2, k, nlines, line, nfb, tokens, i)
                 return
             idx = k
         # ---- sign, leading zeros, digits, fraction
@@ -433,7 +447,7 @@ def parse_block(buf, ncols, nrows, row0, out, fb_start, fb_end, fb_index, status
             while buf[i] > 32:
                 i += 1
             if nfb >= maxfb:
-                _fail(status, 3, k, nlines, line, nfb, tokens)
+                _fail(status, 3, k, nlines, line, nfb, tokens, i)
                 return
             fb_start[nfb] = start
             fb_end[nfb] = i
@@ -444,10 +458,10 @@ def parse_block(buf, ncols, nrows, row0, out, fb_start, fb_end, fb_index, status
         tokens += 1
     if tokens != 0:
         if ncols > 0 and tokens != ncols:
-            _fail(status, 1, k, nlines, line, nfb, tokens)
+            _fail(status, 1, k, nlines, line, nfb, tokens, i)
             return
         nlines += 1
-    _fail(status, 0, k, nlines, line, nfb, 0)
+    _fail(status, 0, k, nlines, line, nfb, 0, i)
 
 
 
@@ -489,6 +503,9 @@ class BlockResult:
         Tokens found on that line (for ``BAD_TOKEN_COUNT``).
     fallback : list of (start, end, index)
         Tokens not converted: byte span relative to the block, index in ``values``.
+    stop : int
+        Offset (relative to the block) where parsing stopped: the end, or with
+        ``stop_at_item`` the start of the next ``ITEM:`` line.
     """
 
     values: np.ndarray
@@ -497,6 +514,7 @@ class BlockResult:
     error_line: int
     error_tokens: int
     fallback: list[tuple[int, int, int]]
+    stop: int = 0
 
 
 def _get_pool(threads: int) -> ThreadPoolExecutor:
@@ -525,11 +543,11 @@ def _fallback_list(fb: np.ndarray, n: int, shift: int = 0) -> list[tuple[int, in
     return list(zip((fb[0, :n] + shift).tolist(), (fb[1, :n] + shift).tolist(), fb[2, :n].tolist()))
 
 
-def _run_serial(arr: np.ndarray, ncols: int, nrows: int) -> BlockResult:
+def _run_serial(arr: np.ndarray, ncols: int, nrows: int, stop_at_item: bool = False) -> BlockResult:
     out = np.empty(ncols * nrows, dtype=np.float64)
     fb = _new_fallback()[0]
-    status = np.zeros(6, dtype=np.int64)
-    parse_block(arr, ncols, nrows, 0, out, fb[0], fb[1], fb[2], status, POW5_HI, POW5_LO, _POW10)
+    status = np.zeros(ParseStatus.SIZE, dtype=np.int64)
+    parse_block(arr, ncols, nrows, 0, stop_at_item, out, fb[0], fb[1], fb[2], status, POW5_HI, POW5_LO, _POW10)
     return BlockResult(
         values=out,
         nlines=int(status[ParseStatus.NLINES]),
@@ -537,10 +555,12 @@ def _run_serial(arr: np.ndarray, ncols: int, nrows: int) -> BlockResult:
         error_line=int(status[ParseStatus.ERROR_LINE]),
         error_tokens=int(status[ParseStatus.ERROR_TOKENS]),
         fallback=_fallback_list(fb, int(status[ParseStatus.NFALLBACK])),
+        stop=int(status[ParseStatus.STOP]),
     )
 
 
-def parse_numbers(buf, start: int, end: int, ncols: int, nrows: int, threads: int = 1) -> BlockResult:
+def parse_numbers(buf, start: int, end: int, ncols: int, nrows: int, threads: int = 1,
+                  stop_at_item: bool = False) -> BlockResult:
     """Parse the numeric table ``buf[start:end]`` (``ncols`` values per line).
 
     Parameters
@@ -557,6 +577,9 @@ def parse_numbers(buf, start: int, end: int, ncols: int, nrows: int, threads: in
         Threads for blocks above 4 MiB, each parsing a line-aligned byte range
         (the compiled parser releases the GIL).  Any irregularity found in
         parallel is re-parsed serially, so the reported error is the first one.
+    stop_at_item : bool
+        ``end`` is only a bound: stop at the first line starting with ``I``
+        (the next frame's ``ITEM:``), reported in ``BlockResult.stop``; serial.
 
     Returns
     -------
@@ -568,8 +591,8 @@ def parse_numbers(buf, start: int, end: int, ncols: int, nrows: int, threads: in
         raise ValueError("ncols must be positive")
     arr = np.frombuffer(buf, dtype=np.uint8, count=end - start, offset=start)
     nbytes = end - start
-    if threads <= 1 or nbytes < _PARALLEL_MIN_BYTES or nrows < 2 * threads:
-        return _run_serial(arr, ncols, nrows)
+    if stop_at_item or threads <= 1 or nbytes < _PARALLEL_MIN_BYTES or nrows < 2 * threads:
+        return _run_serial(arr, ncols, nrows, stop_at_item)
     bounds = [0]
     for c in range(1, threads):
         j = buf.find(b"\n", start + nbytes * c // threads, end)
@@ -581,10 +604,10 @@ def parse_numbers(buf, start: int, end: int, ncols: int, nrows: int, threads: in
         return _run_serial(arr, ncols, nrows)
     out = np.empty(ncols * nrows, dtype=np.float64)
     fb = _new_fallback(threads)
-    status = np.zeros((threads, 6), dtype=np.int64)
+    status = np.zeros((threads, ParseStatus.SIZE), dtype=np.int64)
     pool = _get_pool(threads)
     futures = [
-        pool.submit(parse_block, arr[bounds[c]:bounds[c + 1]], ncols, nrows, int(rows0[c]), out,
+        pool.submit(parse_block, arr[bounds[c]:bounds[c + 1]], ncols, nrows, int(rows0[c]), False, out,
                     fb[c, 0], fb[c, 1], fb[c, 2], status[c], POW5_HI, POW5_LO, _POW10)
         for c in range(threads)
     ]
@@ -600,4 +623,4 @@ def parse_numbers(buf, start: int, end: int, ncols: int, nrows: int, threads: in
     for c in range(threads):
         fallback.extend(_fallback_list(fb[c], int(status[c, ParseStatus.NFALLBACK]), bounds[c]))
     return BlockResult(values=out, nlines=nrows, error=ParseStatus.OK, error_line=0, error_tokens=0,
-                       fallback=fallback)
+                       fallback=fallback, stop=nbytes)

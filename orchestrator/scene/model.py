@@ -19,6 +19,9 @@ Scene kinds
 ``penetration``
     A large sphere pushed at low speed into a settled bed; its depth, speed and contact force
     are recorded to fit the granular drag law.
+``horn``
+    Grains laid on the floor of the sampler horn (an STL mesh) are launched upward with the
+    Housen & Holsapple ejecta law in microgravity; the metric is the mass reaching the catcher.
 """
 from __future__ import annotations
 
@@ -369,7 +372,62 @@ class PenetrationScene(_ProjectileIntoBed):
         return self.penetration
 
 
+class HornSetup(_Strict):
+    """Sampler-horn geometry (m) and its wall material."""
+
+    cylinder_radius: float = Field(default=0.1, gt=0, description="inner radius, m")
+    cylinder_length: float = Field(default=0.6, gt=0, description="m")
+    cone_length: float = Field(default=0.4, gt=0, description="m")
+    top_radius: float = Field(default=0.03, gt=0, description="radius at the catcher entrance, m")
+    catcher_height: float = Field(default=0.05, gt=0, description="top part counted as catcher, m")
+    sections: int = Field(default=48, ge=8, le=720, description="facets around the axis")
+    wall_material: str = Field(default="aluminium", min_length=1)
+
+    @model_validator(mode="after")
+    def _shape(self) -> "HornSetup":
+        if self.top_radius > self.cylinder_radius:
+            raise ValueError("horn.top_radius must not exceed horn.cylinder_radius (the cone narrows)")
+        if self.catcher_height >= self.cylinder_length + self.cone_length:
+            raise ValueError("horn.catcher_height must be shorter than the horn")
+        return self
+
+
+class HornGrains(_Strict):
+    """One layer of grains laid on the floor inside the horn."""
+
+    material: str = Field(min_length=1)
+    radius: float = Field(gt=0, description="m")
+    count: int = Field(gt=0)
+
+
+class Launch(_Strict):
+    """Launch speeds from the Housen & Holsapple (2011) ejecta law (PHYSICS.md §2) for the
+    impact of a projectile at the horn's centre; each grain leaves at the speed v(x) of its
+    distance x from the centre, radially outward at ``angle`` above the horizontal."""
+
+    projectile_radius: float = Field(default=4.2e-3, gt=0, description="m (5 g tantalum: 4.2 mm)")
+    projectile_density: float = Field(default=16650.0, gt=0, description="kg/m^3")
+    projectile_speed: float = Field(default=300.0, gt=0, description="m/s")
+    target_bulk_density: float = Field(default=1500.0, gt=0, description="kg/m^3")
+    angle: float = Field(default=45.0, gt=0, le=90, description="degrees above the horizontal")
+    min_distance: float | None = Field(
+        default=None, gt=0,
+        description="no grains closer than this to the axis, m (default 1.2 n1 a, the footprint)")
+    max_time: float = Field(default=1.5, gt=0, description="s")
+    check_every: int = Field(default=5000, gt=0, description="steps between stop checks")
+    catch_every: int = Field(default=500, gt=0, description="steps between catcher dumps")
+
+
+class HornScene(SceneBase):
+    """Grains launched up the sampler horn in microgravity; how much reaches the catcher."""
+
+    kind: Literal["horn"]
+    horn: HornSetup = Field(default_factory=HornSetup)
+    grains: HornGrains
+    launch: Launch = Field(default_factory=Launch)
+
+
 ProjectileScene = (ImpactScene, PenetrationScene)
-Scene = Annotated[Union[BedScene, PairScene, ImpactScene, PenetrationScene],
+Scene = Annotated[Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene],
                   Field(discriminator="kind")]
-SceneModel = Union[BedScene, PairScene, ImpactScene, PenetrationScene]
+SceneModel = Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene]

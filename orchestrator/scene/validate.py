@@ -13,7 +13,8 @@ from pydantic import TypeAdapter, ValidationError
 
 from ..errors import SceneError
 from .materials import Material, library
-from .model import BedScene, ImpactScene, PairScene, PenetrationScene, ProjectileScene, Scene, SceneModel
+from .model import (BedScene, HornScene, ImpactScene, PairScene, PenetrationScene,
+                    ProjectileScene, Scene, SceneModel)
 
 _ADAPTER: TypeAdapter = TypeAdapter(Scene)
 
@@ -51,7 +52,7 @@ def problems_from_pydantic(err: ValidationError, data: Any) -> list[tuple[str, o
         reason = e["msg"]
         if e["type"] == "union_tag_invalid" or e["type"] == "union_tag_not_found":
             field, value = "kind", (data.get("kind", _MISSING) if isinstance(data, dict) else data)
-            reason = "scene kind must be one of 'bed', 'pair', 'impact', 'penetration'"
+            reason = "scene kind must be one of 'bed', 'pair', 'impact', 'penetration', 'horn'"
         elif e["type"] == "extra_forbidden":
             reason = "unknown field (misspelt, or not part of this section)"
         elif e["type"] == "literal_error" and field.startswith("effects"):
@@ -86,6 +87,9 @@ def _check_materials(scene: SceneModel) -> list[tuple[str, object, str]]:
             refs.append(("pair.other_material", scene.pair.other_material))
     elif isinstance(scene, ProjectileScene):
         refs.append(("projectile.material", scene.projectile.material))
+    elif isinstance(scene, HornScene):
+        refs.append(("grains.material", scene.grains.material))
+        refs.append(("horn.wall_material", scene.horn.wall_material))
     for i, pc in enumerate(scene.contact.pairs):
         for j, n in enumerate(pc.between):
             refs.append((f"contact.pairs[{i}].between[{j}]", n))
@@ -174,6 +178,28 @@ def _check_impact(scene: ImpactScene | PenetrationScene) -> list[tuple[str, obje
     return probs
 
 
+def _check_horn(scene: HornScene) -> list[tuple[str, object, str]]:
+    probs: list[tuple[str, object, str]] = []
+    for effect in ("gravity", "walls"):
+        if not scene.has(effect):
+            probs.append(("effects", scene.effects, f"the horn scene needs '{effect}'"))
+    h, g = scene.horn, scene.grains
+    if g.radius * 4 > h.top_radius:
+        probs.append(("grains.radius", g.radius,
+                      f"grains must be well below the catcher entrance (horn.top_radius = {h.top_radius})"))
+    from ..physics.launch import floor_layer, inner_radius
+
+    try:
+        floor_layer(h.cylinder_radius, g.radius, g.count, inner_radius(scene), scene.seed)
+    except ValueError as err:
+        probs.append(("grains.count", g.count, f"does not fit in one layer on the horn floor: {err}"))
+    if scene.horn.wall_material == g.material:
+        probs.append(("horn.wall_material", scene.horn.wall_material,
+                      "must differ from the grain material: the walls need their own atom type "
+                      "so that grain-wall e and mu are set apart from grain-grain"))
+    return probs
+
+
 def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneModel:
     """Validate a scene given as a plain dict (parsed TOML), returning the scene object.
 
@@ -193,6 +219,8 @@ def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneMode
         probs += _check_pair(scene)
     elif isinstance(scene, ProjectileScene):
         probs += _check_impact(scene)
+    elif isinstance(scene, HornScene):
+        probs += _check_horn(scene)
     if probs:
         raise SceneError(probs, source)
     return scene

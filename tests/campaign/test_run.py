@@ -56,7 +56,7 @@ def test_local_pool_and_dask_give_identical_tables(tmp_path):
     camp = two_step()
     local = run_campaign(camp, tmp_path / "local", workers=2, progress=False)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+                      dashboard_address=None, local_directory=str(tmp_path / "dask")) as cluster:
         dask = run_campaign(camp, tmp_path / "dask", scheduler=cluster.scheduler_address,
                             progress=False)
     assert len(local) == 4 and set(local["status"]) == {"finished"}
@@ -103,24 +103,28 @@ def test_dependent_steps_share_the_earlier_case_and_rerun_reuses(tmp_path, capsy
 
 
 def test_a_failing_case_does_not_stop_the_others(tmp_path):
-    # softening 1e-12 passes validation, LIGGGHTS refuses E < 5e6 Pa: deterministic and fast
+    # a per-case timeout of 3 s: the middle case asks for ~13 million steps (dt = 1e-5 t_R,
+    # ~15 s of LIGGGHTS) and is killed at the first check after 3 s; the others take ~0.5 s
     camp = {"name": "fails", "steps": [
-        {"name": "a", "scene": copy.deepcopy(PAIR),
-         "zip": {"contact.softening": [1.0, 1e-12, 1.0], "contact.restitution": [0.5, 0.5, 0.7]}},
+        {"name": "a", "scene": copy.deepcopy(PAIR), "timeout": 3.0,
+         "zip": {"time.rayleigh_fraction": [0.1, 1e-5, 0.1], "output.dump_every": [1, 10000, 1],
+                 "contact.restitution": [0.5, 0.5, 0.7]}},
         {"name": "b", "scene": copy.deepcopy(PAIR),
          "set": {"contact.restitution": "${steps.a.metrics.restitution_normal}",
                  "pair.speed": 2.0}}]}
+    t0 = time.perf_counter()
     table = run_campaign(camp, tmp_path, workers=2, progress=False)
+    assert time.perf_counter() - t0 < 12
     a, b = table[table["step"] == "a"], table[table["step"] == "b"]
     assert a["status"].tolist() == ["finished", "failed", "finished"]
     bad = a.iloc[1]
-    assert "InputRejectedError" in bad["error"] and "youngsModulus" in bad["error_line"]
-    assert isinstance(bad["log_tail"], str) and "youngsModulus" in bad["log_tail"]
+    assert "RunFailedError" in bad["error"] and "timeout of 3 s" in bad["error"]
+    assert isinstance(bad["log_tail"], str) and len(bad["log_tail"].splitlines()) >= 10  # screen.txt
     assert b["status"].tolist() == ["finished", "skipped", "finished"]
     assert "failed" in b.iloc[1]["error"]
     st = campaign_status(campaign_folder(tmp_path, "fails"))
     assert st.counts == {"done": 4, "running": 0, "failed": 1, "pending": 0, "skipped": 1}
-    assert "youngsModulus" in st.format()
+    assert "timeout" in st.format()
     assert "FAILED a:1" in (campaign_folder(tmp_path, "fails") / "campaign.log").read_text()
 
 

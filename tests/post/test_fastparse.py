@@ -14,8 +14,8 @@ def _parse(tokens: list[str]):
     arr = np.frombuffer(text, dtype=np.uint8)
     out = np.empty(len(tokens) + 1)
     fb = np.empty((3, 8192), dtype=np.int64)
-    st = np.zeros(6, dtype=np.int64)
-    fp.parse_block(arr, 0, 0, 0, out, fb[0], fb[1], fb[2], st, fp.POW5_HI, fp.POW5_LO, fp._POW10)
+    st = np.zeros(fp.ParseStatus.SIZE, dtype=np.int64)
+    fp.parse_block(arr, 0, 0, 0, False, out, fb[0], fb[1], fb[2], st, fp.POW5_HI, fp.POW5_LO, fp._POW10)
     return out[: st[0]].copy(), set(fb[2, : st[4]].tolist()), st
 
 
@@ -90,6 +90,17 @@ def test_threads_split_gives_same_values():
     four = fp.parse_numbers(text, 0, len(text), 3, len(v), threads=4)
     assert one.error == four.error == 0 and four.nlines == len(v)
     assert one.values.tobytes() == four.values.tobytes() == v.T.ravel().tobytes()
+
+
+def test_stop_at_next_item_line():
+    text = b"1 2\n3 4\nITEM: TIMESTEP\n5\n"
+    res = fp.parse_numbers(text, 0, len(text), 2, 2, stop_at_item=True)
+    assert res.error == 0 and res.nlines == 2 and text[res.stop:].startswith(b"ITEM:")
+    assert res.values.tolist() == [1, 3, 2, 4]
+    short = fp.parse_numbers(text, 0, len(text), 2, 3, stop_at_item=True)
+    assert short.error == fp.ParseStatus.SHORT and short.nlines == 2 and short.stop == 8
+    whole = fp.parse_numbers(b"1 2\n3 4\n", 0, 8, 2, 2, stop_at_item=True)
+    assert whole.error == 0 and whole.stop == 8
 
 
 def test_count_newlines():

@@ -7,7 +7,7 @@ from typing import Any
 
 from ...errors import InputRejectedError, OutputUnreadableError, RunFailedError
 from ...plan import Plan
-from ...scene.model import BedScene, ImpactScene, PenetrationScene, ProjectileScene, PairScene
+from ...scene.model import BedScene, HornScene, ImpactScene, PairScene, ProjectileScene
 from ..base import Execution, ProgressCallback
 from . import logparse
 from .profile import LiggghtsProfile, signal_name
@@ -42,6 +42,11 @@ class LiggghtsEngine:
     def render(self, plan: Plan, case_id: str) -> str:
         """The deck text of a plan (guarded)."""
         return self._render(plan, case_id).text
+
+    def input_files(self, plan: Plan, case_id: str) -> dict[str, str]:
+        """Every input file of a plan: the deck and what it reads, name -> text."""
+        deck = self._render(plan, case_id)
+        return {DECK_FILE: deck.text, **deck.files}
 
     def _render(self, plan: Plan, case_id: str):
         deck = render_deck(plan, case_id, self.profile.np)
@@ -166,6 +171,17 @@ class LiggghtsEngine:
                                     f"{scene.penetration.max_time:g} s")
                 metrics = analysis.analyse_penetration(directory, bed_dir, scene, context,
                                                        plan.timestep.dt)
+            metrics["stopped_by_criterion"] = stopped
+            return metrics, warnings, info
+        if isinstance(scene, HornScene):
+            from ...post import horn as horn_analysis
+
+            m = _STOPPED.search(screen)
+            stopped = bool(m and m.group(1) == "yes")
+            if not stopped:
+                warnings.append(f"grains still rising below the catcher at launch.max_time = "
+                                f"{scene.launch.max_time:g} s")
+            metrics = horn_analysis.analyse_horn(directory)
             metrics["stopped_by_criterion"] = stopped
             return metrics, warnings, info
         raise OutputUnreadableError(f"no analysis for scene kind {scene.kind!r}")

@@ -7,7 +7,6 @@ history is not carried over; the bed is at rest, so the first steps only re-mobi
 """
 from __future__ import annotations
 
-import io
 import math
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ from ...plan import Plan
 from ...post.dump_text import DumpReader
 from ...post.metrics import bed_height
 from ...scene.model import BedScene, ImpactScene, ProjectileScene
+from .datafile import data_file_text
 from .render import FINAL_FILE, dump_format
 
 DATA_FILE = "bed.data"
@@ -48,24 +48,6 @@ def projectile_start(positions: np.ndarray, radii: np.ndarray, centre: tuple[flo
         else float((positions[:, 2] + radii).max())
     touch = np.array([centre[0], centre[1], z_top + radius])
     return touch - direction * (gap * radius), direction
-
-
-def data_file_text(ids: np.ndarray, types: np.ndarray, radii: np.ndarray, densities: np.ndarray,
-                   x: np.ndarray, v: np.ndarray, w: np.ndarray, ntypes: int,
-                   lo: list[float], hi: list[float]) -> str:
-    """A LAMMPS data file for ``atom_style granular`` (id type diameter density x y z), with
-    velocities (id vx vy vz omegax omegay omegaz), written at full precision."""
-    out = io.StringIO()
-    out.write("LAMMPS data file: settled bed and projectile (dem-orchestrator)\n\n")
-    out.write(f"{len(ids)} atoms\n{ntypes} atom types\n\n")
-    for k, axis in enumerate("xyz"):
-        out.write(f"{lo[k]!r} {hi[k]!r} {axis}lo {axis}hi\n")
-    out.write("\nAtoms\n\n")
-    atoms = np.column_stack([ids, types, 2.0 * radii, densities, x])
-    np.savetxt(out, atoms, fmt=["%d", "%d"] + ["%.17g"] * 5)
-    out.write("\nVelocities\n\n")
-    np.savetxt(out, np.column_stack([ids, v, w]), fmt=["%d"] + ["%.17g"] * 6)
-    return out.getvalue()
 
 
 def impact_context(plan: Plan, case_id: str, common: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:

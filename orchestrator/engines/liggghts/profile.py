@@ -103,8 +103,14 @@ class LiggghtsProfile:
         return [launcher, "-np", str(self.np), *extra]
 
     def argv(self, deck_name: str) -> list[str]:
-        """The full command line for a deck in the working directory."""
-        return [*self.prefix(), self.resolve_binary(), "-in", deck_name, "-log", LOG_FILE]
+        """The full command line for a deck in the working directory.
+
+        LIGGGHTS writes its screen through C stdio, block-buffered into a file, and an
+        ``ERROR on proc N`` ends in ``MPI_Abort`` without flushing: the error line would be
+        lost.  ``stdbuf -oL`` (coreutils) makes the screen line-buffered when available.
+        """
+        unbuffer = [shutil.which("stdbuf"), "-oL"] if shutil.which("stdbuf") else []
+        return [*self.prefix(), *unbuffer, self.resolve_binary(), "-in", deck_name, "-log", LOG_FILE]
 
     def version(self) -> str:
         """LIGGGHTS' version string, e.g. ``'LIGGGHTS-PUBLIC 3.8.0'``."""

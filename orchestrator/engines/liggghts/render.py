@@ -18,7 +18,7 @@ import numpy as np
 from ... import __version__
 from ...errors import ImpossibleCombinationError
 from ...plan import Plan
-from ...scene.model import BedScene, ImpactScene, PenetrationScene, ProjectileScene, PairScene
+from ...scene.model import BedScene, HornScene, ImpactScene, PairScene, ProjectileScene
 
 #: Files the deck writes, relative to the run directory.
 TRAJECTORY_FILE = "trajectory.dump"
@@ -220,6 +220,7 @@ def _common_context(plan: Plan, case_id: str) -> dict[str, Any]:
         "check_hertz_fraction": plan.scene.time.hertz_fraction / 4.0**0.2 * CHECK_MARGIN,
         "check_rayleigh_fraction": plan.scene.time.rayleigh_fraction * CHECK_MARGIN,
         "thermo_every": out.thermo_every,
+        "thermo_extra": [],
         "dump": dump,
         "final": {"file": FINAL_FILE, "columns": FINAL_COLUMNS,
                   "format": dump_format(FINAL_COLUMNS, 17)},
@@ -316,6 +317,11 @@ def render_deck(plan: Plan, case_id: str, np_ranks: int = 1) -> Deck:
 
         template = "impact.deck.j2" if isinstance(s, ImpactScene) else "penetration.deck.j2"
         ctx, files = impact_context(plan, case_id, _common_context(plan, case_id))
+    elif isinstance(s, HornScene):
+        from .horn_setup import horn_context
+
+        template = "horn.deck.j2"
+        ctx, files = horn_context(plan, case_id, _common_context(plan, case_id))
     else:  # pragma: no cover - the scene union is closed
         raise ImpossibleCombinationError([("kind", s.kind, "no LIGGGHTS deck for this kind")])
     text = environment().get_template(template).render(**ctx)
