@@ -84,9 +84,9 @@ def ensure_data(mb: float) -> dict[str, Path]:
         t0 = time.perf_counter()
         with DumpWriter(tmp, float_format=fmt) as w:
             step = 0
-            while tmp.stat().st_size < mb * 1e6 if tmp.exists() else True:
+            while tmp.stat().st_size < mb * 1e6:
                 w.write_frame(step, box, _frame_columns(rng, ATOMS))
-                w._f.flush()
+                w.flush()
                 step += 1000
         tmp.rename(path)
         print(f"generated {path} ({path.stat().st_size / 1e6:.0f} MB, {step // 1000} frames) "

@@ -312,6 +312,9 @@ def parse_header(buf, start: int, end: int, path, line0: int) -> FrameHeader:
             if missing:
                 raise DumpHeaderError(path, f"'ITEM: ATOMS' before {', '.join(missing)}", item_line)
             return FrameHeader(timestep, natoms, box, _dedupe(names), time, units, pos - start, line - line0)
+        if timestep is not None and text in ("ITEM: TIMESTEP", "ITEM: TIME", "ITEM: UNITS"):
+            raise DumpHeaderError(path, f"{text!r} of a new frame before this frame's 'ITEM: ATOMS' "
+                                  f"(timestep {timestep})", item_line)
         if text == "ITEM: TIMESTEP":
             v, vl = value_line(text)
             try:
@@ -442,6 +445,57 @@ def parse_atoms(buf, start: int, end: int, header: FrameHeader, path, line0: int
     return _columns_from_table(values, header, path, line0)
 
 
+_NON_BLANK = re.compile(rb"\S")
+
+
+def parse_atoms_open(buf, start: int, header: FrameHeader, path, line0: int) -> tuple[dict[str, np.ndarray], int, int]:
+    """Parse the atom block starting at ``buf[start]`` without knowing where it ends.
+
+    The compiled parser reads ``header.natoms`` lines and stops at the next
+    ``ITEM:`` line (no search for the next frame first).  ``buf`` must end with
+    ``b"\\n"`` and the frame must have atoms.
+
+    Returns
+    -------
+    columns, end, lines
+        The columns, the offset in ``buf`` where the next frame starts (or the
+        end of ``buf``) and the number of lines of the block.
+    """
+    n_buf = len(buf)
+    ncols, n = len(header.columns), header.natoms
+    res = _fastparse.parse_numbers(buf, start, n_buf, ncols, n, 1, stop_at_item=True)
+    S = _fastparse.ParseStatus
+    stop = start + res.stop
+    if res.error == S.SHORT:
+        raise DumpAtomsError(path, f"timestep {header.timestep} declares {n} atoms but has "
+                             f"{res.nlines} atom lines", line0 + res.error_line)
+    if res.error == S.BAD_TOKEN_COUNT:
+        if _NON_BLANK.search(buf, stop, n_buf) is None:
+            raise _Truncated(line0 + res.error_line, "last atom line is incomplete")
+        raise DumpAtomsError(path, f"atom line has {res.error_tokens} values, expected {ncols} "
+                             f"({' '.join(header.columns)})", line0 + res.error_line)
+    if res.error == S.OVERFLOW:
+        raise DumpAtomsError(path, f"more than the declared {n} atom lines "
+                             f"(timestep {header.timestep})", line0 + res.error_line)
+    if res.error == S.OK and res.nlines < n:
+        raise _Truncated(line0 + res.error_line, f"{res.nlines} of {n} atom lines")
+    values = res.values
+    slow = res.error == S.TOO_MANY_FALLBACKS
+    if not slow:
+        for s, e, k in res.fallback:
+            try:
+                values[k] = float(buf[start + s:start + e])
+            except ValueError:
+                slow = True
+                break
+    if slow:  # words in the block: find its end, then the exact split-based path
+        j = buf.find(_NEXT_TS, start - 1)
+        end = n_buf if j < 0 else _frame_start_before(buf, j + 1)
+        cols = _slow_columns(bytes(buf[start:end]), header, path, line0)
+        return cols, end, _lines_in(buf, start, end)
+    return _columns_from_table(values, header, path, line0), stop, res.error_line
+
+
 # ----------------------------------------------------------------------------- frames in a buffer
 
 
@@ -506,6 +560,39 @@ def _spans_mmap(mm: mmap.mmap, path) -> Iterator[tuple]:
         line += _lines_in(mm, start, end)
         _release(mm, start, end)
         start = end
+
+
+def _frames_mmap(mm: mmap.mmap, path, threads: int) -> Iterator[tuple]:
+    """Parse the frames of a memory-mapped file in one sweep.
+
+    Yields ``(offset, size, line, at_eof, header, frame)``.  Each atom block is
+    parsed in place and the parser's stop position is the next frame's start,
+    so the file is not searched first -- except for frames without atoms, big
+    blocks parsed by several threads (whose split needs the end), and files
+    without a final newline.
+    """
+    n = len(mm)
+    pos = _LEADING_BLANKS.match(mm).end()
+    _check_start(mm[pos:pos + 512], path)
+    line = 1 + _lines_in(mm, 0, pos)
+    open_ok = mm[n - 1:n] == b"\n"
+    while pos < n:
+        header = parse_header(mm, pos, n, path, line)
+        bstart, bline = pos + header.size, line + header.lines
+        ncols = len(header.columns)
+        big = threads > 1 and header.natoms * ncols * 8 >= _fastparse._PARALLEL_MIN_BYTES
+        if header.natoms and open_ok and not big:
+            cols, end, block_lines = parse_atoms_open(mm, bstart, header, path, bline)
+        else:
+            j = mm.find(_NEXT_TS, bstart - 1)
+            end = n if j < 0 else _frame_start_before(mm, j + 1)
+            cols = parse_atoms(mm, bstart, end, header, path, bline, j < 0, threads)
+            block_lines = _lines_in(mm, bstart, end)
+        frame = Frame(header.timestep, header.box, cols, header.time, f"{path}@{pos}")
+        yield pos, end - pos, line, end >= n, header, frame
+        _release(mm, pos, end)
+        line = bline + block_lines
+        pos = end
 
 
 def _release(mm: mmap.mmap, start: int, end: int) -> None:
@@ -583,6 +670,29 @@ class _File:
             mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
         try:
             yield from _spans_mmap(mm, self.path)
+        finally:
+            _close_mmap(mm)
+
+    def frames(self, threads: int) -> Iterator[tuple]:
+        """``(offset, size, line, at_eof, header, frame)`` for each frame, parsed (a fresh pass)."""
+        if self.gzip:
+            for buf, start, end, offset, line, at_eof in self.spans():
+                try:
+                    header = parse_header(buf, start, end, self.path, line)
+                    frame = parse_frame(buf, start, end, self.path, line, at_eof, threads, header)
+                except _Truncated as t:
+                    if not at_eof:  # the next frame starts inside this one's header
+                        raise DumpHeaderError(self.path, t.why, t.line) from None
+                    raise
+                frame.source = f"{self.path}@{offset}"
+                yield offset, end - start, line, at_eof, header, frame
+            return
+        with open(self.path, "rb") as f:
+            if os.fstat(f.fileno()).st_size == 0:
+                raise EmptyDumpError(self.path, "the file is empty; expected LAMMPS/LIGGGHTS 'dump custom' text")
+            mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        try:
+            yield from _frames_mmap(mm, self.path, threads)
         finally:
             _close_mmap(mm)
 
@@ -713,25 +823,21 @@ class DumpReader:
     def _iter_file(self, k: int, parse: bool) -> Iterator[tuple[IndexEntry, Frame | None]]:
         path = self.paths[k]
         entries: list[IndexEntry] = []
-        for buf, start, end, offset, line, at_eof in _File(path).spans():
-            try:
-                header = parse_header(buf, start, end, path, line)
-                frame = None
-                if parse:
-                    frame = parse_frame(buf, start, end, path, line, at_eof, self.threads, header)
-                    frame.source = f"{path}@{offset}"
-                elif at_eof:
-                    _check_complete(buf, start, end, header, path, line)
-            except _Truncated as t:
-                if not at_eof:
-                    raise DumpHeaderError(path, t.why, t.line) from None
-                warnings.warn(TruncatedDumpWarning(
-                    f"{path}:{t.line}: last frame is incomplete ({t.why}); "
-                    f"returning the {len(entries)} complete frame(s) before it"), stacklevel=4)
-                break
-            entry = IndexEntry(k, offset, end - start, line, header)
-            entries.append(entry)
-            yield entry, frame
+        source = _File(path)
+        if parse:
+            items = source.frames(self.threads)
+        else:
+            items = ((offset, end - start, line, at_eof, _header_checked(buf, start, end, path, line, at_eof), None)
+                     for buf, start, end, offset, line, at_eof in source.spans())
+        try:
+            for offset, size, line, _at_eof, header, frame in items:
+                entry = IndexEntry(k, offset, size, line, header)
+                entries.append(entry)
+                yield entry, frame
+        except _Truncated as t:
+            warnings.warn(TruncatedDumpWarning(
+                f"{path}:{t.line}: last frame is incomplete ({t.why}); "
+                f"returning the {len(entries)} complete frame(s) before it"), stacklevel=4)
         # reached only when the whole file was read (not when the caller stopped early)
         if self._file_index[k] is None:
             self._file_index[k] = entries
@@ -827,6 +933,22 @@ class DumpReader:
     def __repr__(self) -> str:
         n = len(self._flat) if self._flat is not None else "?"
         return f"DumpReader({self.describe()!r}, frames={n})"
+
+
+def _header_checked(buf, start: int, end: int, path, line: int, at_eof: bool) -> FrameHeader:
+    """Index pass: the header of a frame; the last frame of a file is checked for completeness.
+
+    Truncation is only legal at the end of a file: elsewhere it is a corrupt header.
+    """
+    try:
+        header = parse_header(buf, start, end, path, line)
+        if at_eof:
+            _check_complete(buf, start, end, header, path, line)
+    except _Truncated as t:
+        if not at_eof:
+            raise DumpHeaderError(path, t.why, t.line) from None
+        raise
+    return header
 
 
 def _check_complete(buf, start: int, end: int, header: FrameHeader, path, line0: int) -> None:

@@ -199,6 +199,10 @@ class DumpWriter:
             raise ValueError(f"frame at timestep {frame.timestep} has no box; a dump needs one")
         self.write_frame(frame.timestep, frame.box, frame.columns, time=frame.time)
 
+    def flush(self) -> None:
+        """Push written frames to the file (e.g. so that a reader can see them)."""
+        self._f.flush()
+
     def close(self) -> None:
         """Flush and close (a file object passed in is only flushed)."""
         if self._own:

@@ -246,6 +246,14 @@ class PairSetup(_Strict):
         return self.other_material or self.material
 
 
+class Numerics(_Strict):
+    """Numerical knobs that trade accuracy or safety for time (not physics)."""
+
+    skin_fraction: float = Field(
+        default=0.4, gt=0, le=4.0,
+        description="neighbour-list skin as a fraction of the largest grain radius")
+
+
 class SceneBase(_Strict):
     """Fields every scene has."""
 
@@ -258,6 +266,7 @@ class SceneBase(_Strict):
     gravity: Gravity = Field(default_factory=Gravity)
     time: TimeControl = Field(default_factory=TimeControl)
     output: Output = Field(default_factory=Output)
+    numerics: Numerics = Field(default_factory=Numerics)
     seed: int = Field(default=1, ge=0, description="seed for every random choice of the scene")
 
     @field_validator("name")

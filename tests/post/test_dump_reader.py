@@ -304,3 +304,37 @@ def test_large_block_is_parsed_in_parallel_identically(tmp_path):
     two = DumpReader(p, threads=3)[0]
     assert one.equals(two)
     np.testing.assert_array_equal(two["vz"], cols["vz"])
+
+
+@pytest.mark.parametrize("compress", [False, True])
+def test_missing_atoms_item_mid_file(tmp_path, compress):
+    """A header that runs into the next frame is corrupt, not truncated."""
+    text = (DATA / "series" / "dump.0").read_text()
+    broken = text.replace("ITEM: ATOMS id type x y z\n1 1 0.1 0.5 0.5\n", "")
+    data = (broken + text.replace("TIMESTEP\n0", "TIMESTEP\n5")).encode()
+    p = tmp_path / "d.dump"
+    p.write_bytes(gzip.compress(data) if compress else data)
+    with pytest.raises(DumpHeaderError, match=r"d.dump:(9|10): .*(new frame|file ends)"):
+        read_dump(p)
+    with pytest.raises(DumpHeaderError):
+        len(DumpReader(p))
+
+
+def test_mmap_and_gzip_paths_agree(tmp_path):
+    for name in ("multi_changing_n.dump", "liggghts_zero_first.dump", "odd_columns_crlf.dump",
+                 "lammps_units_time.dump", "element_column.dump", "special_values.dump"):
+        plain = read_dump(DATA / name)
+        gz = tmp_path / (name + ".gz")
+        gz.write_bytes(gzip.compress((DATA / name).read_bytes()))
+        zipped = read_dump(gz)
+        assert len(plain) == len(zipped)
+        for a, b in zip(plain, zipped):
+            assert a.timestep == b.timestep and a.names == b.names
+            for col in a.names:
+                assert a[col].tobytes() == b[col].tobytes(), (name, col)
+        idx_plain = [(e.offset, e.size, e.line) for e in DumpReader(DATA / name).index]
+        idx_gz = [(e.offset, e.size, e.line) for e in DumpReader(gz).index]
+        assert idx_plain == idx_gz
+        # sequential pass and random access give the same frames
+        r = DumpReader(DATA / name)
+        assert all(a.timestep == r[i].timestep and a.names == r[i].names for i, a in enumerate(plain))

@@ -88,6 +88,7 @@ class LiggghtsEngine:
             more_warnings.append(f"{lost} atoms lost during the run")
         info["lost_atoms"] = lost
         info["argv"] = outcome.argv
+        info["peak_rss_bytes"] = outcome.peak_rss_bytes
         return Execution(wall_time_s=outcome.wall_time_s, steps=steps, metrics=metrics,
                          warnings=warnings + more_warnings, info=info)
 

@@ -36,6 +36,7 @@ class ProcessOutcome:
     stderr: Path
     log: Path
     argv: list[str] = field(default_factory=list)
+    peak_rss_bytes: int = 0
 
     @property
     def crashed(self) -> bool:
@@ -132,17 +133,22 @@ class LiggghtsProfile:
             proc = subprocess.Popen(argv, cwd=workdir, stdout=out, stderr=err,
                                     stdin=subprocess.DEVNULL, start_new_session=True)
             try:
-                self._wait(proc, log, timeout, on_output, poll_s, t0)
+                peak = self._wait(proc, log, timeout, on_output, poll_s, t0)
             except BaseException:
                 _kill_group(proc)
                 raise
-        return ProcessOutcome(proc.returncode, time.perf_counter() - t0, screen, stderr, log, argv)
+        return ProcessOutcome(proc.returncode, time.perf_counter() - t0, screen, stderr, log, argv,
+                              peak)
 
     @staticmethod
     def _wait(proc: subprocess.Popen, watched: Path, timeout: float | None,
-              on_output: Callable[[str], None] | None, poll_s: float, t0: float) -> None:
+              on_output: Callable[[str], None] | None, poll_s: float, t0: float) -> int:
+        """Wait for the process; returns its peak resident memory (sum over the process and
+        its children, e.g. MPI ranks), sampled every ``poll_s``, in bytes."""
         offset = 0
+        peak = 0
         while True:
+            peak = max(peak, _tree_rss(proc.pid))
             try:
                 proc.wait(timeout=poll_s)
                 done = True
@@ -156,10 +162,22 @@ class LiggghtsProfile:
                 if chunk:
                     on_output(chunk.decode(errors="replace"))
             if done:
-                return
+                return peak
             if timeout is not None and time.perf_counter() - t0 > timeout:
                 raise RunFailedError(f"LIGGGHTS ran past the timeout of {timeout:g} s and was killed",
                                      returncode=None)
+
+
+def _tree_rss(pid: int) -> int:
+    """Resident memory of a process and its descendants, bytes (0 if it is gone)."""
+    try:
+        import psutil
+
+        root = psutil.Process(pid)
+        procs = [root, *root.children(recursive=True)]
+        return sum(p.memory_info().rss for p in procs if p.is_running())
+    except Exception:  # the process ended between samples, or psutil is missing
+        return 0
 
 
 def _kill_group(proc: subprocess.Popen) -> None:

@@ -224,7 +224,7 @@ def _common_context(plan: Plan, case_id: str) -> dict[str, Any]:
         "dump": dump,
         "final": {"file": FINAL_FILE, "columns": FINAL_COLUMNS,
                   "format": dump_format(FINAL_COLUMNS, 17)},
-        "skin": plan.max_radius * 0.4,
+        "skin": plan.max_radius * s.numerics.skin_fraction,
         "walls": [],
     }
 
