@@ -34,8 +34,9 @@ def _print_result(res: api.Result) -> None:
         click.echo(f"  engine   {res.engine} {res.engine_version}, wall time {res.wall_time_s:.1f} s, "
                    f"{res.steps} steps")
     if res.dt_s is not None:
-        click.echo(f"  dt       {res.dt_s:.4g} s = {res.dt_over_tau:.4f} tau_Hertz "
-                   f"({res.timestep.get('tau_hertz', float('nan')):.4g} s), "
+        kind = "t_c (JKR)" if res.timestep.get("tau_kind") == "jkr" else "tau_Hertz"
+        click.echo(f"  dt       {res.dt_s:.4g} s = {res.dt_over_tau:.4f} {kind} "
+                   f"({res.timestep.get('tau', res.timestep.get('tau_hertz', float('nan'))):.4g} s), "
                    f"{res.timestep.get('dt_over_rayleigh', float('nan')):.3f} t_Rayleigh")
     for note in res.notes:
         click.echo(f"  note     {note}")
@@ -84,7 +85,7 @@ def _run(scene: str, out: str | None, np_: int, sets: tuple[str, ...], force: bo
 @click.option("--set", "sets", multiple=True, metavar="FIELD=VALUE",
               help="override a scene field by dotted path (repeatable), e.g. contact.friction=0.3")
 @click.option("--force", is_flag=True, help="re-run a case that already finished")
-@click.option("--engine", type=click.Choice(["liggghts"]), default=None,
+@click.option("--engine", type=click.Choice(["liggghts", "jkr"]), default=None,
               help="force an engine (default: chosen from the scene's physics)")
 @click.option("--timeout", type=float, default=None, help="wall-clock limit of the run, s")
 @click.option("--json", "as_json", is_flag=True, help="print result.json instead of a summary")

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 from .physics.timestep import Body, TimeStepChoice, choose_time_step
 from .scene.materials import Material
-from .scene.model import (BedScene, HornScene, ImpactScene, PairScene, PenetrationScene,
+from .scene.model import (AggregateScene, BedScene, HornScene, ImpactScene, PairScene, PenetrationScene,
                           ProjectileScene, SceneModel)
 from .scene.validate import load_bed_of, resolve_material
 
@@ -73,6 +73,8 @@ class Plan:
             return max(max(self.dependencies["bed"].grains.radii), s.projectile.radius)
         if isinstance(s, HornScene):
             return s.grains.radius
+        if isinstance(s, AggregateScene):
+            return s.aggregates.radius
         return max(s.pair.radius, s.pair.radius2)
 
 
@@ -95,6 +97,8 @@ def _typed_materials(scene: SceneModel) -> list[tuple[str, Material]]:
     elif isinstance(scene, HornScene):
         add(scene, scene.grains.material)
         add(scene, scene.horn.wall_material)
+    elif isinstance(scene, AggregateScene):
+        add(scene, scene.aggregates.material)
     else:
         add(scene, scene.pair.material)
         add(scene, scene.pair.material2)
@@ -131,6 +135,8 @@ def expected_speed(scene: SceneModel) -> float:
         return math.sqrt(scene.grains.insertion_speed**2 + 2.0 * g * scene.container.size[2])
     if isinstance(scene, ProjectileScene):
         return scene.projectile.speed
+    if isinstance(scene, AggregateScene):
+        return scene.aggregates.speed
     if isinstance(scene, HornScene):
         from .physics.launch import max_launch_speed
         return 2.0 * max_launch_speed(scene)  # a rebounding grain meets an outgoing one
@@ -153,6 +159,8 @@ def _bodies(scene: SceneModel, types: list[AtomType]) -> list[Body]:
     if isinstance(scene, HornScene):
         return [_body(by_name[scene.grains.material], scene.grains.radius),
                 _body(by_name[scene.horn.wall_material], math.inf)]
+    if isinstance(scene, AggregateScene):
+        return [_body(types[0], scene.aggregates.radius)]
     p = scene.pair
     t1 = next(t for t in types if t.name == p.material)
     t2 = next(t for t in types if t.name == p.material2)
@@ -161,18 +169,28 @@ def _bodies(scene: SceneModel, types: list[AtomType]) -> list[Body]:
 
 
 def route_engine(scene: SceneModel, forced: str | None = None) -> str:
-    """The engine for a scene: forced, else the scene's, else chosen from its physics
-    (everything the LIGGGHTS scenes call for runs on LIGGGHTS)."""
-    return forced or scene.engine or "liggghts"
+    """The engine for a scene: forced, else the scene's, else chosen from its physics: JKR
+    adhesion (and dust aggregates) -> the JKR kernel, everything else -> LIGGGHTS."""
+    if forced or scene.engine:
+        return forced or scene.engine  # type: ignore[return-value]
+    if scene.has("adhesion") or isinstance(scene, AggregateScene):
+        return "jkr"
+    return "liggghts"
 
 
 def make_plan(scene: SceneModel, engine: str | None = None) -> Plan:
     """Derive the plan of a validated scene (raises :class:`TimeStepError` for a bad dt)."""
     types = atom_types(scene)
     t = scene.time
-    choice = choose_time_step(_bodies(scene, types), expected_speed(scene), dt=t.dt,
-                              hertz_fraction=t.hertz_fraction, rayleigh_fraction=t.rayleigh_fraction,
-                              allow_large_dt=t.allow_large_dt)
+    chosen_engine = route_engine(scene, engine)
+    if scene.has("adhesion"):
+        from .physics.jkr import jkr_time_step
+        choice = jkr_time_step(scene, types[0], expected_speed(scene))
+    else:
+        choice = choose_time_step(_bodies(scene, types), expected_speed(scene), dt=t.dt,
+                                  hertz_fraction=t.hertz_fraction,
+                                  rayleigh_fraction=t.rayleigh_fraction,
+                                  allow_large_dt=t.allow_large_dt)
     deps: dict[str, SceneModel] = {}
     if isinstance(scene, BedScene):
         count = bed_grain_count(scene)
@@ -181,10 +199,12 @@ def make_plan(scene: SceneModel, engine: str | None = None) -> Plan:
         count = bed_grain_count(deps["bed"]) + 1
     elif isinstance(scene, HornScene):
         count = scene.grains.count
+    elif isinstance(scene, AggregateScene):
+        count = sum(scene.aggregates.sizes)
     else:
         count = 2
     notes = []
     if scene.contact.softening < 1.0:
         notes.append(f"softened grains: E_sim = {scene.contact.softening:g} x E_real")
-    return Plan(scene=scene, engine=route_engine(scene, engine), types=types, timestep=choice,
+    return Plan(scene=scene, engine=chosen_engine, types=types, timestep=choice,
                 grain_count=count, notes=notes, dependencies=deps)

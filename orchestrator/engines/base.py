@@ -39,9 +39,12 @@ class Engine(Protocol):
 
 
 def get_engine(name: str, np_ranks: int = 1, **options: Any) -> Engine:
-    """The engine called ``name`` (``'liggghts'``; the JKR kernel engine is added with it)."""
+    """The engine called ``name``: ``'liggghts'`` (np = MPI ranks) or ``'jkr'`` (the kernel)."""
     if name == "liggghts":
         from .liggghts.engine import LiggghtsEngine
         from .liggghts.profile import LiggghtsProfile
         return LiggghtsEngine(LiggghtsProfile(np=np_ranks, **options))
-    raise ValueError(f"unknown engine {name!r}; known: 'liggghts'")
+    if name == "jkr":
+        from .kernel import KernelEngine
+        return KernelEngine(**options)
+    raise ValueError(f"unknown engine {name!r}; known: 'liggghts', 'jkr'")

@@ -44,11 +44,19 @@ class TimeStepChoice:
     hertz_fraction: float
     rayleigh_fraction: float
     user_dt: bool
+    #: which contact time dt is measured against: "hertz" (eq. 1) or "jkr" (t_c, §3)
+    tau_kind: str = "hertz"
+    tau_jkr: float | None = None
+
+    @property
+    def tau(self) -> float:
+        """The reference contact time, s: tau_Hertz, or the JKR time t_c for JKR scenes."""
+        return self.tau_jkr if self.tau_kind == "jkr" and self.tau_jkr else self.tau_hertz
 
     @property
     def dt_over_tau(self) -> float:
-        """dt / tau_Hertz (PHYSICS.md eq. 1 at the largest expected speed)."""
-        return self.dt / self.tau_hertz
+        """dt / tau (tau_Hertz of PHYSICS.md eq. 1 at the largest expected speed, or t_c)."""
+        return self.dt / self.tau
 
     @property
     def dt_over_rayleigh(self) -> float:
@@ -58,6 +66,7 @@ class TimeStepChoice:
     def as_dict(self) -> dict[str, float | bool]:
         """Plain data for result.json."""
         d = asdict(self)
+        d["tau"] = self.tau
         d["dt_over_tau"] = self.dt_over_tau
         d["dt_over_rayleigh"] = self.dt_over_rayleigh
         return d

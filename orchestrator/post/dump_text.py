@@ -119,7 +119,7 @@ class FrameHeader:
 
     timestep: int
     natoms: int
-    box: Box
+    box: Box | None
     columns: tuple[str, ...]
     time: float | None
     units: str | None

@@ -35,6 +35,8 @@ class Material(BaseModel):
     youngs_modulus: float = Field(gt=0, description="Young's modulus E, Pa")
     poisson_ratio: float = Field(gt=-1.0, lt=0.5, description="Poisson's ratio, in (-1, 0.5)")
     surface_energy: float = Field(default=0.0, ge=0, description="JKR surface energy, J/m^2")
+    xi_crit: float = Field(default=8e-10, gt=0,
+                           description="critical rolling displacement, m (Wada et al. 2007: 8 A)")
     description: str = ""
     source: str = Field(default="user-defined in the scene", min_length=1)
 

@@ -22,6 +22,8 @@ Scene kinds
 ``horn``
     Grains laid on the floor of the sampler horn (an STL mesh) are launched upward with the
     Housen & Holsapple ejecta law in microgravity; the metric is the mass reaching the catcher.
+``aggregate``
+    Two BPCA or BCCA dust aggregates of JKR grains collide (the JKR kernel's regime).
 """
 from __future__ import annotations
 
@@ -41,9 +43,18 @@ EFFECTS: dict[str, str] = {
     "friction": "Coulomb friction with tangential history (contact.friction)",
     "rolling_resistance": "rolling friction, LIGGGHTS 'cdt' model (contact.rolling_friction)",
     "cohesion": "simplified JKR cohesion, LIGGGHTS 'sjkr' (contact.cohesion_energy_density)",
+    "adhesion": "JKR adhesion of the Wada et al. (2007) model (material surface_energy; JKR kernel)",
+    "sliding": "JKR sliding spring with its critical displacement (JKR kernel)",
+    "rolling": "JKR rolling spring with critical displacement xi_crit (JKR kernel)",
+    "twisting": "JKR twisting spring with its critical angle (JKR kernel)",
+    "normal_damping": "viscous normal dashpot, damping ratio contact.normal_damping (JKR kernel)",
 }
 
-EffectName = Literal["gravity", "walls", "friction", "rolling_resistance", "cohesion"]
+#: Effects only the JKR kernel implements.
+KERNEL_EFFECTS = frozenset({"adhesion", "sliding", "rolling", "twisting", "normal_damping"})
+
+EffectName = Literal["gravity", "walls", "friction", "rolling_resistance", "cohesion", "adhesion",
+                     "sliding", "rolling", "twisting", "normal_damping"]
 Vector3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -144,12 +155,15 @@ class PairContact(_Strict):
 class Contact(_Strict):
     """The contact law and its parameters (scene-wide; ``pairs`` overrides per material pair)."""
 
-    model: Literal["hertz"] = "hertz"
-    restitution: float = Field(gt=0, le=1, description="normal coefficient of restitution e")
+    model: Literal["hertz", "jkr"] = "hertz"
+    restitution: float | None = Field(default=None, gt=0, le=1,
+                                      description="normal coefficient of restitution e (Hertz)")
     friction: float | None = Field(default=None, ge=0, description="Coulomb friction mu")
     rolling_friction: float | None = Field(default=None, ge=0, description="rolling friction mu_r")
     cohesion_energy_density: float | None = Field(
         default=None, ge=0, description="sjkr cohesion energy density, J/m^3")
+    normal_damping: float | None = Field(
+        default=None, ge=0, description="JKR normal dashpot damping ratio zeta (dimensionless)")
     softening: float = Field(
         default=1.0, gt=0, le=1,
         description="E_sim / E_real: Young's moduli are multiplied by this to buy a larger dt")
@@ -252,6 +266,31 @@ class Numerics(_Strict):
     skin_fraction: float = Field(
         default=0.4, gt=0, le=4.0,
         description="neighbour-list skin as a fraction of the largest grain radius")
+
+
+class AggregateSetup(_Strict):
+    """Two dust aggregates (BPCA or BCCA) colliding along x, centre of mass at rest."""
+
+    material: str = Field(min_length=1)
+    radius: float = Field(gt=0, description="monomer radius, m")
+    structure: Literal["BPCA", "BCCA"] = "BPCA"
+    sizes: Annotated[list[int], Field(min_length=2, max_length=2)] = Field(
+        description="grains in each aggregate")
+    speed: float = Field(gt=0, description="relative speed, m/s")
+    impact_parameter: float = Field(
+        default=0.0, ge=0, lt=1,
+        description="offset / (R_c,a + R_c,b), R_c = sqrt(5/3) R_g (0 = head-on)")
+    duration_crossings: float = Field(
+        default=3.0, gt=0, description="simulated time in units of (R_c,a + R_c,b) / speed")
+    min_duration_jkr_times: float = Field(
+        default=200.0, gt=0, description="... but at least this many JKR times t_c")
+
+    @field_validator("sizes")
+    @classmethod
+    def _positive_sizes(cls, v: list[int]) -> list[int]:
+        if min(v) < 1:
+            raise ValueError("aggregate sizes must be >= 1 grain")
+        return v
 
 
 class SceneBase(_Strict):
@@ -436,7 +475,14 @@ class HornScene(SceneBase):
     launch: Launch = Field(default_factory=Launch)
 
 
+class AggregateScene(SceneBase):
+    """A collision of two dust aggregates (JKR kernel)."""
+
+    kind: Literal["aggregate"]
+    aggregates: AggregateSetup
+
+
 ProjectileScene = (ImpactScene, PenetrationScene)
-Scene = Annotated[Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene],
-                  Field(discriminator="kind")]
-SceneModel = Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene]
+Scene = Annotated[Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene,
+                        AggregateScene], Field(discriminator="kind")]
+SceneModel = Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene, AggregateScene]

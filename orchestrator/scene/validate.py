@@ -13,7 +13,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from ..errors import SceneError
 from .materials import Material, library
-from .model import (BedScene, HornScene, ImpactScene, PairScene, PenetrationScene,
+from .model import (KERNEL_EFFECTS, AggregateScene, BedScene, HornScene, ImpactScene, PairScene, PenetrationScene,
                     ProjectileScene, Scene, SceneModel)
 
 _ADAPTER: TypeAdapter = TypeAdapter(Scene)
@@ -24,6 +24,7 @@ EFFECT_PARAMETERS = {
     "friction": "friction",
     "rolling_resistance": "rolling_friction",
     "cohesion": "cohesion_energy_density",
+    "normal_damping": "normal_damping",
 }
 
 _MISSING = "<missing>"
@@ -52,7 +53,7 @@ def problems_from_pydantic(err: ValidationError, data: Any) -> list[tuple[str, o
         reason = e["msg"]
         if e["type"] == "union_tag_invalid" or e["type"] == "union_tag_not_found":
             field, value = "kind", (data.get("kind", _MISSING) if isinstance(data, dict) else data)
-            reason = "scene kind must be one of 'bed', 'pair', 'impact', 'penetration', 'horn'"
+            reason = "scene kind must be one of 'bed', 'pair', 'impact', 'penetration', 'horn', 'aggregate'"
         elif e["type"] == "extra_forbidden":
             reason = "unknown field (misspelt, or not part of this section)"
         elif e["type"] == "literal_error" and field.startswith("effects"):
@@ -87,6 +88,8 @@ def _check_materials(scene: SceneModel) -> list[tuple[str, object, str]]:
             refs.append(("pair.other_material", scene.pair.other_material))
     elif isinstance(scene, ProjectileScene):
         refs.append(("projectile.material", scene.projectile.material))
+    elif isinstance(scene, AggregateScene):
+        refs.append(("aggregates.material", scene.aggregates.material))
     elif isinstance(scene, HornScene):
         refs.append(("grains.material", scene.grains.material))
         refs.append(("horn.wall_material", scene.horn.wall_material))
@@ -110,10 +113,32 @@ def _check_effect_parameters(scene: SceneModel) -> list[tuple[str, object, str]]
             probs.append((f"contact.{param}", value,
                           f"set, but effect '{effect}' is not in effects (add it or remove this)"))
         for i, pc in enumerate(scene.contact.pairs):
-            pv = getattr(pc, param)
+            pv = getattr(pc, param, None)
             if pv is not None and not scene.has(effect):
                 probs.append((f"contact.pairs[{i}].{param}", pv,
                               f"set, but effect '{effect}' is not in effects"))
+    return probs
+
+
+def _check_contact_law(scene: SceneModel) -> list[tuple[str, object, str]]:
+    """Hertz scenes need a restitution; JKR scenes (adhesion) need an adhesive material."""
+    probs: list[tuple[str, object, str]] = []
+    c = scene.contact
+    jkr = scene.has("adhesion")
+    if not jkr and c.restitution is None:
+        probs.append(("contact.restitution", None, "required: the Hertz contact law needs a "
+                      "coefficient of restitution"))
+    if jkr and c.model != "jkr":
+        probs.append(("contact.model", c.model, "effect 'adhesion' means the JKR law: set 'jkr'"))
+    if not jkr and c.model == "jkr":
+        probs.append(("contact.model", c.model, "the JKR law needs the effect 'adhesion'"))
+    if jkr and c.restitution is not None:
+        probs.append(("contact.restitution", c.restitution, "JKR contacts dissipate through "
+                      "breaking and the springs; use normal_damping instead"))
+    tangential = {"sliding", "rolling", "twisting", "normal_damping"} & set(scene.effects)
+    if tangential and not jkr:
+        probs.append(("effects", scene.effects, f"{sorted(tangential)} are parts of the JKR model: "
+                      "add 'adhesion' (or use 'friction' for Hertz contacts)"))
     return probs
 
 
@@ -200,6 +225,15 @@ def _check_horn(scene: HornScene) -> list[tuple[str, object, str]]:
     return probs
 
 
+def _check_aggregate(scene: AggregateScene) -> list[tuple[str, object, str]]:
+    probs: list[tuple[str, object, str]] = []
+    if not scene.has("adhesion"):
+        probs.append(("effects", scene.effects, "dust aggregates are held by JKR adhesion: add 'adhesion'"))
+    if scene.has("walls"):
+        probs.append(("effects", scene.effects, "an aggregate collision has no container: remove 'walls'"))
+    return probs
+
+
 def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneModel:
     """Validate a scene given as a plain dict (parsed TOML), returning the scene object.
 
@@ -212,7 +246,7 @@ def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneMode
         scene = _ADAPTER.validate_python(data)
     except ValidationError as err:
         raise SceneError(problems_from_pydantic(err, data), source) from err
-    probs = _check_materials(scene) + _check_effect_parameters(scene)
+    probs = _check_materials(scene) + _check_effect_parameters(scene) + _check_contact_law(scene)
     if isinstance(scene, BedScene):
         probs += _check_bed(scene)
     elif isinstance(scene, PairScene):
@@ -221,6 +255,8 @@ def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneMode
         probs += _check_impact(scene)
     elif isinstance(scene, HornScene):
         probs += _check_horn(scene)
+    elif isinstance(scene, AggregateScene):
+        probs += _check_aggregate(scene)
     if probs:
         raise SceneError(probs, source)
     return scene

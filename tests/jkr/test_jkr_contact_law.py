@@ -30,12 +30,14 @@ def test_pull_off_edge():
     # at delta = -delta_c exactly: a = a0 (1/6)^(2/3) (the fold, d(delta)/da = 0)
     assert jkr_y(-D_CRIT) == pytest.approx(Y_CRIT, rel=1e-15)
     assert (jkr_y(-D_CRIT) ** 2) == pytest.approx((1 / 6) ** (2 / 3), rel=1e-14)
-    # just inside the edge the root is close to the fold value: y - y_c ~ sqrt(2 (d + d_c)/f'')
+    # just inside the edge the root is close to the fold value: y - y_c ~ sqrt(2 (d + d_c)/f'').
+    # Tolerance 3 %: the cubic Taylor term contributes ~1.2 (y - y_c) relative (1.6 % at
+    # eps = 1e-3), and at eps = 1e-14 the ulp of d (1.1e-16) makes eps itself uncertain by 1 %.
     for eps in (1e-14, 1e-10, 1e-6, 1e-3):
         y = jkr_y(-D_CRIT + eps)
         assert y > Y_CRIT
         approx = Y_CRIT + math.sqrt(2 * eps / (36 * Y_CRIT**2))
-        assert abs(y - approx) <= 2 * (approx - Y_CRIT) ** 2 + 1e-15
+        assert abs((y - Y_CRIT) / (approx - Y_CRIT) - 1.0) < 0.03, eps
     # below the edge (only transiently, in the step a contact breaks) it is clamped
     assert jkr_y(-D_CRIT - 0.1) == Y_CRIT
 
@@ -60,14 +62,16 @@ def test_warm_start_equals_cold_solve():
 @pytest.mark.parametrize("name", ["ice", "silicate"])
 def test_force_is_derivative_of_energy(name, request):
     # F = dU/d(delta) (= -dU/d(distance)) by central differences, h = 1e-6 delta_0.
-    # Truncation error ~ h^2 U''' ~ 1e-12 F_c; round-off ~ eps U / h ~ 1e-10 F_c; tolerance
-    # 1e-7 F_c leaves margin. Points stop 0.005 delta_0 short of the fold where U''' blows up.
+    # Truncation error ~ h^2 U''' ~ 1e-12 F_c; round-off ~ eps U / h, with U up to ~60 F_c
+    # delta_0 at 10 delta_0, i.e. ~1e-8 (F_c + |F|); tolerance 1e-7 (F_c + |F|). Points stop
+    # 0.005 delta_0 short of the fold where U''' blows up.
     m = request.getfixturevalue(name)
     fc, d0 = m.f_c, m.delta_0
     h = 1e-6 * d0
     for delta in np.linspace(-0.82 * d0, 10 * d0, 301):
         fd = (jkr_energy(delta + h, fc, d0) - jkr_energy(delta - h, fc, d0)) / (2 * h)
-        assert abs(fd - jkr_force(delta, fc, d0)) < 1e-7 * fc, delta / d0
+        f = jkr_force(delta, fc, d0)
+        assert abs(fd - f) < 1e-7 * (fc + abs(f)), delta / d0
 
 
 def test_equilibrium_and_constants(ice):
@@ -77,7 +81,7 @@ def test_equilibrium_and_constants(ice):
     assert jkr_contact_radius(d0, ice.a0, d0) == pytest.approx(ice.a0, rel=1e-14)
     # touching: F(0) = 4 (x^3 - x^1.5) F_c with x = (2/3)^(2/3) -> -8/9 F_c, and U(0) = 0
     assert jkr_force(0.0, fc, d0) == pytest.approx(-8 / 9 * fc, rel=1e-13)
-    assert jkr_energy(0.0, fc, d0) == 0.0
+    assert abs(jkr_energy(0.0, fc, d0)) < 1e-15 * fc * d0
     # maximum pull-off force is F_c (at x = (1/4)^(2/3)); the displacement-controlled break is at
     # delta_c = 0.8255 delta_0 (PHYSICS.md: 0.825) with F = -0.9623 F_c
     ds = np.linspace(-D_CRIT * d0, 0, 20001)
@@ -95,7 +99,9 @@ def test_equilibrium_and_constants(ice):
 
 
 def test_gamma_to_zero_recovers_hertz():
-    # eq. 6 -> eq. 4 as gamma -> 0 at fixed compression: F_JKR/F_Hertz - 1 ~ gamma^(1/2)
+    # eq. 6 -> eq. 4 as gamma -> 0 at fixed compression. The gamma^(1/2) terms of the force
+    # (-sqrt(16 pi gamma E* a^3)) and of the contact radius (delta = a^2/R - sqrt(4 pi gamma a/E*))
+    # cancel at first order, so F_JKR/F_Hertz - 1 ~ gamma.
     base = dict(radius=1e-7, density=1000.0, youngs_modulus=7e9, poisson=0.25)
     delta = 2e-9
     devs = []
@@ -106,9 +112,9 @@ def test_gamma_to_zero_recovers_hertz():
         devs.append(abs(fj / fh - 1.0))
     assert devs[-1] < 1e-3
     assert all(a > b for a, b in zip(devs, devs[1:]))
-    # each factor 100 in gamma reduces the deviation by ~10 (leading term ~ sqrt(gamma))
+    # each factor 100 in gamma reduces the deviation by ~100 once gamma is small
     for a, b in zip(devs[1:], devs[2:]):
-        assert 7 < a / b < 13
+        assert 60 < a / b < 140, devs
     # Hertz energy/force consistency (eq. 4 integrated)
     m = Material(surface_energy=0.0, **base)
     h = 1e-15

@@ -18,7 +18,8 @@ import numpy as np
 from ... import __version__
 from ...errors import ImpossibleCombinationError
 from ...plan import Plan
-from ...scene.model import BedScene, HornScene, ImpactScene, PairScene, ProjectileScene
+from ...scene.model import (KERNEL_EFFECTS, AggregateScene, BedScene, HornScene, ImpactScene,
+                           PairScene, ProjectileScene)
 
 #: Files the deck writes, relative to the run directory.
 TRAJECTORY_FILE = "trajectory.dump"
@@ -141,6 +142,12 @@ def guard(plan: Plan, np_ranks: int = 1) -> None:
     """Refuse combinations LIGGGHTS cannot run or that cannot mean what the scene says."""
     s = plan.scene
     probs: list[tuple[str, object, str]] = []
+    kernel_only = sorted(KERNEL_EFFECTS & set(s.effects))
+    if kernel_only or isinstance(s, AggregateScene):
+        probs.append(("engine", "liggghts", f"LIGGGHTS has no JKR adhesion with rolling, sliding and "
+                      f"twisting resistance ({kernel_only or 'dust aggregates'}): run this scene on the "
+                      "JKR kernel (engine 'jkr', the default for it)"))
+        raise ImpossibleCombinationError(probs, f"'{s.name}'")
     if "rolling_resistance" in s.effects and "friction" not in s.effects:
         probs.append(("effects", s.effects, "LIGGGHTS' rolling_friction cdt acts through the "
                       "tangential history model: 'rolling_resistance' needs 'friction'"))
