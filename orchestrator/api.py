@@ -193,7 +193,7 @@ def _run_locked(sc: SceneModel, plan: Plan, cid: str, eng: Engine, version: str,
                     engine=eng.name, engine_version=version, dt_s=plan.timestep.dt,
                     dt_over_tau=plan.timestep.dt_over_tau, np=np,
                     timestep=plan.timestep.as_dict(), notes=list(plan.notes), started_at=_now(),
-                    info={"pid": os.getpid()})
+                    info={"pid": os.getpid(), "inputs": dict(plan.inputs)})
     atomic_write_text(directory / SCENE_FILE, dump_scene_toml(sc))
     atomic_write_json(directory / RESULT_FILE, result.to_dict())
     bar = _ProgressBar(enabled=progress, label=f"{sc.name}/{cid}")
@@ -250,3 +250,28 @@ class _ProgressBar:
     def close(self) -> None:
         if self._bar is not None:
             self._bar.close()
+
+
+def reanalyse(case: str | os.PathLike[str], root: str | os.PathLike[str] | None = None) -> Result:
+    """Recompute the metrics of a finished case from the files it left (no new simulation):
+    for when the analysis improved after the run.  ``root`` locates the scenes it started from
+    (default: two levels above the case, ``<root>/<scene>/<case-id>``)."""
+    directory = Path(case)
+    data = read_result(directory)
+    if not data or data.get("status") != FINISHED:
+        raise OrchestratorError(f"{directory} holds no finished case to re-analyse")
+    sc = load_scene(directory / SCENE_FILE)
+    plan = make_plan(sc, data["engine"])
+    recorded = data.get("info", {}).get("inputs") or {}
+    if root is None and all(Path(v).exists() for v in recorded.values()) and \
+            set(recorded) == set(plan.dependencies):
+        plan.inputs.update(recorded)
+    else:
+        _attach_finished_dependencies(plan, Path(root) if root is not None else directory.parent.parent)
+    eng = get_engine(plan.engine, int(data.get("np", 1)))
+    metrics, warnings = eng.reanalyse(plan, directory, data["case_id"])  # type: ignore[attr-defined]
+    data["metrics"] = metrics
+    data["warnings"] = list(dict.fromkeys([*data.get("warnings", []), *warnings]))
+    data.setdefault("info", {})["reanalysed_at"] = _now()
+    atomic_write_json(directory / RESULT_FILE, data)
+    return Result.from_dict(data)

@@ -1,9 +1,11 @@
 """Granular drag on a penetrating sphere: fit F(v) = 1/2 C_D rho_t S v^2 + b v + c (review Fig. 4).
 
 The projectile's record (``projectile.txt``: step, position, velocity, total force) gives the
-contact force F_c = F - m g; the drag is its component against the motion, -F_c . v/|v|.  The fit
-uses the samples from first contact (the projectile's lowest point reaches the initial surface)
-until the speed falls below ``FIT_MIN_SPEED_FRACTION`` of the impact speed (the last, quasi-static
+contact force F_c = F - m g; the drag is its component against the motion, -F_c . v/|v|.  Depth is
+measured from the projectile's height at first contact (the first record whose contact force
+exceeds ``CONTACT_FORCE_FRACTION`` of its weight, or 1e-9 N without gravity).  The fit uses the
+samples from first contact until the speed falls below ``FIT_MIN_SPEED_FRACTION`` of the impact
+speed (the last, quasi-static
 stage is set by depth-dependent friction, not by speed).  Uncertainties come from a moving-block
 bootstrap over the time series, because successive force samples are strongly correlated.
 """
@@ -19,6 +21,7 @@ import numpy as np
 from .crater import bed_bulk_density
 
 FIT_MIN_SPEED_FRACTION = 0.1
+CONTACT_FORCE_FRACTION = 0.01
 BOOTSTRAP_SAMPLES = 300
 TRACK_COLUMNS = ["step", "x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"]
 
@@ -71,13 +74,19 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
     g = np.array(scene.gravity.direction, dtype=float)
     g = scene.gravity.magnitude * g / np.linalg.norm(g) if scene.has("gravity") else np.zeros(3)
     track = read_track(case / "projectile.txt")
-    surface = context["surface_z"]
-    depth = surface - (track["z"] - p.radius)
     speed, drag = drag_series(track, mass, g)
+    f_c = np.column_stack([track["fx"], track["fy"], track["fz"]]) - mass * g
+    touching = np.linalg.norm(f_c, axis=1) > max(CONTACT_FORCE_FRACTION * mass * np.linalg.norm(g), 1e-9)
+    if not touching.any():
+        return {"max_depth_m": 0.0, "fit": None, "note": "the projectile never touched the bed"}
+    first = int(np.argmax(touching))
+    depth = track["z"][first] - track["z"]
     rho_t = bed_bulk_density(bed_dir)
     area = math.pi * p.radius**2
-    sel = (depth > 0) & (speed > FIT_MIN_SPEED_FRACTION * p.speed) & np.isfinite(drag)
+    after = np.arange(len(speed)) >= first
+    sel = after & (speed > FIT_MIN_SPEED_FRACTION * p.speed) & np.isfinite(drag)
     out: dict[str, Any] = {"bulk_density_kg_m3": rho_t, "cross_section_m2": area,
+                           "contact_speed_m_s": float(speed[first]),
                            "max_depth_m": float(depth.max()), "final_depth_m": float(depth[-1]),
                            "final_speed_m_s": float(speed[-1]), "samples_in_fit": int(sel.sum())}
     if sel.sum() < 10:
@@ -115,7 +124,7 @@ def _plots(case: Path, speed, drag, sel, coef, rho_t, area, depth, time, m) -> N
     a1.legend(fontsize=6)
     a2.plot(time * 1e3, depth * 1e3)
     a2.set_xlabel("time (ms)")
-    a2.set_ylabel("depth of lowest point (mm)")
+    a2.set_ylabel("depth below first contact (mm)")
     fig.tight_layout()
     fig.savefig(case / "drag.png", dpi=120)
     plt.close(fig)

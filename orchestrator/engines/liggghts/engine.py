@@ -92,6 +92,13 @@ class LiggghtsEngine:
         return Execution(wall_time_s=outcome.wall_time_s, steps=steps, metrics=metrics,
                          warnings=warnings + more_warnings, info=info)
 
+    def reanalyse(self, plan: Plan, directory: Path, case_id: str) -> tuple[dict[str, Any], list[str]]:
+        """Metrics and warnings recomputed from a finished case's files."""
+        deck = self._render(plan, case_id)
+        screen = (directory / "screen.txt").read_text(errors="replace")
+        metrics, warnings, _ = self._collect(plan, directory, screen, deck.context)
+        return metrics, warnings
+
     @staticmethod
     def _raise_on_failure(returncode: int, crashed: bool, screen: str, log: str, stderr: str,
                           deck_text: str) -> None:

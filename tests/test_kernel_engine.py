@@ -1,0 +1,87 @@
+"""The JKR kernel behind the same scene language, run directory and result.json; routing by
+physics; the Hertz mode cross-checked against LIGGGHTS on the same scene."""
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from conftest import PAIR, needs_liggghts
+from orchestrator import api
+from orchestrator.errors import ImpossibleCombinationError
+from orchestrator.plan import make_plan
+from orchestrator.post.dump_text import DumpReader
+from orchestrator.scene import load_scene
+
+DUST_PAIR = {
+    "name": "dust-pair-test", "kind": "pair", "effects": ["adhesion", "sliding", "rolling", "twisting"],
+    "pair": {"material": "ice", "radius": 1e-7, "speed": 2.0},
+    "contact": {"model": "jkr"},
+}
+
+AGGREGATES = {
+    "name": "agg-test", "kind": "aggregate", "effects": ["adhesion", "sliding", "rolling", "twisting"],
+    "aggregates": {"material": "ice", "radius": 1e-7, "structure": "BPCA", "sizes": [40, 40],
+                   "speed": 1.0, "duration_crossings": 1.5},
+    "contact": {"model": "jkr"},
+    "output": {"dump_every": 2000},
+}
+
+
+def test_routing_follows_the_physics():
+    assert make_plan(load_scene(DUST_PAIR)).engine == "jkr"
+    assert make_plan(load_scene(AGGREGATES)).engine == "jkr"
+    assert make_plan(load_scene(PAIR)).engine == "liggghts"
+    assert make_plan(load_scene(PAIR), "jkr").engine == "jkr"
+
+
+def test_jkr_time_step_is_a_fraction_of_t_c():
+    ts = make_plan(load_scene(DUST_PAIR)).timestep
+    assert ts.tau_kind == "jkr" and ts.dt_over_tau == pytest.approx(0.02)
+
+
+def test_liggghts_refuses_jkr_physics(tmp_path):
+    with pytest.raises(ImpossibleCombinationError, match="JKR kernel"):
+        api.run(DUST_PAIR, tmp_path / "runs", engine="liggghts")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_kernel_refuses_granular_beds(tmp_path, small_bed):
+    with pytest.raises(ImpossibleCombinationError, match="runs 'pair' and 'aggregate'"):
+        api.run(small_bed, tmp_path / "runs", engine="jkr")
+
+
+def test_slow_ice_pair_sticks_fast_one_bounces(tmp_path):
+    slow = api.run(DUST_PAIR, tmp_path)
+    fast_scene = copy.deepcopy(DUST_PAIR)
+    fast_scene["pair"]["speed"] = 20.0  # well above the ~7.6 m/s of the JKR energy balance
+    fast = api.run(fast_scene, tmp_path)
+    assert slow.engine == "jkr" and slow.status == "finished"
+    assert slow.metrics["stuck"] is True
+    assert fast.metrics["stuck"] is False and fast.metrics["restitution_normal"] > 0.5
+    assert (slow.path / "final.dump").exists() and (slow.path / "energy.csv").exists()
+
+
+def test_aggregate_collision_reports_fragments_and_structure(tmp_path):
+    res = api.run(AGGREGATES, tmp_path)
+    m = res.metrics
+    assert m["outcome"] in ("stuck", "bounced", "fragmented")
+    assert 0 < m["largest_remnant_mass_fraction"] <= 1
+    assert sum(k * v for k, v in m["fragment_size_distribution"].items()) == 80
+    assert m["largest_coordination_number"] > 0
+    with DumpReader(res.path / "trajectory.dump") as reader:
+        frames = list(reader)
+    assert frames and all(f.n_atoms == 80 for f in frames)
+
+
+@needs_liggghts
+def test_hertz_pair_agrees_between_kernel_and_liggghts(tmp_path):
+    """Same scene, both engines: the kernel's Hertz mode uses LIGGGHTS' damping form and the
+    same velocity-Verlet scheme and dt, so the collision agrees to the dump precision (1e-6
+    relative is far tighter than the 2 % the physics checks need)."""
+    scene = copy.deepcopy(PAIR)
+    lig = api.run(scene, tmp_path)
+    ker = api.run(scene, tmp_path, engine="jkr")
+    assert lig.engine == "liggghts" and ker.engine == "jkr" and lig.case_id != ker.case_id
+    for key in ("restitution_normal", "contact_time_s", "max_overlap_m"):
+        assert ker.metrics[key] == pytest.approx(lig.metrics[key], rel=1e-6), key
