@@ -19,7 +19,9 @@ Their difference is the orchestration overhead in the worker: validation, plan, 
 rendered twice (refusal check + prepare), the version probe (cached per process), result.json
 writes, reading the dump and computing the metrics.  The campaign's own overhead per case
 (pool start, expansion, table rewrites, IPC) is ``(campaign wall x workers - sum case_time_s)
-/ cases``.
+/ cases``; ``busy %`` is ``sum case_time_s / (campaign wall x workers)``.  The machine's load
+average is printed before and after: on a shared machine the 2-worker figures are only
+meaningful when nothing else holds a core (LIGGGHTS' own time per case then stays the same).
 
 The overhead as a fraction of a bed-quick run is ``(worker overhead of a small bed, without
 its analysis) + (bed analysis timed on a real bed-quick final dump, if one is given) + the
@@ -87,7 +89,8 @@ def measure(kind: str, n: int, workers: int, root: Path) -> dict:
             "throughput": n / wall, "engine_mean": engine.mean(), "case_mean": case.mean(),
             "overhead_mean": over.mean(), "overhead_median": over.median(),
             "overhead_min": over.min(), "first_case_overhead": over.max(),
-            "campaign_overhead": (wall * workers - case.sum()) / n}
+            "campaign_overhead": (wall * workers - case.sum()) / n,
+            "busy": case.sum() / (wall * workers)}
 
 
 def bed_analysis_seconds(case: Path, repeat: int = 3) -> float | None:
@@ -143,19 +146,21 @@ def main() -> None:
           f"load average before {os.getloadavg()[0]:.2f}")
     head = (f"{'kind':<5} {'workers':>7} {'wall s':>7} {'cases/s':>8} {'engine s':>9} "
             f"{'case s':>7} {'worker ovh s':>13} {'(median)':>9} {'(1st case)':>10} "
-            f"{'campaign ovh s':>15}")
+            f"{'campaign ovh s':>15} {'busy %':>7}")
     print(head)
     print("-" * len(head))
     for r in rows:
         print(f"{r['kind']:<5} {r['workers']:>7} {r['wall']:>7.2f} {r['throughput']:>8.3f} "
               f"{r['engine_mean']:>9.3f} {r['case_mean']:>7.3f} {r['overhead_mean']:>13.3f} "
               f"{r['overhead_median']:>9.3f} {r['first_case_overhead']:>10.3f} "
-              f"{r['campaign_overhead']:>15.3f}")
+              f"{r['campaign_overhead']:>15.3f} {100 * r['busy']:>7.1f}")
     print()
     for kind in args.kinds.split(","):
         one, two = [r for r in rows if r["kind"] == kind]
         print(f"{kind}: throughput 2 workers / 1 worker = {two['throughput'] / one['throughput']:.2f}x "
-              "(target >= 1.9x)")
+              f"(target >= 1.9x); LIGGGHTS' own time per case 2 w / 1 w = "
+              f"{two['engine_mean'] / one['engine_mean']:.2f} (> 1: the cores were contended)")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
 
     bed1 = next((r for r in rows if r["kind"] == "bed" and r["workers"] == 1), None)
     if bed1 is None:

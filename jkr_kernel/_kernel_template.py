@@ -134,7 +134,7 @@ def _normal_energy(delta, prm):
 
 # ============================================================================ drift
 @njit(cache=True, nogil=True)
-def _kick_drift_block(b, x, v, w, f, t, xref, blkmax, prm):
+def _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, prm):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
@@ -142,6 +142,7 @@ def _kick_drift_block(b, x, v, w, f, t, xref, blkmax, prm):
     hm = 0.5 * dt / prm[P_MASS]
     hi_ = 0.5 * dt / prm[P_INERTIA]
     most = 0.0
+    bad = -1
     for i in range(lo, hi):
         for d in range(3):
             v[i, d] += hm * f[i, d]
@@ -155,32 +156,39 @@ def _kick_drift_block(b, x, v, w, f, t, xref, blkmax, prm):
         d2 = dx * dx + dy * dy + dz * dz
         if d2 > most:
             most = d2
+        if bad < 0 and not math.isfinite(d2 + w[i, 0] + w[i, 1] + w[i, 2]):
+            bad = i
     blkmax[b] = most
+    blkbad[b] = bad
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _kick_drift_par(x, v, w, f, t, xref, blkmax, prm):
+def _kick_drift_par(x, v, w, f, t, xref, blkmax, blkbad, prm):
     for b in prange(blkmax.shape[0]):
-        _kick_drift_block(b, x, v, w, f, t, xref, blkmax, prm)
+        _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, prm)
 
 
 @njit(cache=True, nogil=True)
-def kick_drift(x, v, w, f, t, xref, blkmax, prm):
+def kick_drift(x, v, w, f, t, xref, blkmax, blkbad, prm):
     """Half kick v += dt F/(2m), omega += dt T/(2I); drift x += dt v (the rotation of each grain
     by omega dt is applied to its contact pointers in the pair loop).
 
-    Returns the largest squared displacement since the last neighbour-list build [m^2].
+    Returns the largest squared displacement since the last neighbour-list build [m^2] and
+    the first grain whose position or velocity is not finite (-1 if none).
     """
     if _parallel(x.shape[0], prm):
-        _kick_drift_par(x, v, w, f, t, xref, blkmax, prm)
+        _kick_drift_par(x, v, w, f, t, xref, blkmax, blkbad, prm)
     else:
         for b in range(blkmax.shape[0]):
-            _kick_drift_block(b, x, v, w, f, t, xref, blkmax, prm)
+            _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, prm)
     most = 0.0
+    bad = -1
     for b in range(blkmax.shape[0]):
         if blkmax[b] > most:
             most = blkmax[b]
-    return most
+        if bad < 0 and blkbad[b] >= 0:
+            bad = blkbad[b]
+    return most, bad
 
 
 # ============================================================================ pair forces
@@ -827,6 +835,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, p
     n = x.shape[0]
     ngb = _nblocks(n)
     blkmax = np.zeros(ngb)
+    blkbad = np.zeros(ngb, np.int64)
     gstat = np.zeros(ngb, np.int64)
     counts = np.zeros(ngb, np.int64)
     pstat = np.zeros((_nblocks(pint.shape[0]) + 1, 2), np.int64)
@@ -836,7 +845,13 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, p
     status[S_INDEX2] = -1
     status[S_DONE] = 0
     for s in range(nsteps):
-        most = kick_drift(x, v, w, f, t, xref, blkmax, prm)
+        most, bad = kick_drift(x, v, w, f, t, xref, blkmax, blkbad, prm)
+        if bad >= 0:
+            cnt[K_STEP] += 1
+            status[S_DONE] = s + 1
+            status[S_CODE] = ST_NAN
+            status[S_INDEX] = bad
+            return slots, nbr, pint, pf
         if most > half_skin2:
             nbr = build_half_list(x, prm[P_CUTOFF], nbr, nnbr, prm[P_PAR] > 0.0)
             for i in range(n):

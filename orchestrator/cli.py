@@ -161,3 +161,5 @@ def main() -> None:
     cli(prog_name="python -m orchestrator")
 from .campaign.cli import campaign as _campaign_group  # noqa: E402
 cli.add_command(_campaign_group)
+from .accuracy.cli import accuracy as _accuracy_command  # noqa: E402
+cli.add_command(_accuracy_command)

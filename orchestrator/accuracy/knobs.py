@@ -32,6 +32,7 @@ The LIGGGHTS knobs (this module):
 """
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Literal
@@ -125,7 +126,13 @@ def _unique(values: list[float]) -> list[float]:
 
 
 def toml_value(value: object) -> str:
-    """A value as TOML text for a ``FIELD=VALUE`` override (strings quoted, lists as arrays)."""
+    """A value as one-line TOML text for a ``FIELD=VALUE`` override.
+
+    Strings, numbers, booleans and flat lists of them; JSON's string escapes are TOML's, so
+    a list of strings is written as JSON (one line), everything else through tomli-w.
+    """
+    if isinstance(value, list) and all(isinstance(v, str) for v in value):
+        return json.dumps(value)
     return tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
 
 

@@ -17,10 +17,11 @@ An observable is registered once and can then be named on the command line
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Callable, Literal
+from dataclasses import dataclass
+from typing import Callable, Literal
 
 from ..api import Result
+from ..scene.model import SceneModel
 
 MetricReader = Callable[[Result], "float | None"]
 ErrorKind = Literal["relative", "absolute"]
@@ -47,6 +48,9 @@ class Observable:
         Engines that produce it (None: any engine).
     description : str
         One line for ``--help`` and the README.
+    exact : callable or None
+        ``scene -> float | None``: the value the physics should give, where one is known
+        (the input restitution of a pair); the table then also shows the error against it.
     """
 
     name: str
@@ -56,7 +60,7 @@ class Observable:
     kinds: tuple[str, ...]
     description: str
     engines: tuple[str, ...] | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
+    exact: Callable[[SceneModel], "float | None"] | None = None
 
     def value(self, result: Result) -> float | None:
         """The observable's value in a finished Result, or None when missing or not finite."""
@@ -124,9 +128,16 @@ def observables_for(kind: str, engine: str) -> list[Observable]:
 
 
 # --- the LIGGGHTS scenes' observables ------------------------------------------------------
+def _input_restitution(scene: SceneModel) -> float | None:
+    """LIGGGHTS' Hertz damping reproduces the input e exactly (PHYSICS.md §1), unless a
+    per-pair value applies."""
+    return None if scene.contact.pairs else scene.contact.restitution
+
+
 register_observable(Observable(
     "restitution", "restitution_normal", "-", "relative", ("pair",),
-    "normal coefficient of restitution of a two-grain collision (-v_n after / v_n before)"))
+    "normal coefficient of restitution of a two-grain collision (-v_n after / v_n before)",
+    exact=_input_restitution))
 register_observable(Observable(
     "contact_time", "contact_time_s", "s", "relative", ("pair",),
     "duration of the two-grain contact (overlap > 0), s"))

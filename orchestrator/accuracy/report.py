@@ -51,6 +51,8 @@ def rows(sw: Sweep) -> list[dict[str, Any]]:
             eunit = "rel" if sw.error_kinds[name] == "relative" else unit
             row[f"{name}_error[{eunit}]"] = v.errors.get(name)
             row[f"{name}_pareto"] = v.pareto.get(name, False)
+            if name in v.exact_errors:
+                row[f"{name}_error_vs_exact[{eunit}]"] = v.exact_errors[name]
         row.update({"warnings": v.warning_count, "error": v.error, "case_id": v.case_id,
                     "overrides": " ".join(v.overrides)})
         out.append(row)
@@ -70,12 +72,20 @@ def _error_text(sw: Sweep, v: Variant, name: str) -> str:
     return text + ("*" if v.pareto.get(name) else "")
 
 
+def _exact_text(sw: Sweep, v: Variant, name: str) -> str:
+    e = v.exact_errors.get(name)
+    if e is None or (isinstance(e, float) and math.isnan(e)):
+        return "-"
+    return f"{100 * e:.3g}%" if sw.error_kinds[name] == "relative" else f"{e:.3g}"
+
+
 def format_table(sw: Sweep) -> str:
     """The sweep as a fixed-width text table (``*``: on the Pareto front of that observable)."""
+    exact = [n for n in sw.observables if any(n in v.exact_errors for v in sw.variants)]
     head = [sw.knob_label, "dt [s]", "dt/tau", "dt/t_R"]
     for name in sw.observables:
-        head += [f"{name} [{sw.units[name]}]", "error"]
-    head += ["wall [s]"]
+        head += [f"{name} [{sw.units[name]}]", "error"] + (["vs exact"] if name in exact else [])
+    head += ["steps", "wall [s]"]
     if sw.includes_bed_cost:
         head += ["bed [s]", "cost [s]"]
     head += ["x faster", "peak MiB", "status"]
@@ -88,10 +98,13 @@ def format_table(sw: Sweep) -> str:
                 _fmt(v.dt_over_rayleigh, ".3f")]
         for name in sw.observables:
             line += [_fmt(v.values.get(name), ".5g"), _error_text(sw, v, name)]
-        line += [_fmt(v.wall_time_s, ".3g")]
+            if name in exact:
+                line += [_exact_text(sw, v, name)]
+        line += [_fmt(v.steps, "d"), _fmt(v.wall_time_s, ".3g")]
         if sw.includes_bed_cost:
             line += [_fmt(v.bed_wall_time_s, ".3g"), _fmt(v.cost_s, ".3g")]
-        status = v.status + (f" ({v.warning_count} warnings)" if v.warning_count else "")
+        status = v.status + (f" ({v.warning_count} warning{'s' if v.warning_count > 1 else ''})"
+                             if v.warning_count else "")
         line += [_fmt(v.speedup, ".3g"), _fmt(v.peak_rss_bytes / MIB if v.peak_rss_bytes else None,
                                               ".1f"), status]
         body.append(line)
@@ -106,7 +119,8 @@ def format_table(sw: Sweep) -> str:
     tail += [f"  {v.status} {sw.knob_label} = {v.value:g}: {v.error.splitlines()[0]}"
              for v in sw.variants if v.error]
     legend = ("  error: relative (%) or absolute (observable's unit) against (ref); * on the "
-              "Pareto front; x faster: reference cost / cost")
+              "Pareto front; x faster: reference cost / cost"
+              + ("; vs exact: against the value the physics should give (input e)" if exact else ""))
     return "\n".join([title, *lines, legend, *tail])
 
 
@@ -137,14 +151,19 @@ def pareto_plot(sw: Sweep, path: str | Path) -> Path:
     fig, (ax, axm) = plt.subplots(1, 2, figsize=(11, 4.5), gridspec_kw={"width_ratios": [3, 2]})
     ok = [(i, v) for i, v in enumerate(sw.variants) if v.ok and v.cost_s]
     rss = [v.peak_rss_bytes or 0 for _, v in ok]
-    top = max(rss) if rss and max(rss) > 0 else 1
+    lo_rss, hi_rss = (min(rss), max(rss)) if rss else (0, 0)
+    spread = hi_rss - lo_rss if hi_rss > 1.1 * lo_rss else 0
+
+    def area(v: Variant) -> float:
+        """Marker area: 40..300 pt^2 over the sweep's range of peak memory."""
+        return 40 + 260 * ((v.peak_rss_bytes or 0) - lo_rss) / spread if spread else 80.0
     floor = _error_floor(sw)
     for k, name in enumerate(sw.observables):
         color = f"C{k}"
         pts = [(v.cost_s, v.errors.get(name), v, i) for i, v in ok]
         pts = [p for p in pts if p[1] is not None and not math.isnan(p[1])]
         for cost, err, v, i in pts:
-            size = 30 + 270 * (v.peak_rss_bytes or 0) / top
+            size = area(v)
             marker = "*" if i == sw.reference else "o"
             ax.scatter(cost, max(err, floor), s=size * (2 if marker == "*" else 1), marker=marker,
                        color=color, alpha=0.75, edgecolors="k", linewidths=0.5)

@@ -66,6 +66,7 @@ class Variant:
     speedup: float | None = None
     values: dict[str, float | None] = field(default_factory=dict)
     errors: dict[str, float] = field(default_factory=dict)
+    exact_errors: dict[str, float] = field(default_factory=dict)
     pareto: dict[str, bool] = field(default_factory=dict)
     warning_count: int = 0
     warnings: list[str] = field(default_factory=list)
@@ -271,7 +272,7 @@ def run_variant(source: str | Path | dict, base_overrides: list[str], setting: S
     except OrchestratorError as err:
         variant.status, variant.error = FAILED, f"{type(err).__name__}: {_short(err)}"
     else:
-        _record(variant, res, observables, bed_cost)
+        _record(variant, res, sc, observables, bed_cost)
     variant.call_time_s = time.perf_counter() - t0
 
 
@@ -294,8 +295,8 @@ def _run_dependencies(deps: dict[str, SceneModel], variant: Variant, root: Path,
     return True
 
 
-def _record(variant: Variant, res: api.Result, observables: list[Observable],
-            bed_cost: bool) -> None:
+def _record(variant: Variant, res: api.Result, scene: SceneModel,
+            observables: list[Observable], bed_cost: bool) -> None:
     variant.status = FINISHED
     variant.case_id, variant.run_dir, variant.reused = res.case_id, res.run_dir, res.reused
     variant.steps, variant.wall_time_s = res.steps, res.wall_time_s
@@ -303,6 +304,8 @@ def _record(variant: Variant, res: api.Result, observables: list[Observable],
     variant.warning_count = len(res.warnings)
     variant.warnings = list(res.warnings[:MAX_WARNINGS])
     variant.values = {o.name: o.value(res) for o in observables}
+    variant.exact_errors = {o.name: o.error_of(variant.values[o.name], o.exact(scene))
+                            for o in observables if o.exact is not None}
     extra = variant.bed_wall_time_s if bed_cost and variant.bed_wall_time_s else 0.0
     variant.cost_s = (res.wall_time_s or 0.0) + extra
 
@@ -356,9 +359,20 @@ def pareto_front(points: list[tuple[float | None, float | None]]) -> list[bool]:
 
 
 def recommend(sw: Sweep, tolerance: dict[str, float]) -> Variant | None:
-    """The cheapest finished variant whose error is within ``tolerance`` for every observable
-    (observable name -> largest error; relative or in the observable's unit), or None."""
-    ok = [v for v in sw.variants if v.ok and v.cost_s is not None
-          and all(math.isfinite(v.errors.get(n, math.nan)) and v.errors[n] <= tolerance[n]
-                  for n in sw.observables)]
-    return min(ok, key=lambda v: v.cost_s) if ok else None
+    """The least accurate (cheapest) setting such that it and every more accurate setting of
+    the sweep finished within ``tolerance`` (observable name -> largest error, relative or in
+    the observable's unit); None when even the first one after the reference is out, or the
+    knob has no accuracy order (seed).
+
+    Walking the ordered settings rather than taking the cheapest wall time keeps the answer
+    stable where wall times are dominated by start-up noise (two-grain scenes).
+    """
+    if sw.reference is None or sw.knob == "seed":
+        return None
+    best = None
+    for v in sw.variants[sw.reference:]:
+        if not v.ok or not all(math.isfinite(v.errors.get(n, math.nan))
+                               and v.errors[n] <= tolerance[n] for n in sw.observables):
+            break
+        best = v
+    return best

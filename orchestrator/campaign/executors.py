@@ -151,21 +151,51 @@ class Executor(Protocol):
     def wait_any(self, futures: Iterable[Any]) -> tuple[set[Any], set[Any]]:
         """Block until at least one future is done; ``(done, not_done)``."""
 
-    def close(self) -> None:
-        """Release the workers."""
+    def close(self, wait: bool = True) -> None:
+        """Release the workers (``wait``: until the running cases ended)."""
+
+
+def warm_worker(engines: tuple[tuple[str, int], ...]) -> None:
+    """Pool initializer: import ``api`` and ask each engine its version (cached per process),
+    so a fresh worker does that while the driver still expands the campaign.  Never raises."""
+    try:
+        from .. import api  # noqa: F401
+        from ..engines.base import get_engine
+
+        for name, ranks in engines:
+            get_engine(name, ranks).version()
+    except Exception:  # a missing program is reported by the case that needs it
+        pass
+
+
+def _ready() -> int:
+    return os.getpid()
 
 
 class LocalExecutor:
-    """A pool of ``workers`` spawned processes on this machine."""
+    """A pool of ``workers`` spawned processes on this machine.
 
-    def __init__(self, workers: int):
+    Parameters
+    ----------
+    engines
+        ``(engine, np)`` pairs each worker warms up when it starts (see :func:`warm_worker`).
+    """
+
+    def __init__(self, workers: int, engines: tuple[tuple[str, int], ...] = ()):
         self.workers = workers
+        self.engines = engines
         self.description = f"local pool, {workers} worker process{'es' if workers > 1 else ''}"
         self._pool = self._new_pool()
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
-        return cf.ProcessPoolExecutor(max_workers=self.workers,
+        return cf.ProcessPoolExecutor(max_workers=self.workers, initializer=warm_worker,
+                                      initargs=(self.engines,),
                                       mp_context=multiprocessing.get_context("spawn"))
+
+    def start(self) -> None:
+        """Start every worker now (the pool starts one process per submitted task)."""
+        for _ in range(self.workers):
+            self._pool.submit(_ready)
 
     def submit(self, task: dict[str, Any]) -> cf.Future:
         """Submit; a pool broken by a dead worker is replaced first."""
@@ -180,8 +210,8 @@ class LocalExecutor:
         done, pending = cf.wait(list(futures), return_when=cf.FIRST_COMPLETED)
         return set(done), set(pending)
 
-    def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+    def close(self, wait: bool = True) -> None:
+        self._pool.shutdown(wait=wait, cancel_futures=True)
 
 
 class DaskExecutor:
@@ -219,14 +249,18 @@ class DaskExecutor:
         done, pending = wait(list(futures), return_when="FIRST_COMPLETED")
         return set(done), set(pending)
 
-    def close(self) -> None:
+    def close(self, wait: bool = True) -> None:
         if self._own:
             self.client.close()
 
 
-def make_executor(workers: int, np: int, scheduler: Any = None) -> Executor:
-    """A :class:`DaskExecutor` when ``scheduler`` is given, else a checked :class:`LocalExecutor`."""
+def make_executor(workers: int, np: int, scheduler: Any = None,
+                  engines: tuple[tuple[str, int], ...] = ()) -> Executor:
+    """A :class:`DaskExecutor` when ``scheduler`` is given, else a checked and started
+    :class:`LocalExecutor` whose workers warm up ``engines``."""
     if scheduler is not None:
         return DaskExecutor(scheduler)
     check_cores(workers, np)
-    return LocalExecutor(workers)
+    pool = LocalExecutor(workers, engines)
+    pool.start()
+    return pool

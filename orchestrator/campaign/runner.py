@@ -19,7 +19,9 @@ import pandas as pd
 
 from ..errors import SceneError
 from .executors import Executor, check_cores, failed_outcome, make_executor
-from .expand import Case, expand_nodes, resolve_case
+from ..plan import route_engine
+from ..scene.validate import validate_scene
+from .expand import Case, expand_nodes, resolve_case, scene_with
 from .folder import (SPEC_FILE, CampaignLock, campaign_folder, close_log, open_log,
                      write_cases)
 from .placeholders import PlaceholderError
@@ -281,28 +283,49 @@ def run_campaign(campaign: "str | Path | dict[str, Any] | Campaign",
     camp = load_campaign(campaign)
     if scheduler is None:
         check_cores(workers, np)
-    nodes = expand_nodes(camp, np)
-    root = Path(out if out is not None else DEFAULT_ROOT).resolve()
-    folder = campaign_folder(root, camp.name)
-    with CampaignLock(folder):
-        atomic_write_json(folder / SPEC_FILE, camp.to_dict())
-        state = CampaignRun(camp, nodes, root, folder, np, busy_timeout, progress)
-        t0 = time.perf_counter()
+    # local workers start (and warm up) while the cases are expanded and checked here
+    executor = make_executor(workers, np, scheduler, _engines(camp, np))
+    try:
+        nodes = expand_nodes(camp, np)
+    except BaseException:
+        executor.close(wait=False)  # nothing ran: do not wait for the workers to warm up
+        raise
+    try:
+        root = Path(out if out is not None else DEFAULT_ROOT).resolve()
+        folder = campaign_folder(root, camp.name)
+        with CampaignLock(folder):
+            return _run(camp, nodes, root, folder, executor, np, busy_timeout, progress)
+    finally:
+        executor.close()
+
+
+def _engines(camp: Campaign, np: int) -> tuple[tuple[str, int], ...]:
+    """The engines the base scenes route to (for warming the workers; best effort)."""
+    names = set()
+    for step in camp.steps:
         try:
-            executor = make_executor(workers, np, scheduler)
-            state.log.info("start: %d cases in %d step(s) on %s, root %s, pid %d", len(nodes),
-                           len(camp.steps), executor.description, root, os.getpid())
-            state.write()
-            try:
-                state.loop(executor)
-            finally:
-                executor.close()
-        except BaseException as err:
-            state.log.error("stopped: %s %s", type(err).__name__, err)
-            raise
-        finally:
-            state.write()
-            state.log.info("end after %.1f s: %s (table writes %.2f s)", time.perf_counter() - t0,
-                           state.counts(), state.table_seconds)
-            state.close()
-        return state.table()
+            names.add(route_engine(validate_scene(scene_with(step, {})), step.engine))
+        except Exception:
+            continue
+    return tuple((n, np) for n in sorted(names))
+
+
+def _run(camp: Campaign, nodes: list[Case], root: Path, folder: Path, executor: Executor,
+         np: int, busy_timeout: float | None, progress: bool) -> pd.DataFrame:
+    atomic_write_json(folder / SPEC_FILE, camp.to_dict())
+    state = CampaignRun(camp, nodes, root, folder, np, busy_timeout, progress)
+    t0 = time.perf_counter()
+    try:
+        state.log.info("start: %d cases in %d step(s) on %s, root %s, pid %d", len(nodes),
+                       len(camp.steps), executor.description, root, os.getpid())
+        state.write()
+        state.loop(executor)
+    except BaseException as err:
+        state.log.error("stopped: %s %s", type(err).__name__, err)
+        raise
+    finally:
+        state.write()
+        state.log.info("end after %.1f s: %s (table writes %.2f s)", time.perf_counter() - t0,
+                       state.counts(), state.table_seconds)
+        state.close()
+    return state.table()
