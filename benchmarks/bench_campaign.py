@@ -137,13 +137,14 @@ def main() -> None:
     args = ap.parse_args()
     cores = os.cpu_count() or 1
     scratch = args.out or Path(tempfile.mkdtemp(prefix="bench-campaign-"))
+    load_before = os.getloadavg()[0]
     rows = []
     for kind in args.kinds.split(","):
         for workers in (1, 2):
             rows.append(measure(kind, args.cases, workers, scratch / f"{kind}-w{workers}"))
 
     print(f"\ncampaign benchmark: {args.cases} cases per run, os.cpu_count() = {cores}, "
-          f"load average before {os.getloadavg()[0]:.2f}")
+          f"1-min load average before {load_before:.2f}")
     head = (f"{'kind':<5} {'workers':>7} {'wall s':>7} {'cases/s':>8} {'engine s':>9} "
             f"{'case s':>7} {'worker ovh s':>13} {'(median)':>9} {'(1st case)':>10} "
             f"{'campaign ovh s':>15} {'busy %':>7}")
@@ -160,7 +161,7 @@ def main() -> None:
         print(f"{kind}: throughput 2 workers / 1 worker = {two['throughput'] / one['throughput']:.2f}x "
               f"(target >= 1.9x); LIGGGHTS' own time per case 2 w / 1 w = "
               f"{two['engine_mean'] / one['engine_mean']:.2f} (> 1: the cores were contended)")
-    print(f"load average after: {os.getloadavg()[0]:.2f}")
+    print(f"1-min load average after: {os.getloadavg()[0]:.2f}")
 
     bed1 = next((r for r in rows if r["kind"] == "bed" and r["workers"] == 1), None)
     if bed1 is None:

@@ -58,6 +58,8 @@ C_N2 = 13
 C_PHI = 16
 C_XI = -1
 C_FD = -1
+C_FT = -1
+C_TT = -1
 C_EBRK = 17
 C_DF = 18
 C_DR = 19
@@ -71,24 +73,24 @@ SQRT_5_6 = math.sqrt(5.0 / 6.0)
 
 
 # ============================================================================ small helpers
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _vec(a, row, c):
     return (a[row, c], a[row, c + 1], a[row, c + 2])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _put(a, row, c, v):
     a[row, c] = v[0]
     a[row, c + 1] = v[1]
     a[row, c + 2] = v[2]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _nblocks(n):
     return (n + BLOCK - 1) // BLOCK
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _parallel(n, prm):
     """Enter a parallel region only for enough work: waking worker threads costs far more
     than a few blocks of work, and on a busy machine a descheduled worker stalls the region.
@@ -97,7 +99,7 @@ def _parallel(n, prm):
     return n >= PAR_MIN and prm[P_PAR] > 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _tangential_energy(n1, n2, nc, phi, prm):
     """Stored sliding + rolling (+ twisting) spring energy of one JKR contact [J]."""
     e = 0.0
@@ -112,7 +114,7 @@ def _tangential_energy(n1, n2, nc, phi, prm):
     return e
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _sr_energy(n1, n2, nc, prm):
     """Sliding + rolling spring energy (the two springs a pointer correction can change)."""
     e = 0.0
@@ -125,7 +127,7 @@ def _sr_energy(n1, n2, nc, prm):
     return e
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _normal_energy(delta, prm):
     if HERTZ:
         return hertz_energy(delta, prm[P_ESTAR], prm[P_RED_R])
@@ -133,7 +135,7 @@ def _normal_energy(delta, prm):
 
 
 # ============================================================================ drift
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, prm):
     n = x.shape[0]
     lo = b * BLOCK
@@ -162,13 +164,13 @@ def _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, prm):
     blkbad[b] = bad
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _kick_drift_par(x, v, w, f, t, xref, blkmax, blkbad, prm):
     for b in prange(blkmax.shape[0]):
-        _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, prm)
+        _kick_drift_block(np.int64(b), x, v, w, f, t, xref, blkmax, blkbad, prm)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def kick_drift(x, v, w, f, t, xref, blkmax, blkbad, prm):
     """Half kick v += dt F/(2m), omega += dt T/(2I); drift x += dt v (the rotation of each grain
     by omega dt is applied to its contact pointers in the pair loop).
@@ -192,13 +194,13 @@ def kick_drift(x, v, w, f, t, xref, blkmax, blkbad, prm):
 
 
 # ============================================================================ pair forces
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _vsync(v, f, g, h):
     """Velocity at the previous force evaluation: v_k = v_(k+1/2) - h F_k (h = dt/2m)."""
     return (v[g, 0] - h * f[g, 0], v[g, 1] - h * f[g, 1], v[g, 2] - h * f[g, 2])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _kick_work(p, i, j, v, w, f, t, pf, hm, hI, c):
     """sum over grains of F_pair . (2 u - c h F_grain), u the current (half-step or synchronised)
     velocities; times dt/4 this is the exact kinetic-energy change caused by the contact's
@@ -206,17 +208,24 @@ def _kick_work(p, i, j, v, w, f, t, pf, hm, hI, c):
     fi = _vec(pf, p, C_F)
     if DAMPING:
         fi = (fi[0] - pf[p, C_FD], fi[1] - pf[p, C_FD + 1], fi[2] - pf[p, C_FD + 2])
+        if HISTORY:
+            fi = (fi[0] + pf[p, C_FT], fi[1] + pf[p, C_FT + 1], fi[2] + pf[p, C_FT + 2])
     s = 0.0
     for d in range(3):
         s += fi[d] * ((2.0 * v[i, d] - c * hm * f[i, d]) - (2.0 * v[j, d] - c * hm * f[j, d]))
     if TORQUES:
         for d in range(3):
-            s += pf[p, C_TI + d] * (2.0 * w[i, d] - c * hI * t[i, d])
-            s += pf[p, C_TJ + d] * (2.0 * w[j, d] - c * hI * t[j, d])
+            tid = pf[p, C_TI + d]
+            tjd = pf[p, C_TJ + d]
+            if DAMPING and HISTORY:
+                tid -= pf[p, C_TT + d]
+                tjd -= pf[p, C_TT + d]
+            s += tid * (2.0 * w[i, d] - c * hI * t[i, d])
+            s += tjd * (2.0 * w[j, d] - c * hI * t[j, d])
     return s
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _zero_forces(p, pf):
     for c in range(C_F, C_F + 3):
         pf[p, c] = 0.0
@@ -227,9 +236,13 @@ def _zero_forces(p, pf):
     if DAMPING:
         for c in range(3):
             pf[p, C_FD + c] = 0.0
+        if HISTORY:
+            for c in range(3):
+                pf[p, C_FT + c] = 0.0
+                pf[p, C_TT + c] = 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _previous_energy(p, i, j, x, v, pf, prm):
     """Stored energy of contact p at the previous evaluation; positions are recovered exactly
     (to round-off) as x - dt v_(k+1/2), pointers and twist are still the stored ones."""
@@ -252,7 +265,7 @@ def _previous_energy(p, i, j, x, v, pf, prm):
     return e
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
     lo = b * BLOCK
     hi = min(npair, lo + BLOCK)
@@ -286,6 +299,13 @@ def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
                 vj = _vsync(v, f, j, hm)
                 pf[p, C_DD] -= dt * (pf[p, C_FD] * (vi[0] - vj[0]) + pf[p, C_FD + 1] * (vi[1] - vj[1])
                                      + pf[p, C_FD + 2] * (vi[2] - vj[2]))
+                if HISTORY:
+                    # tangential dashpot: force f on j, torque T on both grains
+                    wk = 0.0
+                    for d in range(3):
+                        wk += pf[p, C_FT + d] * (vj[d] - vi[d])
+                        wk += pf[p, C_TT + d] * ((w[i, d] - hI * t[i, d]) + (w[j, d] - hI * t[j, d]))
+                    pf[p, C_DD] -= dt * wk
             if flag == FLAG_FRESH:
                 # kinetic work of the formation step's half kick, (dt/4) f.(v_(k-1/2) + v_k)
                 pf[p, C_DF] -= 0.25 * dt * _kick_work(p, i, j, v, w, f, t, pf, hm, hI, 3.0)
@@ -323,15 +343,19 @@ def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
         if TWISTING:
             phi = pf[p, C_PHI]
             if advance_state:
-                # midpoint normal of the drift; the start-of-drift separation is recovered
-                # exactly (to round-off) as (x_j - v_j dt) - (x_i - v_i dt)
-                ox = dx - dt * (v[j, 0] - v[i, 0])
-                oy = dy - dt * (v[j, 1] - v[i, 1])
-                oz = dz - dt * (v[j, 2] - v[i, 2])
-                oi = 1.0 / math.sqrt(ox * ox + oy * oy + oz * oz)
-                mid = normalized((nc[0] + ox * oi, nc[1] + oy * oi, nc[2] + oz * oi))
-                phi += dt * ((w[i, 0] - w[j, 0]) * mid[0] + (w[i, 1] - w[j, 1]) * mid[1]
-                             + (w[i, 2] - w[j, 2]) * mid[2])
+                # (omega_i - omega_j).n_c at the middle of the drift: the normal moved by
+                # dt (I - n_c n_c) v_rel / d during it, so n_mid = n_c - dt/(2d) (I - n_c n_c) v_rel
+                # + O(dt^2) (second order like the rest of the step, no sqrt needed)
+                rvx = v[j, 0] - v[i, 0]
+                rvy = v[j, 1] - v[i, 1]
+                rvz = v[j, 2] - v[i, 2]
+                rvn = rvx * nc[0] + rvy * nc[1] + rvz * nc[2]
+                hd = 0.5 * dt * inv
+                mx = nc[0] - hd * (rvx - rvn * nc[0])
+                my = nc[1] - hd * (rvy - rvn * nc[1])
+                mz = nc[2] - hd * (rvz - rvn * nc[2])
+                phi += dt * ((w[i, 0] - w[j, 0]) * mx + (w[i, 1] - w[j, 1]) * my
+                             + (w[i, 2] - w[j, 2]) * mz)
 
         # ---- normal force (eq. 6 / eq. 4), positive = repulsive
         if HERTZ:
@@ -341,8 +365,17 @@ def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
             pf[p, C_Y] = y
             fn = jkr_force_y(y, prm[P_FC])
         if DAMPING:
-            vn = ((v[j, 0] - v[i, 0]) * nc[0] + (v[j, 1] - v[i, 1]) * nc[1]
-                  + (v[j, 2] - v[i, 2]) * nc[2])
+            # normal velocity at the time of the force, v_(k+1) ~ v_(k+1/2) + dt F_k/(2m): using
+            # the half-step velocity itself (as LAMMPS/LIGGGHTS do) lags by dt/2 and biases the
+            # restitution by O(dt) (-3 % for e = 0.2 at dt = tau/50). The bookkeeping books the
+            # work of whatever force was applied, so it stays exact either way.
+            if rotate:
+                vn = 0.0
+                for d in range(3):
+                    vn += ((v[j, d] + hm * f[j, d]) - (v[i, d] + hm * f[i, d])) * nc[d]
+            else:
+                vn = ((v[j, 0] - v[i, 0]) * nc[0] + (v[j, 1] - v[i, 1]) * nc[1]
+                      + (v[j, 2] - v[i, 2]) * nc[2])
             if HERTZ:
                 # LIGGGHTS: gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R delta)
                 s_n = 2.0 * prm[P_ESTAR] * math.sqrt(red_r * delta)
@@ -435,6 +468,18 @@ def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
             vt = (vc[0] - vcn * nc[0], vc[1] - vcn * nc[1], vc[2] - vcn * nc[2])
             xi = _vec(pf, p, C_XI)
             m0 = dot(xi, xi)
+            kt = 8.0 * prm[P_GSTAR] * math.sqrt(red_r * delta)
+            if advance_state and m0 > 0.0:
+                # k_t = 8 G* sqrt(R delta) follows the compression, so the spring energy changes
+                # by |xi|^2 (k_t,new - k_t,old)/2 without any work (the history spring is not a
+                # potential; LIGGGHTS has the same model). Booked in the sliding channel, with
+                # the compression of the previous evaluation recovered from x - dt v.
+                ox = dx - dt * (v[j, 0] - v[i, 0])
+                oy = dy - dt * (v[j, 1] - v[i, 1])
+                oz = dz - dt * (v[j, 2] - v[i, 2])
+                d_old = two_r - math.sqrt(ox * ox + oy * oy + oz * oz)
+                kt_old = 8.0 * prm[P_GSTAR] * math.sqrt(red_r * max(d_old, 0.0))
+                pf[p, C_DS] -= 0.5 * m0 * (kt - kt_old)
             if m0 > 0.0:
                 # keep the history in the current tangent plane, preserving its length
                 xn = dot(xi, nc)
@@ -445,12 +490,14 @@ def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
                     xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
             if advance_state:
                 xi = (xi[0] + vt[0] * dt, xi[1] + vt[1] * dt, xi[2] + vt[2] * dt)
-            kt = 8.0 * prm[P_GSTAR] * math.sqrt(red_r * delta)
             gt = 0.0
             if DAMPING:
                 gt = -2.0 * SQRT_5_6 * prm[P_BETA] * math.sqrt(kt * prm[P_RED_M])
-                if rotate:
-                    pf[p, C_DD] += gt * dot(vt, vt) * dt
+                # its work is booked exactly one step later (see the normal dashpot)
+                ftd = (-gt * vt[0], -gt * vt[1], -gt * vt[2])
+                _put(pf, p, C_FT, ftd)
+                q = cross(nc, ftd)
+                _put(pf, p, C_TT, (-r * q[0], -r * q[1], -r * q[2]))
             ft = (-kt * xi[0] - gt * vt[0], -kt * xi[1] - gt * vt[1], -kt * xi[2] - gt * vt[2])
             fmax = prm[P_MU] * abs(fn)
             ftm = math.sqrt(dot(ft, ft))
@@ -487,13 +534,13 @@ def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
     pstat[b, 1] = first_ovl
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _pair_par(nb, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
     for b in prange(nb):
-        _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
+        _pair_block(np.int64(b), npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def pair_forces(npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
     """Evaluate all contacts; return (number broken, first over-compressed contact or -1).
 
@@ -515,7 +562,7 @@ def pair_forces(npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
 
 
 # ============================================================================ grain sums
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
     n = x.shape[0]
     lo = b * BLOCK
@@ -575,13 +622,13 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
     gstat[b] = bad
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
     for b in prange(gstat.shape[0]):
-        _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
+        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
     """Sum each grain's contacts (and gravity) into F, T; optionally the closing half kick.
 
@@ -599,7 +646,7 @@ def reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
 
 
 # ============================================================================ contact tables
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _in_contact(i, j, slots, nslot, pint):
     for k in range(nslot[i]):
         p = slots[i, k]
@@ -608,7 +655,7 @@ def _in_contact(i, j, slots, nslot, pint):
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _count_block(b, x, nbr, nnbr, slots, nslot, pint, form2, counts):
     n = x.shape[0]
     lo = b * BLOCK
@@ -629,32 +676,37 @@ def _count_block(b, x, nbr, nnbr, slots, nslot, pint, form2, counts):
     counts[b] = c
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _count_par(x, nbr, nnbr, slots, nslot, pint, form2, counts):
     for b in prange(counts.shape[0]):
-        _count_block(b, x, nbr, nnbr, slots, nslot, pint, form2, counts)
+        _count_block(np.int64(b), x, nbr, nnbr, slots, nslot, pint, form2, counts)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _grow_pairs(pint, pf, need):
     cap = pint.shape[0]
     new_cap = max(need, cap + cap // 2 + 1024)
     pint2 = np.zeros((new_cap, 3), np.int32)
     pf2 = np.zeros((new_cap, pf.shape[1]), np.float64)
-    pint2[:cap] = pint
-    pf2[:cap] = pf
+    for p in range(cap):
+        for c in range(3):
+            pint2[p, c] = pint[p, c]
+        for c in range(pf.shape[1]):
+            pf2[p, c] = pf[p, c]
     return pint2, pf2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _grow_slots(slots):
     n, k = slots.shape
     s2 = np.zeros((n, k + max(4, k // 2)), np.int32)
-    s2[:, :k] = slots
+    for i in range(n):
+        for c in range(k):
+            s2[i, c] = slots[i, c]
     return s2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def add_contact(i, j, x, pint, pf, slots, nslot, cnt, dtot, prm):
     """Append contact (i, j), i < j, with fresh pointers; books the formation energy.
 
@@ -692,7 +744,7 @@ def add_contact(i, j, x, pint, pf, slots, nslot, cnt, dtot, prm):
     return pint, pf, slots
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def add_contacts(pairs, x, pint, pf, slots, nslot, cnt, prm):
     """Append the initial contacts ``pairs`` (M, 2), i < j; their stored energy is part of the
     initial state, so no formation energy is booked."""
@@ -703,7 +755,7 @@ def add_contacts(pairs, x, pint, pf, slots, nslot, cnt, prm):
     return pint, pf, slots
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def detect_new(x, nbr, nnbr, slots, nslot, pint, pf, cnt, dtot, prm, counts):
     """Make contacts for touching pairs of the neighbour list that are not yet in contact."""
     form = prm[P_FORM]
@@ -734,7 +786,7 @@ def detect_new(x, nbr, nnbr, slots, nslot, pint, pf, cnt, dtot, prm, counts):
     return pint, pf, slots
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _drop_slot(g, p, slots, nslot):
     k_last = nslot[g] - 1
     for k in range(nslot[g]):
@@ -744,7 +796,7 @@ def _drop_slot(g, p, slots, nslot):
             return
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _rename_slot(g, old, new, slots, nslot):
     for k in range(nslot[g]):
         if slots[g, k] == old:
@@ -752,7 +804,7 @@ def _rename_slot(g, old, new, slots, nslot):
             return
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _fold_dissipation(p, pf, dtot):
     dtot[D_BREAK] += pf[p, C_EBRK]
     dtot[D_FORM] += pf[p, C_DF]
@@ -766,7 +818,7 @@ def _fold_dissipation(p, pf, dtot):
         dtot[D_DAMP] += pf[p, C_DD]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat):
     """Remove contacts flagged broken (highest index first, swap with last); fold their
     dissipation accumulators into the global totals."""
@@ -800,8 +852,8 @@ def remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat):
 
 
 # ============================================================================ step loop
-@njit(cache=True, nogil=True)
-def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, gstat_out):
+@njit(cache=True, nogil=True, error_model="numpy")
+def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, moving, gstat_out):
     """Forces/torques of the current state without moving anything.
 
     With ``init`` the damping bookkeeping is primed: the first evaluation's damping force acts
@@ -810,23 +862,30 @@ def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, 
     """
     npair = cnt[K_NPAIR]
     pstat = np.zeros((_nblocks(npair) + 1, 2), np.int64)
-    pair_forces(npair, x, v, w, f, t, pint, pf, prm, False, pstat)
+    # ``moving`` is False here; it is passed in (not written as a literal) so that numba
+    # compiles one version of the contact and grain loops for both the static and the
+    # time-stepping call sites
+    pair_forces(npair, x, v, w, f, t, pint, pf, prm, moving, pstat)
     gstat = np.zeros(_nblocks(x.shape[0]), np.int64)
-    gstat_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, False, gstat)
+    gstat_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat)
     if DAMPING and init:
         hm = 0.5 * prm[P_DT] / prm[P_MASS]
         for p in range(npair):
             i = pint[p, 0]
             j = pint[p, 1]
+            hI = 0.5 * prm[P_DT] / prm[P_INERTIA]
             s_ = 0.0
             for d in range(3):
                 s_ += pf[p, C_FD + d] * ((2.0 * v[i, d] - hm * f[i, d]) - (2.0 * v[j, d] - hm * f[j, d]))
+                if HISTORY:
+                    s_ -= pf[p, C_FT + d] * ((2.0 * v[i, d] - hm * f[i, d]) - (2.0 * v[j, d] - hm * f[j, d]))
+                    s_ += pf[p, C_TT + d] * ((2.0 * w[i, d] - hI * t[i, d]) + (2.0 * w[j, d] - hI * t[j, d]))
             dtot[D_DAMP] += 0.25 * prm[P_DT] * s_
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
-            nsteps, status):
+            nsteps, status, moving):
     """Advance ``nsteps`` velocity-Verlet steps; stop early on a numerical problem.
 
     Returns the (possibly reallocated) tables (slots, nbr, pint, pf); ``status`` receives the
@@ -863,10 +922,10 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, p
         if pstat.shape[0] < _nblocks(pint.shape[0]) + 1:
             pstat = np.zeros((_nblocks(pint.shape[0]) + 1, 2), np.int64)
         npair = cnt[K_NPAIR]
-        nbroken, ovl = pair_forces(npair, x, v, w, f, t, pint, pf, prm, True, pstat)
+        nbroken, ovl = pair_forces(npair, x, v, w, f, t, pint, pf, prm, moving, pstat)
         if nbroken > 0:
             remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat)
-        bad = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, True, gstat)
+        bad = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat)
         cnt[K_STEP] += 1
         status[S_DONE] = s + 1
         if bad >= 0:
@@ -882,7 +941,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, p
 
 
 # ============================================================================ energies
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _energy_grain_block(b, x, v, w, prm, out):
     n = x.shape[0]
     lo = b * BLOCK
@@ -902,7 +961,7 @@ def _energy_grain_block(b, x, v, w, prm, out):
     out[b, 2] = ug
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, out):
     lo = b * BLOCK
     hi = min(npair, lo + BLOCK)
@@ -950,6 +1009,10 @@ def _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, out):
             s_ = 0.0
             for d in range(3):
                 s_ += pf[p, C_FD + d] * ((2.0 * v[i, d] - hm * f[i, d]) - (2.0 * v[j, d] - hm * f[j, d]))
+            if HISTORY:
+                for d in range(3):
+                    s_ -= pf[p, C_FT + d] * ((2.0 * v[i, d] - hm * f[i, d]) - (2.0 * v[j, d] - hm * f[j, d]))
+                    s_ += pf[p, C_TT + d] * ((2.0 * w[i, d] - hI * t[i, d]) + (2.0 * w[j, d] - hI * t[j, d]))
             acc[7] -= 0.25 * dt * s_
         acc[8] += pf[p, C_DF]
         if pint[p, 2] == FLAG_FRESH:
@@ -959,15 +1022,7 @@ def _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, out):
         out[b, c] = acc[c]
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _energy_par(npair, x, v, w, f, t, pint, pf, prm, og, op):
-    for b in prange(og.shape[0]):
-        _energy_grain_block(b, x, v, w, prm, og)
-    for b in prange(op.shape[0]):
-        _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, op)
-
-
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm):
     """Energy bookkeeping of the synchronised state [J]: array of
     (K_trans, K_rot, U_gravity, U_normal, U_sliding, U_rolling, U_twisting,
@@ -975,13 +1030,11 @@ def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm):
     npair = cnt[K_NPAIR]
     og = np.zeros((_nblocks(x.shape[0]), 3))
     op = np.zeros((_nblocks(npair), 9))
-    if _parallel(x.shape[0] + npair, prm):
-        _energy_par(npair, x, v, w, f, t, pint, pf, prm, og, op)
-    else:
-        for b in range(og.shape[0]):
-            _energy_grain_block(b, x, v, w, prm, og)
-        for b in range(op.shape[0]):
-            _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, op)
+    # serial: energies are evaluated every energy_check_every steps only
+    for b in range(og.shape[0]):
+        _energy_grain_block(b, x, v, w, prm, og)
+    for b in range(op.shape[0]):
+        _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, op)
     g = np.zeros(3)
     q = np.zeros(9)
     for b in range(og.shape[0]):
@@ -1005,3 +1058,37 @@ def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm):
     out[11] = dtot[D_TWIST] + q[6]
     out[12] = dtot[D_DAMP] + q[7]
     return out
+
+
+# ============================================================================ entry point
+MODE_RUN = 0          # advance nsteps steps
+MODE_EVALUATE = 1     # forces of the current state (no bookkeeping)
+MODE_INIT = 2         # add the initial contacts ``pairs``, forces, prime the bookkeeping
+MODE_ENERGIES = 3     # energy vector into ``eout``
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def call(mode, nsteps, x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
+         status, pairs, eout):
+    """The one compiled entry point of an effect set (a single entry point means the whole
+    call tree is compiled and optimised once, not once per Python-facing function).
+
+    Returns the possibly reallocated tables (slots, nbr, pint, pf).
+    """
+    moving = mode == MODE_RUN          # a runtime bool (see compute_forces)
+    if moving:
+        return advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
+                       nsteps, status, moving)
+    if mode == MODE_INIT:
+        pint, pf, slots = add_contacts(pairs, x, pint, pf, slots, nslot, cnt, prm)
+    if mode == MODE_ENERGIES:
+        e = energies(x, v, w, f, t, pint, pf, cnt, dtot, prm)
+        for c in range(e.shape[0]):
+            eout[c] = e[c]
+        return slots, nbr, pint, pf
+    gs = np.zeros(1, np.int64)
+    compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, mode == MODE_INIT,
+                   moving, gs)
+    status[S_CODE] = ST_OK if gs[0] < 0 else ST_NAN
+    status[S_INDEX] = gs[0]
+    return slots, nbr, pint, pf

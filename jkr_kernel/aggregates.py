@@ -233,10 +233,20 @@ def fractal_dimension_fit(sizes: Sequence[float], rg: Sequence[float]) -> float:
     return float(slope)
 
 
-def bcca_fractal_dimension(res: BCCAResult, min_size: int = 16) -> float:
-    """Fractal dimension of a BCCA hierarchy (mean R_g per level, levels with N >= min_size)."""
-    sizes = [s for s in res.level_sizes if s >= min_size]
-    rg = [float(np.mean(g)) for s, g in zip(res.level_sizes, res.level_rg) if s >= min_size]
+def bcca_fractal_dimension(res: BCCAResult | Sequence[BCCAResult], min_size: int = 16) -> float:
+    """Fractal dimension of BCCA hierarchies: fit of log N against log <R_g>, the mean over all
+    clusters of a level (pooled over several aggregates if a sequence is given), for the levels
+    with N >= min_size. One 1024-grain aggregate has only 1, 2, 4, ... clusters on its top
+    levels, so single-aggregate values scatter (1.76-2.09 over 10 seeds, mean 1.91); pooling a
+    few aggregates gives a stable estimate."""
+    results = [res] if isinstance(res, BCCAResult) else list(res)
+    sizes_all = results[0].level_sizes
+    sizes, rg = [], []
+    for k, size in enumerate(sizes_all):
+        if size < min_size:
+            continue
+        sizes.append(size)
+        rg.append(float(np.mean(np.concatenate([q.level_rg[k] for q in results]))))
     if len(sizes) < 2:
         raise ValueError("need at least two hierarchy levels above min_size")
     return fractal_dimension_fit(sizes, rg)

@@ -63,8 +63,8 @@ def spec_block(spec: KernelSpec) -> str:
     }
     lines = [_BEGIN, f"# generated for {spec.key}"]
     lines += [f"{k} = {bool(v)}" for k, v in flags.items()]
-    for name in ("F", "Y", "TI", "TJ", "N1", "N2", "PHI", "XI", "FD", "EBRK", "DF", "DR", "DS",
-                 "DT", "DD"):
+    for name in ("F", "Y", "TI", "TJ", "N1", "N2", "PHI", "XI", "FD", "FT", "TT", "EBRK", "DF",
+                 "DR", "DS", "DT", "DD"):
         lines.append(f"C_{name} = {lay.get(name, -1)}")
     lines.append(f"NC = {lay['NC']}")
     lines.append(_END)

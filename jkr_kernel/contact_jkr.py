@@ -43,7 +43,7 @@ _U_CRIT_HAT = 4.0 * (1.2 * Y_CRIT**10 - 2.0 * Y_CRIT**7 + 0.5 * Y_CRIT**4 - _U_T
 _F_CRIT_HAT = 4.0 * (Y_CRIT**6 - Y_CRIT**3)  # F(-delta_c)/F_c = -0.9623
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def jkr_y(d: float) -> float:
     """Return y = sqrt(a/a0) on the stable JKR branch for d = delta/delta_0 (eq. 9).
 
@@ -81,7 +81,7 @@ def jkr_y(d: float) -> float:
     return y
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def jkr_y_warm(d: float, y0: float) -> float:
     """Same root as :func:`jkr_y`, started from a previous solution ``y0`` (time stepping).
 
@@ -107,14 +107,14 @@ def jkr_y_warm(d: float, y0: float) -> float:
     return jkr_y(d)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def jkr_force_y(y: float, f_c: float) -> float:
     """Normal force F = 4 F_c (y^6 - y^3) [N] (eq. 8), positive repulsive."""
     y3 = y * y * y
     return 4.0 * f_c * (y3 * y3 - y3)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def jkr_energy_y(y: float, f_c: float, delta_0: float) -> float:
     """Stored normal energy U(y) [J] with U = 0 at touching (delta = 0)."""
     y2 = y * y
@@ -123,13 +123,13 @@ def jkr_energy_y(y: float, f_c: float, delta_0: float) -> float:
     return 4.0 * f_c * delta_0 * (1.2 * y7 * y2 * y - 2.0 * y7 + 0.5 * y4 - _U_TOUCH)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def jkr_force(delta: float, f_c: float, delta_0: float) -> float:
     """JKR normal force at compression delta [m] (eqs. 6, 8, 9), stable branch."""
     return jkr_force_y(jkr_y(delta / delta_0), f_c)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def jkr_energy(delta: float, f_c: float, delta_0: float) -> float:
     """Stored JKR energy U(delta) [J], U(0) = 0, dU/d(delta) = F.
 
@@ -142,14 +142,14 @@ def jkr_energy(delta: float, f_c: float, delta_0: float) -> float:
     return jkr_energy_y(jkr_y(d), f_c, delta_0)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def jkr_contact_radius(delta: float, a0: float, delta_0: float) -> float:
     """Contact radius a = a0 y^2 [m] on the stable branch."""
     y = jkr_y(delta / delta_0)
     return a0 * y * y
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def hertz_force(delta: float, e_star: float, red_radius: float) -> float:
     """Hertz force F = (4/3) E* sqrt(R) delta^(3/2) [N] (eq. 4); 0 for delta <= 0."""
     if delta <= 0.0:
@@ -157,7 +157,7 @@ def hertz_force(delta: float, e_star: float, red_radius: float) -> float:
     return 4.0 / 3.0 * e_star * math.sqrt(red_radius) * delta * math.sqrt(delta)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def hertz_energy(delta: float, e_star: float, red_radius: float) -> float:
     """Hertz elastic energy U = (8/15) E* sqrt(R) delta^(5/2) [J]."""
     if delta <= 0.0:

@@ -184,6 +184,9 @@ class KernelSpec:
             add("XI", 3)
         if self.damping:
             add("FD", 3)
+        if self.damping and self.history:
+            add("FT", 3)     # Hertz tangential damping force on j
+            add("TT", 3)     # and its torque (the same on i and j)
         add("EBRK", 1)
         add("DF", 1)
         if self.rolling:

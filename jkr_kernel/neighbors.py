@@ -20,7 +20,7 @@ from numba import njit, prange
 from .params import BLOCK, PAR_MIN
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _grid_dims(x, cell, max_cells):
     n = x.shape[0]
     lo = np.empty(3)
@@ -56,12 +56,12 @@ def _grid_dims(x, cell, max_cells):
     return lo, dims, wrap
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _cell_coord(v, lo, cell):
     return int(math.floor((v - lo) / cell))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def build_grid(x, cell, max_cells):
     """Counting-sort grains into a (possibly folded) grid.
 
@@ -98,7 +98,7 @@ def build_grid(x, cell, max_cells):
     return lo, dims, wrap, coords, start, order
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _fill_block(b, x, cut2, dims, wrap, coords, start, order, nbr, nnbr):
     n = x.shape[0]
     cap = nbr.shape[1]
@@ -146,14 +146,14 @@ def _fill_block(b, x, cut2, dims, wrap, coords, start, order, nbr, nnbr):
     return most
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _fill_parallel(x, cut2, dims, wrap, coords, start, order, nbr, nnbr, most):
     nb = most.shape[0]
     for b in prange(nb):
-        most[b] = _fill_block(b, x, cut2, dims, wrap, coords, start, order, nbr, nnbr)
+        most[b] = _fill_block(np.int64(b), x, cut2, dims, wrap, coords, start, order, nbr, nnbr)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def build_half_list(x, cutoff, nbr, nnbr, parallel=False):
     """(Re)build the half Verlet list; grows ``nbr`` when a grain has more neighbours.
 

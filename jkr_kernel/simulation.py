@@ -180,18 +180,14 @@ class Simulation:
         self._pf = np.zeros((cap, self.layout["NC"]))
 
         self.kernel = kernel_for(spec)
-        k = self.kernel
-        self._pint, self._pf, self._slots = k.add_contacts(
-            pairs, self._x, self._pint, self._pf, self._slots, self._nslot, self._cnt, self._prm)
-        self._cnt[P.K_FORMED] = 0   # count only contacts made during the run
+        self._eout = np.zeros(13)
         self._sync_threads()
         self._nbr = build_half_list(self._x, self._prm[P.P_CUTOFF], self._nbr, self._nnbr,
                                     self._prm[P.P_PAR] > 0.0)
-        gs = np.zeros(1, np.int64)
-        k.compute_forces(self._x, self._v, self._w, self._f, self._t, self._slots, self._nslot,
-                         self._pint, self._pf, self._cnt, self._dtot, self._prm, True, gs)
-        if gs[0] >= 0:
-            self._raise_nan(int(gs[0]), 0)
+        self._call(self.kernel.MODE_INIT, 0, pairs)
+        self._cnt[P.K_FORMED] = 0   # count only contacts made during the run
+        if self._status[P.S_CODE] != P.ST_OK:
+            self._raise_nan(int(self._status[P.S_INDEX]), 0)
         self.step = 0
         self.history: list[dict[str, float]] = []
         self._last = self.energies()
@@ -341,14 +337,18 @@ class Simulation:
     def _sync_threads(self) -> None:
         self._prm[P.P_PAR] = 1.0 if numba.get_num_threads() > 1 else 0.0
 
-    def _advance(self, nsteps: int) -> None:
+    _NO_PAIRS = np.zeros((0, 2), np.int64)
+
+    def _call(self, mode: int, nsteps: int = 0, pairs: np.ndarray | None = None) -> None:
         self._sync_threads()
-        k = self.kernel
-        st = self._status
-        self._slots, self._nbr, self._pint, self._pf = k.advance(
-            self._x, self._v, self._w, self._f, self._t, self._xref, self._slots,
+        self._slots, self._nbr, self._pint, self._pf = self.kernel.call(
+            mode, nsteps, self._x, self._v, self._w, self._f, self._t, self._xref, self._slots,
             self._nslot, self._nbr, self._nnbr, self._pint, self._pf, self._cnt, self._dtot,
-            self._prm, nsteps, st)
+            self._prm, self._status, self._NO_PAIRS if pairs is None else pairs, self._eout)
+
+    def _advance(self, nsteps: int) -> None:
+        st = self._status
+        self._call(self.kernel.MODE_RUN, nsteps)
         self.step += int(st[P.S_DONE])
         code = int(st[P.S_CODE])
         if code == P.ST_NAN:
@@ -411,10 +411,8 @@ class Simulation:
     # ------------------------------------------------------------------ outputs
     def energies(self) -> dict[str, float]:
         """Energy bookkeeping of the current (synchronised) state [J]; see energy.py."""
-        self._sync_threads()
-        vec = self.kernel.energies(self._x, self._v, self._w, self._f, self._t, self._pint,
-                                   self._pf, self._cnt, self._dtot, self._prm)
-        return energy_dict(vec)
+        self._call(self.kernel.MODE_ENERGIES)
+        return energy_dict(self._eout)
 
     def energy_history(self) -> dict[str, np.ndarray]:
         """Energies at every check (and at t = 0) as arrays, keyed like :meth:`energies`."""
@@ -450,7 +448,4 @@ class Simulation:
 
     def evaluate_forces(self) -> None:
         """Recompute forces/torques of the current state without moving (for tests)."""
-        gs = np.zeros(1, np.int64)
-        self.kernel.compute_forces(self._x, self._v, self._w, self._f, self._t, self._slots,
-                                   self._nslot, self._pint, self._pf, self._cnt, self._dtot,
-                                   self._prm, False, gs)
+        self._call(self.kernel.MODE_EVALUATE)

@@ -47,38 +47,38 @@ import math
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def dot(a, b):
     """Dot product of two 3-tuples."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def cross(a, b):
     """Cross product a x b of two 3-tuples."""
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def axpy(s, a, b):
     """s * a + b for 3-tuples."""
     return (s * a[0] + b[0], s * a[1] + b[1], s * a[2] + b[2])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def scale(s, a):
     """s * a."""
     return (s * a[0], s * a[1], s * a[2])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def normalized(a):
     """a / |a| (a must be non-zero)."""
     inv = 1.0 / math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
     return (a[0] * inv, a[1] * inv, a[2] * inv)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def sliding_displacement(n1, n2, nc, r):
     """Return (zeta, w.n_c) for the sliding spring: w = r (n1 - n2), zeta = w - (w.n_c) n_c."""
     w = (r * (n1[0] - n2[0]), r * (n1[1] - n2[1]), r * (n1[2] - n2[2]))
@@ -86,13 +86,13 @@ def sliding_displacement(n1, n2, nc, r):
     return axpy(-wn, nc, w), wn
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def rolling_displacement(n1, n2, red_r):
     """Rolling displacement xi = R (n1 + n2) [m], R the reduced radius."""
     return (red_r * (n1[0] + n2[0]), red_r * (n1[1] + n2[1]), red_r * (n1[2] + n2[2]))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def sliding_force_torques(n1, n2, zeta, wn, dist, r, k_s):
     """Sliding spring: force on j, torque on i, torque on j (see module docstring)."""
     c = k_s * wn / dist
@@ -102,20 +102,20 @@ def sliding_force_torques(n1, n2, zeta, wn, dist, r, k_s):
     return fj, ti, tj
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def rolling_torques(n1, n2, xi, red_r, k_r):
     """Rolling spring: torques on i and j (T = -k_r R n x xi)."""
     c = -k_r * red_r
     return scale(c, cross(n1, xi)), scale(c, cross(n2, xi))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _split(n, nc):
     c = dot(n, nc)
     return c, axpy(-c, nc, n)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _rebuild(sign_c, t, nc):
     tt = dot(t, t)
     c = math.sqrt(max(0.0, 1.0 - tt))
@@ -124,7 +124,7 @@ def _rebuild(sign_c, t, nc):
     return axpy(c, nc, t)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def slide_correct(n1, n2, nc, kappa):
     """Scale the sliding displacement by kappa (< 1) keeping the tangential rolling part."""
     c1, t1 = _split(n1, nc)
@@ -136,7 +136,7 @@ def slide_correct(n1, n2, nc, kappa):
     return _rebuild(c1, t1n, nc), _rebuild(c2, t2n, nc)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def roll_correct(n1, n2, lam):
     """Scale the rolling displacement (n1 + n2) by lam (< 1) keeping unit pointers."""
     s = (n1[0] + n2[0], n1[1] + n2[1], n1[2] + n2[2])
@@ -149,7 +149,7 @@ def roll_correct(n1, n2, lam):
     return normalized(n1n), normalized(n2n)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def reanchor_free_rolling(n1, n2, nc):
     """Rolling disabled: set n1 = -n2 (no rolling displacement) keeping zeta exactly.
 
@@ -164,7 +164,7 @@ def reanchor_free_rolling(n1, n2, nc):
     return m, (-m[0], -m[1], -m[2])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def reanchor_free_sliding(n1, n2, nc):
     """Sliding disabled: align d = n1 - n2 with n_c (within the plane normal to s) keeping
     s = n1 + n2, hence the rolling displacement, exactly. No energy changes."""
@@ -184,7 +184,7 @@ def reanchor_free_sliding(n1, n2, nc):
             (0.5 * (s[0] - d[0]), 0.5 * (s[1] - d[1]), 0.5 * (s[2] - d[2])))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def rotation_matrix(tx, ty, tz):
     """Rodrigues rotation matrix (row-major 9-tuple) for the rotation vector theta = omega dt.
 
@@ -212,7 +212,7 @@ def rotation_matrix(tx, ty, tz):
             k * tz * tx - s * ty, k * tz * ty + s * tx, c + k * tz * tz)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def rotate_vector(n, tx, ty, tz):
     """Rotate n by the rotation vector theta = (tx, ty, tz) (angle |theta|, right-handed):
     n' = n + (sin t / t) theta x n + ((1 - cos t)/t^2) theta x (theta x n) (Rodrigues), with the
@@ -237,7 +237,7 @@ def rotate_vector(n, tx, ty, tz):
     return (n[0] + s * cx + k * ddx, n[1] + s * cy + k * ddy, n[2] + s * cz + k * ddz)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def renormalized(a):
     """a / |a| for |a| = 1 + O(1e-15), by one Newton step for 1/sqrt (no sqrt, no division)."""
     q = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]

@@ -183,6 +183,9 @@ def run(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | Non
     eng.render(plan, cid)  # type: ignore[attr-defined]
     version = eng.version()
     with CaseLock(directory):
+        existing = read_result(directory)  # another process may have finished it meanwhile
+        if existing and existing.get("status") == FINISHED and not force:
+            return Result.from_dict(existing, reused=True)
         clear_case(directory)
         return _run_locked(sc, plan, cid, eng, version, directory, np, timeout, progress)
 

@@ -3,7 +3,7 @@
     python -m orchestrator run SCENE [--out DIR] [--np N] [--set FIELD=VALUE ...] [--force]
     python -m orchestrator render SCENE [--out DIR]
     python -m orchestrator presets
-    python -m orchestrator demo
+    python -m orchestrator demo                      # one tiny case of every scene + report
     python -m orchestrator post PATH [--to out.h5|out.csv]
 """
 from __future__ import annotations
@@ -19,7 +19,7 @@ from . import api
 from .errors import (CaseBusyError, EngineError, InputRejectedError, OrchestratorError,
                      ProgramNotFoundError, SceneError)
 
-DEMO_SCENE = "bed-quick"
+DEMO_CAMPAIGN = "demo"
 
 
 def _fail(err: Exception, code: int) -> None:
@@ -125,11 +125,23 @@ def presets() -> None:
 
 
 @cli.command()
-@click.option("--out", type=click.Path(file_okay=False), default=None, help="root of the run directories")
-@click.option("--force", is_flag=True, help="re-run even if the demo already finished")
-def demo(out: str | None, force: bool) -> None:
-    """The README's main job: pour and settle the quick bed, print its porosity."""
-    _run(DEMO_SCENE, out, 1, (), force, None, None, False)
+@click.option("--out", type=click.Path(file_okay=False), default=None,
+              help="root of the run directories (default: runs)")
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+              help="cases run in parallel")
+def demo(out: str | None, workers: int) -> None:
+    """The README's main job: one tiny case of every scene (bed, impact, penetration, horn,
+    dust aggregates, a Hertz pair on both engines), then the campaign report."""
+    from .campaign import campaign_report, run_campaign
+
+    table = run_campaign(DEMO_CAMPAIGN, out, workers=workers, progress=sys.stderr.isatty())
+    report = campaign_report(DEMO_CAMPAIGN, out)
+    cols = [c for c in ("step", "scene", "engine", "status", "wall_time_s") if c in table.columns]
+    click.echo(table[cols].to_string(index=False))
+    click.echo(f"report: {report}")
+    failed = table[table["status"] != "finished"] if "status" in table.columns else table.iloc[0:0]
+    if len(failed):
+        sys.exit(1)
 
 
 @cli.command()

@@ -206,5 +206,9 @@ def make_plan(scene: SceneModel, engine: str | None = None) -> Plan:
     notes = []
     if scene.contact.softening < 1.0:
         notes.append(f"softened grains: E_sim = {scene.contact.softening:g} x E_real")
+    if choice.user_dt and choice.tau_kind == "hertz" and choice.dt > t.hertz_fraction * choice.tau_hertz:
+        notes.append(f"dt = {choice.dt_over_tau:.3g} tau_Hertz is above the bound "
+                     f"{t.hertz_fraction:g} tau_Hertz (allowed by time.allow_large_dt): expect "
+                     "energy errors")
     return Plan(scene=scene, engine=chosen_engine, types=types, timestep=choice,
                 grain_count=count, notes=notes, dependencies=deps)

@@ -7,12 +7,13 @@
 * a bed prepared with softened grains cannot be hit with real stiffness: refused, naming
   the softening;
 * a user dt above the guard: TimeStepError naming time.dt and the bound;
-* a NaN inside the engine: the case fails (never 'finished'); what the message still lacks
-  is written as strict xfails, so the tests flip when the engine is fixed.
+* a NaN inside the engine: the case fails (never 'finished') naming the step and the grains;
+* a collision at dt = 5 tau (allowed on purpose) is not reported clean: it warns or fails.
 """
 from __future__ import annotations
 
 import copy
+import json
 import math
 import re
 
@@ -240,21 +241,18 @@ def _nan_pair() -> dict:
 def test_nan_in_the_engine_fails_the_case(tmp_path):
     with pytest.raises(RunFailedError) as err:
         api.run(_nan_pair(), tmp_path)
-    res = api.Result.from_dict(__import__("json").loads(
-        next((tmp_path / "pair-nan").iterdir()).joinpath("result.json").read_text()))
-    assert res.status == "failed" and not res.metrics
+    case = next((tmp_path / "pair-nan").iterdir())
+    res = api.Result.from_dict(json.loads((case / "result.json").read_text()))
+    assert res.status == "failed" and not res.metrics  # never 'finished' with NaN metrics
     assert res.error["type"] == "RunFailedError"
-    # LIGGGHTS dumped the NaN at step 1 before it crashed
-    traj = next((tmp_path / "pair-nan").iterdir()) / "trajectory.dump"
+    # LIGGGHTS dumped the NaN at step 1 (both grains) before it crashed
+    traj = case / "trajectory.dump"
     frames = traj.read_text().split("ITEM: TIMESTEP")
     assert not _NONFINITE.search(frames[1]) and _NONFINITE.search(frames[2])
     assert "crashed" in str(err.value) or "nan" in str(err.value).lower()
 
 
 @needs_liggghts
-@pytest.mark.xfail(strict=True, reason="gap: LiggghtsEngine._raise_on_failure reports only "
-                   "'LIGGGHTS crashed (SIGSEGV)'; it does not look for NaN in the thermo/dumps "
-                   "to name the first bad step and grain ids")
 def test_nan_in_the_engine_is_named_with_step_and_grains(tmp_path):
     with pytest.raises(RunFailedError) as err:
         api.run(_nan_pair(), tmp_path)
@@ -263,10 +261,6 @@ def test_nan_in_the_engine_is_named_with_step_and_grains(tmp_path):
 
 
 @needs_liggghts
-@pytest.mark.xfail(strict=True, reason="gap: a pair run at dt = 5 tau (allow_large_dt) finishes "
-                   "with restitution_normal ~ 260 (energy created) and no warning: "
-                   "post/pair.collision_metrics does not flag e_n > 1, and LIGGGHTS' "
-                   "check/timestep/gran (every thermo_every = 100 steps) never runs in 5 steps")
 def test_energy_creating_collision_is_not_reported_clean(tmp_path):
     d = copy.deepcopy(PAIR)
     tau = make_plan(load_scene(d)).timestep.tau_hertz

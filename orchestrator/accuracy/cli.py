@@ -28,10 +28,15 @@ def _fail(err: Exception, code: int) -> None:
     sys.exit(code)
 
 
-def parse_values(texts: tuple[str, ...], knobs: list[str]) -> dict[str, list[float]]:
+def _value(text: str) -> float | str:
+    text = text.strip()
+    return text if text == "scene" else float(text)
+
+
+def parse_values(texts: tuple[str, ...], knobs: list[str]) -> dict[str, list[float | str]]:
     """``--values`` options -> knob -> values.  ``V,V,...`` applies to the only knob;
-    ``KNOB=V,V,...`` names its knob."""
-    out: dict[str, list[float]] = {}
+    ``KNOB=V,V,...`` names its knob; ``scene`` stands for the scene's own setting."""
+    out: dict[str, list[float | str]] = {}
     for text in texts:
         name, sep, rest = text.partition("=")
         if not sep:
@@ -42,9 +47,10 @@ def parse_values(texts: tuple[str, ...], knobs: list[str]) -> dict[str, list[flo
         if name not in knobs:
             raise SceneError([("--values", text, f"knob {name!r} is not swept (--knob {name})")])
         try:
-            out.setdefault(name, []).extend(float(v) for v in rest.split(",") if v.strip())
+            out.setdefault(name, []).extend(_value(v) for v in rest.split(",") if v.strip())
         except ValueError:
-            raise SceneError([("--values", text, "expected numbers separated by commas")]) from None
+            raise SceneError([("--values", text, "expected numbers (or 'scene') separated by "
+                               "commas")]) from None
     return out
 
 
@@ -76,8 +82,8 @@ def parse_tolerances(texts: tuple[str, ...], observables: list[str]) -> dict[str
               help="what to sweep (repeatable; default dt): dt (dt/tau_Hertz), softening "
                    "(E_sim/E, the bed too), skin (skin/r), seed (noise floor)")
 @click.option("--values", "values", multiple=True, metavar="[KNOB=]V,V,...",
-              help="knob values (default: tau/5..tau/100, softening 1..1e-3, skin 0.1..1.6, "
-                   "seeds 1..3, each plus the scene's own setting)")
+              help="knob values; 'scene' is the scene's own setting (default: the scene's "
+                   "setting plus tau/5..tau/100, softening 1..1e-3, skin 0.1..1.6, seeds 1..3)")
 @click.option("--set", "sets", multiple=True, metavar="FIELD=VALUE",
               help="override a scene field first (repeatable), e.g. grains.count=1500")
 @click.option("--out", type=click.Path(file_okay=False), default=None,
@@ -99,14 +105,19 @@ def accuracy(scene: str, observables: tuple[str, ...], knobs: tuple[str, ...],
              progress: bool | None, as_json: bool) -> None:
     """Sweep the knobs that trade accuracy for time on SCENE; print the accuracy-cost table and
     write it (CSV, JSON, text) with a Pareto plot (PNG).  The reference of each sweep is its
-    most accurate setting."""
-    from .report import format_table, write_outputs
+    most accurate setting.  With --knob seed as well, the seed-to-seed spread is drawn on the
+    other maps as their noise floor."""
+    from .report import format_table, noise_floor, write_outputs
     from .sweep import recommend, run_sweep
 
     knob_names = list(dict.fromkeys(knobs or ("dt",)))
+    if "seed" in knob_names:  # first: its spread is the noise floor drawn on the other maps
+        knob_names.remove("seed")
+        knob_names.insert(0, "seed")
     root = Path(out) if out is not None else Path("runs")
     show = sys.stderr.isatty() if progress is None else progress
     sweeps = []
+    noise: dict[str, float] = {}
     try:
         per_knob = parse_values(values, knob_names)
         tol = parse_tolerances(tolerances, list(observables))
@@ -114,7 +125,12 @@ def accuracy(scene: str, observables: tuple[str, ...], knobs: tuple[str, ...],
             sw = run_sweep(scene, name, list(observables), values=per_knob.get(name), root=root,
                            overrides=list(sets), np=np_, timeout=timeout, force=force,
                            progress=show)
-            paths = write_outputs(sw, root / "accuracy" / sw.scene)
+            if name == "seed":
+                noise = noise_floor(sw)
+            elif noise:
+                sw.notes.append("seed-to-seed spread (noise floor): " + ", ".join(
+                    f"{k} {v:.3g}" for k, v in noise.items()))
+            paths = write_outputs(sw, root / "accuracy" / sw.scene, noise=noise or None)
             sweeps.append(sw)
             if not as_json:
                 click.echo(format_table(sw))

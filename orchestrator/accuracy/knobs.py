@@ -43,6 +43,8 @@ from ..plan import Plan
 from ..scene.model import ProjectileScene, SceneModel
 
 Accurate = Literal["min", "max", "first"]
+#: In a list of knob values: the scene's own setting (e.g. the default dt rule).
+SCENE_VALUE = "scene"
 
 
 @dataclass(frozen=True)
@@ -98,14 +100,18 @@ class Knob:
     check: Callable[[float], "str | None"] = field(default=lambda value: None)
 
     def settings(self, scene: SceneModel, plan: Plan,
-                 values: list[float] | None = None) -> list[Setting]:
+                 values: list[float | str] | None = None) -> list[Setting]:
         """The settings to run, most accurate first, duplicates dropped.
 
-        ``values`` as given, or the scene's own setting followed by the defaults (for a
-        ``first`` knob the scene's own setting is then the reference).
+        ``values`` as given (the word ``"scene"`` stands for the scene's own setting), or the
+        scene's own setting followed by the defaults (for a ``first`` knob the scene's own
+        setting is then the reference).
         """
         cur = self.current(scene, plan)
-        chosen = list(values) if values else [cur] + self.default_values(scene, plan)
+        if values:
+            chosen = [cur if v == SCENE_VALUE else float(v) for v in values]
+        else:
+            chosen = [cur] + self.default_values(scene, plan)
         out: list[Setting] = []
         for v in _unique(chosen):
             own = math.isclose(v, cur, rel_tol=1e-9, abs_tol=0.0)
@@ -234,12 +240,21 @@ register_knob(Knob(
     current=lambda scene, plan: scene.numerics.skin_fraction,
     overrides=lambda scene, plan, v: [f"numerics.skin_fraction={v!r}"],
     check=_check_fraction))
+def _current_seed(scene: SceneModel, plan: Plan) -> float:
+    """The seed that shapes the result: the bed's for impact/penetration (the projectile's
+    path is deterministic), else the scene's."""
+    if isinstance(scene, ProjectileScene):
+        return float(plan.dependencies["bed"].seed)
+    return float(scene.seed)
+
+
 register_knob(Knob(
     name="seed", engine="liggghts", field="seed", label="seed",
     description="random seed (and the bed's): the spread is the noise floor of the other maps",
     most_accurate="first",
-    default_values=lambda scene, plan: [float(s) for s in SEEDS if s != scene.seed],
-    current=lambda scene, plan: float(scene.seed),
+    default_values=lambda scene, plan: [float(s) for s in SEEDS
+                                        if s != _current_seed(scene, plan)],
+    current=_current_seed,
     overrides=_seed_overrides,
     changes_dependencies=lambda scene: isinstance(scene, ProjectileScene),
     check=_check_seed))

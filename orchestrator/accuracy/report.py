@@ -1,8 +1,10 @@
 """The accuracy-cost map of a sweep: a printed table, CSV/JSON of it, and a Pareto plot (PNG).
 
-Files written into the report folder, per sweep ``<scene>__<knob>``:
+Files written into the report folder, per sweep ``<scene>__<knob>`` (plus ``__<hash>`` of the
+``--set`` overrides when there are any):
 
 * ``.csv``: one row per variant (flat columns, SI units in the names);
+* ``.txt``: the printed table (:func:`format_table`);
 * ``.json``: the whole :class:`~orchestrator.accuracy.sweep.Sweep` (overrides, notes, warnings);
 * ``.png``: left, the error of each observable against the wall time (log-log; the Pareto
   front joined, marker area proportional to peak memory, each point labelled with the knob
@@ -10,6 +12,7 @@ Files written into the report folder, per sweep ``<scene>__<knob>``:
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -125,24 +128,48 @@ def format_table(sw: Sweep) -> str:
 
 
 def stem(sw: Sweep) -> str:
-    """File name stem of a sweep's outputs."""
-    return f"{sw.scene}__{sw.knob}"
+    """File name stem of a sweep's outputs: ``<scene>__<knob>``, plus a short hash of the
+    ``--set`` overrides when there are any (so maps of differently scaled scenes coexist)."""
+    base = f"{sw.scene}__{sw.knob}"
+    if not sw.base_overrides:
+        return base
+    digest = hashlib.sha1("\n".join(sw.base_overrides).encode()).hexdigest()[:8]
+    return f"{base}__{digest}"
 
 
-def write_outputs(sw: Sweep, folder: str | Path) -> dict[str, Path]:
-    """Write the CSV, JSON, text table and PNG of a sweep into ``folder``; name -> path."""
+def noise_floor(seed_sweep: Sweep) -> dict[str, float]:
+    """Observable -> the largest error among the seeds of a ``seed`` sweep (its noise floor)."""
+    out = {}
+    for name in seed_sweep.observables:
+        errs = [v.errors.get(name) for v in seed_sweep.variants if v.ok]
+        errs = [e for e in errs if e is not None and math.isfinite(e)]
+        if len(errs) > 1:
+            out[name] = max(errs)
+    return out
+
+
+def write_outputs(sw: Sweep, folder: str | Path,
+                  noise: dict[str, float] | None = None) -> dict[str, Path]:
+    """Write the CSV, JSON, text table and PNG of a sweep into ``folder``; name -> path.
+
+    ``noise`` (observable -> error, e.g. from :func:`noise_floor`) is drawn on the plot as
+    the level below which differences are seed-to-seed noise.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = {ext: folder / f"{stem(sw)}.{ext}" for ext in ("csv", "json", "txt", "png")}
     atomic_write_text(paths["csv"], to_frame(sw).to_csv(index=False))
     atomic_write_text(paths["json"], json.dumps(sw.to_dict(), indent=2, default=str))
     atomic_write_text(paths["txt"], format_table(sw) + "\n")
-    pareto_plot(sw, paths["png"])
+    pareto_plot(sw, paths["png"], noise=noise)
     return paths
 
 
-def pareto_plot(sw: Sweep, path: str | Path) -> Path:
-    """Error vs wall time (and peak memory vs wall time) of a sweep, as a PNG (Agg)."""
+def pareto_plot(sw: Sweep, path: str | Path, noise: dict[str, float] | None = None) -> Path:
+    """Error vs wall time (and peak memory vs wall time) of a sweep, as a PNG (Agg).
+
+    ``noise``: observable -> seed-to-seed error, drawn as a dotted line of its colour.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -167,13 +194,16 @@ def pareto_plot(sw: Sweep, path: str | Path) -> Path:
             marker = "*" if i == sw.reference else "o"
             ax.scatter(cost, max(err, floor), s=size * (2 if marker == "*" else 1), marker=marker,
                        color=color, alpha=0.75, edgecolors="k", linewidths=0.5)
-            ax.annotate(f"{v.value:g}", (cost, max(err, floor)), textcoords="offset points",
+            ax.annotate(f"{v.value:.3g}", (cost, max(err, floor)), textcoords="offset points",
                         xytext=(5, 4), fontsize=8)
         front = sorted((c, max(e, floor)) for c, e, v, _ in pts if v.pareto.get(name))
         if front:
             ax.plot(*zip(*front), color=color, lw=1, ls="--")
         eunit = "relative" if sw.error_kinds[name] == "relative" else sw.units[name]
         ax.plot([], [], "o", color=color, label=f"{name} (error, {eunit})")
+        if noise and name in noise and noise[name] > 0:
+            ax.axhline(noise[name], color=color, lw=1, ls="-.",
+                       label=f"{name}: seed-to-seed spread {noise[name]:.2g}")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.axhline(floor, color="0.6", lw=0.8, ls=":")
@@ -187,7 +217,7 @@ def pareto_plot(sw: Sweep, path: str | Path) -> Path:
     for i, v in ok:
         axm.scatter(v.cost_s, (v.peak_rss_bytes or 0) / MIB, color="C0",
                     marker="*" if i == sw.reference else "o")
-        axm.annotate(f"{v.value:g}", (v.cost_s, (v.peak_rss_bytes or 0) / MIB),
+        axm.annotate(f"{v.value:.3g}", (v.cost_s, (v.peak_rss_bytes or 0) / MIB),
                      textcoords="offset points", xytext=(5, 4), fontsize=8)
     axm.set_xscale("log")
     axm.set_xlabel("cost [s]")

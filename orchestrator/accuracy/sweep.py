@@ -19,7 +19,7 @@ from ..plan import make_plan
 from ..scene.loader import load_scene
 from ..scene.model import SceneModel
 from ..scene.validate import scene_to_dict
-from .knobs import Knob, Setting, get_knob
+from .knobs import SCENE_VALUE, Knob, Setting, get_knob
 from .observables import Observable, get_observable
 
 #: Warnings kept per variant in the table (the count is always kept).
@@ -158,7 +158,7 @@ def resolve(scene: SceneModel, engine: str, knob: str,
     return k, obs
 
 
-def check_values(knob: Knob, values: list[float] | None) -> None:
+def check_values(knob: Knob, values: list[float | str] | None) -> None:
     """Refuse knob values the knob cannot take (all problems at once)."""
     if values is None:
         return
@@ -166,7 +166,10 @@ def check_values(knob: Knob, values: list[float] | None) -> None:
     if not values:
         probs.append(("--values", values, "give at least one value"))
     for v in values:
-        why = knob.check(v) if isinstance(v, (int, float)) and math.isfinite(v) else "not a finite number"
+        if v == SCENE_VALUE:
+            continue
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        why = knob.check(v) if ok else f"not a finite number (or '{SCENE_VALUE}')"
         if why:
             probs.append(("--values", v, f"{knob.name}: {why}"))
     _problems(probs)
@@ -174,7 +177,7 @@ def check_values(knob: Knob, values: list[float] | None) -> None:
 
 def run_sweep(scene: str | Path | dict | SceneModel, knob: str = "dt",
               observables: list[str] | tuple[str, ...] = ("restitution",), *,
-              values: list[float] | None = None, root: str | Path = "runs",
+              values: list[float | str] | None = None, root: str | Path = "runs",
               overrides: list[str] | None = None, np: int = 1, timeout: float | None = None,
               force: bool = False, progress: bool = False) -> Sweep:
     """Sweep one knob and measure observables against the most accurate setting.
@@ -190,7 +193,8 @@ def run_sweep(scene: str | Path | dict | SceneModel, knob: str = "dt",
         Observable names (see :mod:`orchestrator.accuracy.observables`).
     values
         Knob values (``dt``: dt/tau_Hertz; ``softening``: E_sim/E; ``skin``: skin/r_max;
-        ``seed``: integers).  Default: the knob's defaults plus the scene's own setting.
+        ``seed``: integers; ``"scene"``: the scene's own setting).  Default: the scene's own
+        setting plus the knob's defaults.
     root
         Run root shared by every variant (``<root>/<scene>/<case-id>/``).
     overrides
@@ -256,7 +260,7 @@ def run_variant(source: str | Path | dict, base_overrides: list[str], setting: S
         variant.status, variant.error = REFUSED, _short(err)
         return
     variant.dt_s = vplan.timestep.dt
-    variant.dt_over_tau = vplan.timestep.dt / vplan.timestep.tau_hertz
+    variant.dt_over_tau = vplan.timestep.dt_over_tau  # the engine's contact time (Hertz here)
     variant.dt_over_rayleigh = vplan.timestep.dt_over_rayleigh
     if not _run_dependencies(vplan.dependencies, variant, root, np, timeout):
         variant.call_time_s = time.perf_counter() - t0

@@ -13,6 +13,7 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 import random
+import signal
 import socket
 import time
 from pathlib import Path
@@ -155,9 +156,16 @@ class Executor(Protocol):
         """Release the workers (``wait``: until the running cases ended)."""
 
 
+def _terminate(signum: int, _frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
 def warm_worker(engines: tuple[tuple[str, int], ...]) -> None:
-    """Pool initializer: import ``api`` and ask each engine its version (cached per process),
-    so a fresh worker does that while the driver still expands the campaign.  Never raises."""
+    """Pool initializer: SIGTERM ends a running case like Ctrl-C (``api.run`` stops the engine
+    and marks the case ``interrupted``); import ``api`` and ask each engine its version (cached
+    per process), so a fresh worker does that while the driver still expands the campaign.
+    Never raises."""
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         from .. import api  # noqa: F401
         from ..engines.base import get_engine

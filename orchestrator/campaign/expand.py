@@ -180,15 +180,13 @@ def _scene_problems(step: Step, combo: dict[str, Any], err: SceneError,
 # resolving one case
 
 def engine_check(plan: Any, cid: str, np: int) -> None:
-    """Let the case's engine refuse it now (the LIGGGHTS deck guard), as ``api.run`` would
-    before creating the case directory.  Engines without a ``render`` step are not asked."""
+    """Let the case's engine refuse it now (its guard), as ``api.run`` would before creating
+    the case directory.  The guard needs no finished dependency (an impact's bed)."""
     try:
         eng = get_engine(plan.engine, np)
     except ValueError as err:
         raise SceneError([("engine", plan.engine, str(err))]) from err
-    render = getattr(eng, "render", None)
-    if render is not None:
-        render(plan, cid)
+    eng.check(plan)
 
 
 def resolve_scene(step: Step, combo: dict[str, Any],

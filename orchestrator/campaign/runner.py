@@ -91,8 +91,7 @@ class CampaignRun:
                 self.dependents.setdefault(up, []).append(c.key)
         self.ready = [c.key for c in nodes if not c.upstream]
         self.log = open_log(folder, campaign.name)
-        unique = len({c.case_id for c in nodes if c.case_id}) + sum(not c.case_id for c in nodes)
-        self.bar = _Progress(progress, unique, campaign.name)
+        self.bar = _Progress(progress, len(nodes), campaign.name)  # duplicates shrink it
         self.table_seconds = 0.0
 
     # -- scheduling -------------------------------------------------------------------------

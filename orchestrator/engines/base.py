@@ -30,6 +30,12 @@ class Engine(Protocol):
     def version(self) -> str:
         """The engine's version string."""
 
+    def check(self, plan: Plan) -> None:
+        """Refuse a plan the engine cannot run (before anything is written)."""
+
+    def input_files(self, plan: Plan, case_id: str) -> dict[str, str]:
+        """Every input file of the plan, name -> text (what ``render`` writes)."""
+
     def prepare(self, plan: Plan, directory: Path, case_id: str) -> None:
         """Write the engine's input into ``directory`` (refuses impossible plans)."""
 

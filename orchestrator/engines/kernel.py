@@ -118,6 +118,10 @@ class KernelEngine:
         import jkr_kernel
         return f"jkr_kernel {getattr(jkr_kernel, '__version__', '0.1.0')} (numba {numba.__version__})"
 
+    def check(self, plan: Plan) -> None:
+        """Refuse what the kernel cannot run."""
+        guard(plan)
+
     def input_files(self, plan: Plan, case_id: str) -> dict[str, str]:
         """The kernel's inputs as files: the setup (JSON) and the initial grains (dump)."""
         guard(plan)

@@ -263,6 +263,8 @@ def _write_outputs(case: Path, frames: list[dict], rr: np.ndarray, ej: dict, v_n
     if len(v_norm):
         ax.loglog(v_norm, V_norm, ".", ms=3, label=f"DEM ({len(v_norm)} ejecta)")
     ax.loglog(hh.v_norm, hh.volume_norm, "-", label="Housen & Holsapple 2011 (sand)")
+    floor = min([*(V_norm[V_norm > 0] if len(v_norm) else []), hh.volume_norm.max()]) / 10.0
+    ax.set_ylim(bottom=max(floor, 1e-6))
     ax.set_xlabel(r"$v / \sqrt{g R_c}$")
     ax.set_ylabel(r"$V(>v) / R_c^3$")
     s = metrics.get("ejecta_slope")

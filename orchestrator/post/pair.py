@@ -67,6 +67,8 @@ def collision_metrics(timesteps: np.ndarray, pos: np.ndarray, vel: np.ndarray, r
         "max_overlap_m": float(overlap.max()),
         "frames_in_contact": int(last - first + 1),
     }
+    if out["restitution_normal"] > 1.0 + 1e-3:
+        out["energy_created"] = True
     if omega is not None:
         out["spin_after_rad_s"] = [float(np.linalg.norm(omega[after, 0])),
                                    float(np.linalg.norm(omega[after, 1]))]
@@ -85,3 +87,17 @@ def analyse_trajectory(path: Path, dt: float, tau_hertz: float, scene: Any) -> d
     if all(c in frames[0].columns for c in ("omegax", "omegay", "omegaz")):
         omega = np.stack([np.column_stack([f["omegax"], f["omegay"], f["omegaz"]]) for f in frames])
     return collision_metrics(ts, pos, vel, frames[0]["radius"], dt, tau_hertz, omega)
+
+
+def collision_warnings(metrics: dict[str, Any]) -> list[str]:
+    """What a user must hear about a collision's numbers: energy created, no collision."""
+    out = []
+    if not metrics.get("collided"):
+        out.append("the grains never touched (passed through each other within one step, or "
+                   "missed): the time step is far too large for this speed")
+    elif not metrics.get("complete"):
+        out.append("the collision did not end within the run: raise pair.duration_contact_times")
+    elif metrics.get("energy_created"):
+        out.append(f"restitution {metrics['restitution_normal']:.4g} > 1: the integration created "
+                   "energy (dt too large)")
+    return out

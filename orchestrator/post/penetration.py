@@ -4,8 +4,9 @@ The projectile's record (``projectile.txt``: step, position, velocity, total for
 contact force F_c = F - m g; the drag is its component against the motion, -F_c . v/|v|.  Depth is
 measured from the projectile's height at first contact (the first record whose contact force
 exceeds ``CONTACT_FORCE_FRACTION`` of its weight, or 1e-9 N without gravity).  The fit uses the
-samples from first contact until the speed falls below ``FIT_MIN_SPEED_FRACTION`` of the impact
-speed (the last, quasi-static
+samples from first contact until the projectile first stops moving into the bed (a rebounding
+projectile is not in steady drag),
+while the speed is above ``FIT_MIN_SPEED_FRACTION`` of the impact speed (the last, quasi-static
 stage is set by depth-dependent friction, not by speed).  Uncertainties come from a moving-block
 bootstrap over the time series, because successive force samples are strongly correlated.
 """
@@ -83,12 +84,21 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
     depth = track["z"][first] - track["z"]
     rho_t = bed_bulk_density(bed_dir)
     area = math.pi * p.radius**2
-    after = np.arange(len(speed)) >= first
-    sel = after & (speed > FIT_MIN_SPEED_FRACTION * p.speed) & np.isfinite(drag)
+    # the penetration phase: from first contact until the projectile first stops moving
+    # into the bed (a rebounding projectile is not in steady drag any more)
+    v = np.column_stack([track["vx"], track["vy"], track["vz"]])
+    inward = v[first] / max(np.linalg.norm(v[first]), 1e-300)
+    k = np.arange(len(speed))
+    outward = np.flatnonzero((k > first) & (v @ inward <= 0.0))
+    end = int(outward[0]) if outward.size else len(speed) - 1
+    sel = (k >= first) & (k <= end) & (speed > FIT_MIN_SPEED_FRACTION * p.speed) & np.isfinite(drag)
+    rebound = float(max(0.0, depth[end] - depth[end:].min()))
     out: dict[str, Any] = {"bulk_density_kg_m3": rho_t, "cross_section_m2": area,
                            "contact_speed_m_s": float(speed[first]),
                            "max_depth_m": float(depth.max()), "final_depth_m": float(depth[-1]),
-                           "final_speed_m_s": float(speed[-1]), "samples_in_fit": int(sel.sum())}
+                           "final_speed_m_s": float(speed[-1]), "samples_in_fit": int(sel.sum()),
+                           "first_stop_depth_m": float(depth[end]),
+                           "rebound_height_m": rebound, "rebounded": bool(rebound > p.radius)}
     if sel.sum() < 10:
         out["fit"] = None
         return out

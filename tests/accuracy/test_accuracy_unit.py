@@ -22,10 +22,11 @@ from orchestrator.plan import make_plan
 from orchestrator.scene import load_scene
 
 
-def _impact(tmp_path) -> dict:
+def _impact(tmp_path, bed_seed: int = 1) -> dict:
     import tomli_w
 
     bed = copy.deepcopy(SMALL_BED)
+    bed["seed"] = bed_seed
     path = tmp_path / "bed.toml"
     path.write_text(tomli_w.dumps(bed))
     return {"name": "impact-acc", "kind": "impact", "effects": ["gravity", "walls", "friction"],
@@ -76,10 +77,12 @@ def test_softening_knob_re_runs_the_bed_at_the_same_softening(tmp_path):
 
 
 def test_seed_knob_keeps_the_scene_seed_as_reference(tmp_path):
-    sc = load_scene(_impact(tmp_path))
+    sc = load_scene(_impact(tmp_path, bed_seed=5))
     settings = get_knob("seed", "liggghts").settings(sc, make_plan(sc))
-    assert settings[0].is_scene_setting and settings[0].value == sc.seed
-    assert "seed=2" in settings[1].overrides[1]  # the bed's seed too
+    # an impact's result is shaped by its bed's seed: that one is the scene's setting
+    assert settings[0].is_scene_setting and settings[0].value == 5
+    assert [s.value for s in settings] == [5, 1, 2, 3]
+    assert settings[1].overrides == ["seed=1", 'bed.set=["grains.count=300", "seed=1"]']
 
 
 def test_observables_read_metrics_and_measure_errors():
@@ -193,3 +196,11 @@ def test_cli_refuses_bad_options_with_exit_2(tmp_path):
 def test_default_values_span_the_issue_ranges():
     assert min(knobs_mod.DT_FRACTIONS) == 0.01 and max(knobs_mod.DT_FRACTIONS) == 0.2
     assert max(knobs_mod.SOFTENINGS) == 1.0 and min(knobs_mod.SOFTENINGS) == 1e-3
+
+
+def test_scene_value_stands_for_the_scene_setting():
+    sc = load_scene(copy.deepcopy(PAIR))
+    plan = make_plan(sc)
+    settings = get_knob("dt", "liggghts").settings(sc, plan, ["scene", 0.2])
+    assert [s.is_scene_setting for s in settings] == [True, False]
+    assert settings[0].overrides == [] and settings[0].value == pytest.approx(plan.timestep.dt_over_tau)

@@ -163,8 +163,14 @@ def test_kill_9_and_resume(tmp_path):
     proc = subprocess.Popen(argv, cwd=REPO, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 90
+    folder = campaign_folder(root, "kill")
+    reads = 0
     try:
         while time.monotonic() < deadline:
+            if (folder / "results.h5").exists():  # readable while the campaign rewrites it
+                assert len(read_table(folder)) == 4
+                assert len(pd.read_csv(folder / "results.csv")) == 4
+                reads += 1
             states = list(_states(root).values())
             if "finished" in states and "running" in states:
                 break
@@ -178,7 +184,7 @@ def test_kill_9_and_resume(tmp_path):
     before = {cid: read_result(root / "bed-test" / cid) for cid in _states(root)}
     finished = {cid: r["started_at"] for cid, r in before.items() if r["status"] == "finished"}
     killed = [cid for cid, r in before.items() if r["status"] == "running"]
-    assert finished and killed
+    assert finished and killed and reads > 0
     # LIGGGHTS runs in its own session and outlives kill -9 of the campaign; let it end
     for _ in range(300):
         if not _engine_processes_under(root):

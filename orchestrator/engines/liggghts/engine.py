@@ -11,7 +11,7 @@ from ...scene.model import BedScene, HornScene, ImpactScene, PairScene, Projecti
 from ..base import Execution, ProgressCallback
 from . import logparse
 from .profile import LiggghtsProfile, signal_name
-from .render import FINAL_FILE, TRAJECTORY_FILE, render_deck
+from .render import FINAL_FILE, TRAJECTORY_FILE, guard, render_deck
 
 DECK_FILE = "in.deck"
 _SETTLED = re.compile(r"ORCHESTRATOR_SETTLED settled=(\w+) step=(\d+) ke_grain=(\S+)")
@@ -22,6 +22,35 @@ _INSERTED = re.compile(r"a total of (\d+) particle templates")
 
 def _tail(text: str, n: int = 25) -> str:
     return "\n".join(text.splitlines()[-n:])
+
+
+def first_nonfinite(directory: Path, final_only: bool = False) -> str | None:
+    """'NaN/inf at step S in grains [ids]' for the first dump frame with a non-finite value
+    (the final state, then the trajectory), or None."""
+    import numpy as np
+
+    from ...post.dump_text import DumpReader
+
+    files = [directory / FINAL_FILE] + ([] if final_only else [directory / TRAJECTORY_FILE])
+    for path in files:
+        if not path.exists():
+            continue
+        try:
+            with DumpReader(path) as reader:
+                for fr in reader:
+                    if fr.n_atoms == 0:
+                        continue
+                    bad = np.zeros(fr.n_atoms, bool)
+                    for name, col in fr.columns.items():
+                        if col.dtype.kind == "f":
+                            bad |= ~np.isfinite(col)
+                    if bad.any():
+                        ids = fr["id"][bad].tolist() if "id" in fr else np.flatnonzero(bad).tolist()
+                        return (f"NaN/inf at step {fr.timestep} in grains {ids[:20]}"
+                                f"{' ...' if len(ids) > 20 else ''} ({path.name})")
+        except (ValueError, OSError):
+            continue
+    return None
 
 
 class LiggghtsEngine:
@@ -38,6 +67,10 @@ class LiggghtsEngine:
     def version(self) -> str:
         """LIGGGHTS' version, e.g. ``'LIGGGHTS-PUBLIC 3.8.0'``."""
         return self.profile.version()
+
+    def check(self, plan: Plan) -> None:
+        """Refuse impossible plans (the deck guard) without rendering anything."""
+        guard(plan, self.profile.np)
 
     def render(self, plan: Plan, case_id: str) -> str:
         """The deck text of a plan (guarded)."""
@@ -78,7 +111,18 @@ class LiggghtsEngine:
         screen = outcome.screen.read_text(errors="replace")
         log = outcome.log.read_text(errors="replace") if outcome.log.exists() else ""
         stderr = outcome.stderr.read_text(errors="replace")
-        self._raise_on_failure(outcome.returncode, outcome.crashed, screen, log, stderr, deck_text)
+        try:
+            self._raise_on_failure(outcome.returncode, outcome.crashed, screen, log, stderr,
+                                   deck_text)
+        except RunFailedError as err:
+            bad = first_nonfinite(directory)
+            if bad is None:
+                raise
+            raise RunFailedError(f"{bad}; {err}", returncode=err.returncode,
+                                 error_line=err.error_line, log_tail=err.log_tail) from err
+        bad = first_nonfinite(directory, final_only=True)
+        if bad is not None:
+            raise RunFailedError(bad)
         warnings = logparse.warnings_from(screen)
         lost = logparse.lost_atoms(screen)
         done = _DONE.search(screen)
@@ -158,6 +202,7 @@ class LiggghtsEngine:
             traj = directory / TRAJECTORY_FILE
             metrics = pair_analysis.analyse_trajectory(traj, plan.timestep.dt,
                                                        plan.timestep.tau_hertz, scene)
+            warnings += pair_analysis.collision_warnings(metrics)
             return metrics, warnings, info
         if isinstance(scene, ProjectileScene):
             m = _STOPPED.search(screen)
@@ -179,6 +224,11 @@ class LiggghtsEngine:
                                     f"{scene.penetration.max_time:g} s")
                 metrics = analysis.analyse_penetration(directory, bed_dir, scene, context,
                                                        plan.timestep.dt)
+                if metrics.get("rebounded"):
+                    warnings.append(
+                        f"the projectile rebounded after {metrics['first_stop_depth_m'] * 1e3:.2g} mm: "
+                        "no steady penetration, so the drag fit describes a collision, not the "
+                        "drag law (use a larger projectile / finer grains / higher speed)")
             metrics["stopped_by_criterion"] = stopped
             return metrics, warnings, info
         if isinstance(scene, HornScene):

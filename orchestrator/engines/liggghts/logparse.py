@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import re
-from collections import Counter
 from dataclasses import dataclass, field
 
 _VERSION = re.compile(r"LIGGGHTS \(Version ([^,)]+)")
@@ -49,8 +48,33 @@ def warnings_from(text: str) -> list[str]:
         d = _DANGEROUS.match(line.strip())
         if d and int(d.group(1)) > 0:
             found.append(f"{d.group(1)} dangerous neighbour-list builds (raise the skin or lower dt)")
-    counts = Counter(found)
-    return [w if counts[w] == 1 else f"{w} (x{counts[w]})" for w in dict.fromkeys(found)]
+    return collapse_numeric_variants(found)
+
+
+_NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?")
+
+
+def collapse_numeric_variants(messages: list[str]) -> list[str]:
+    """One line per message shape: messages that differ only in their numbers collapse into
+    the one with the largest first number, with a repeat count ("time-step is 4.2 % of hertz
+    time (x312, largest shown)")."""
+    groups: dict[str, list[str]] = {}
+    for m in messages:
+        groups.setdefault(_NUMBER.sub("#", m), []).append(m)
+    out = []
+    for items in groups.values():
+        if len(items) == 1:
+            out.append(items[0])
+            continue
+
+        def first_number(msg: str) -> float:
+            found = _NUMBER.search(msg)
+            return float(found.group()) if found else 0.0
+
+        worst = max(items, key=first_number)
+        same = all(i == items[0] for i in items)
+        out.append(f"{worst} (x{len(items)}{'' if same else ', largest shown'})")
+    return out
 
 
 def lost_atoms(text: str) -> int:

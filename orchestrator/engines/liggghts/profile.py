@@ -131,7 +131,8 @@ class LiggghtsProfile:
         t0 = time.perf_counter()
         with open(screen, "wb") as out, open(stderr, "wb") as err:
             proc = subprocess.Popen(argv, cwd=workdir, stdout=out, stderr=err,
-                                    stdin=subprocess.DEVNULL, start_new_session=True)
+                                    stdin=subprocess.DEVNULL, start_new_session=True,
+                                    preexec_fn=_die_with_parent)
             try:
                 peak = self._wait(proc, log, timeout, on_output, poll_s, t0)
             except BaseException:
@@ -166,6 +167,17 @@ class LiggghtsProfile:
             if timeout is not None and time.perf_counter() - t0 > timeout:
                 raise RunFailedError(f"LIGGGHTS ran past the timeout of {timeout:g} s and was killed",
                                      returncode=None)
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: ask Linux to SIGKILL it when the orchestrator dies (even by
+    kill -9), so no orphaned LIGGGHTS keeps writing into a case being re-run."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def _tree_rss(pid: int) -> int:

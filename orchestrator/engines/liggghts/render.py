@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -65,10 +66,10 @@ def refuse(message: str) -> None:
     raise ImpossibleCombinationError([("<template>", None, message)])
 
 
-def environment() -> jinja2.Environment:
-    """The Jinja environment for decks."""
+@lru_cache(maxsize=4)
+def _environment(folder: str) -> jinja2.Environment:
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(templates_dir())),
+        loader=jinja2.FileSystemLoader(folder),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         trim_blocks=False,
@@ -79,6 +80,12 @@ def environment() -> jinja2.Environment:
     env.filters["vec"] = vec
     env.globals["refuse"] = refuse
     return env
+
+
+def environment() -> jinja2.Environment:
+    """The Jinja environment for decks (built once per templates folder; Jinja re-reads a
+    template whose file changed)."""
+    return _environment(str(templates_dir()))
 
 
 def dump_format(columns: list[str], digits: int) -> str:
@@ -306,6 +313,8 @@ def pair_context(plan: Plan, case_id: str) -> dict[str, Any]:
                    "position": [x2, p.impact_parameter, 0.0], "velocity": [-p.speed, 0.0, 0.0]},
         "steps": steps,
         "max_steps": steps,
+        # short runs: let LIGGGHTS' time-step check look at least ~20 times
+        "check_every": max(1, min(s.output.thermo_every, steps // 20)),
     })
     return ctx
 
