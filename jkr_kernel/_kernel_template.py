@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from jkr_kernel.contact_jkr import (hertz_energy, hertz_force, jkr_energy, jkr_force_y, jkr_y,
+from jkr_kernel.contact_jkr import (hertz_energy, hertz_force, jkr_energy, jkr_force_y,
                                     jkr_y_warm)
 from jkr_kernel.neighbors import build_half_list
 from jkr_kernel.params import (BLOCK, PAR_MIN, D_BREAK, D_DAMP, D_FORM, D_ROLL, D_SLIDE, D_TWIST,
@@ -32,8 +32,8 @@ from jkr_kernel.params import (BLOCK, PAR_MIN, D_BREAK, D_DAMP, D_FORM, D_ROLL, 
                                P_DT, P_ESTAR, P_ETA, P_FC, P_FORM, P_GSTAR, P_GX, P_GY, P_GZ,
                                P_HALF_SKIN2, P_INERTIA, P_KR, P_KS, P_KT, P_MASS, P_MAX_OVERLAP,
                                P_MU, P_PAR, P_PHIC, P_RADIUS, P_RED_M, P_RED_R, P_XIR2, P_XIS2, S_CODE,
-                               S_DONE, S_INDEX, S_INDEX2, ST_CAPACITY, ST_NAN, ST_OK, ST_OVERLAP)
-from jkr_kernel.tangential import (cross, dot, normalized, reanchor_free_rolling, renormalized,
+                               S_DONE, S_INDEX, S_INDEX2, ST_NAN, ST_OK, ST_OVERLAP)
+from jkr_kernel.tangential import (cross, dot, reanchor_free_rolling, renormalized,
                                    reanchor_free_sliding, roll_correct, rolling_displacement,
                                    rolling_torques, rotate_vector, slide_correct,
                                    sliding_displacement, sliding_force_torques)

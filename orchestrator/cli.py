@@ -145,6 +145,19 @@ def demo(out: str | None, workers: int) -> None:
 
 
 @cli.command()
+@click.option("--out", type=click.Path(file_okay=False), default=None, help="root of the run directories")
+@click.option("--case", "cases", multiple=True, help="run only these cases (repeatable)")
+def crosscheck(out: str | None, cases: tuple[str, ...]) -> None:
+    """Run shared-physics scenes on LIGGGHTS and on the JKR kernel's Hertz mode; compare."""
+    from .crosscheck import format_rows, run_crosscheck
+
+    rows = run_crosscheck(out or "runs", list(cases) or None)
+    click.echo(format_rows(rows))
+    if not all(r.ok for r in rows):
+        sys.exit(1)
+
+
+@cli.command()
 @click.argument("path")
 @click.option("--to", "to", type=click.Path(dir_okay=False), default=None,
               help="convert to this file (.h5/.hdf5 or .csv)")
