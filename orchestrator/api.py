@@ -86,11 +86,11 @@ def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
 
-def _case_id_of(sc: SceneModel, plan: Plan) -> str:
+def case_id_of(sc: SceneModel, plan: Plan) -> str:
     """Case id: the resolved scene, its engine, and the case ids of the scenes it starts from."""
     data = scene_to_dict(sc)
     if plan.dependencies:
-        data["__dependencies__"] = {name: _case_id_of(dep, make_plan(dep))
+        data["__dependencies__"] = {name: case_id_of(dep, make_plan(dep))
                                     for name, dep in plan.dependencies.items()}
     return case_id(data, plan.engine)
 
@@ -99,11 +99,11 @@ def _prepare(scene: str | Path | dict | SceneModel, overrides: list[str] | None,
              engine: str | None) -> tuple[SceneModel, Plan, str]:
     sc = load_scene(scene, overrides)
     plan = make_plan(sc, engine)
-    return sc, plan, _case_id_of(sc, plan)
+    return sc, plan, case_id_of(sc, plan)
 
 
 def _dependency_dir(dep: SceneModel, root: Path) -> Path:
-    return case_dir(root, dep.name, _case_id_of(dep, make_plan(dep)))
+    return case_dir(root, dep.name, case_id_of(dep, make_plan(dep)))
 
 
 def _attach_finished_dependencies(plan: Plan, root: Path) -> None:

@@ -18,6 +18,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..api import case_id_of
 from ..engines.base import get_engine
 from ..errors import SceneError
 from ..plan import make_plan
@@ -223,7 +224,7 @@ def resolve_scene(step: Step, combo: dict[str, Any],
         except KeyError:
             params[name] = combo.get(name)
     data = scene_to_dict(sc)
-    cid = case_id(data, plan.engine)
+    cid = case_id_of(sc, plan)  # exactly api.run's id (dependencies' ids included)
     if check_engine:
         engine_check(plan, cid, np)
     return data, params, plan.engine, cid
