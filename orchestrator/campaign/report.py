@@ -40,7 +40,7 @@ from .table import FIXED
 FigureFunction = Callable[..., Any]
 _REGISTRY: dict[str, FigureFunction] = {}
 #: Modules that register figures when imported (missing ones are skipped).
-PLUGIN_MODULES: list[str] = []
+PLUGIN_MODULES: list[str] = ["orchestrator.campaign.review_figures"]
 FIGURES_DIR = "figures"
 REPORT_FILE = "report.md"
 

@@ -1,0 +1,168 @@
+"""The review's figures drawn from campaign tables (registered with the campaign report).
+
+* ``ejecta_curves`` (Fig. 2): V(>v)/R_c^3 against v/sqrt(g R_c) for every impact case (from each
+  case's ``crater.json``), one line per (e, mu), with Housen & Holsapple (2011) for sand.
+* ``drag_curves`` (Fig. 4): drag force against speed for every penetration case (from
+  ``penetration.json``), with 1/2 C_D rho S v^2 for C_D = 0.5, 1, 2.
+* ``horn_recovery`` (Fig. 5): recovered mass fraction against the wall restitution, one line per
+  wall friction.
+* ``dust_remnant``: largest remnant mass fraction against collision speed, with the speed
+  20 sqrt(E_break / m) of PHYSICS.md §3 marked.
+Each returns a matplotlib Figure, or None when the table holds no case it can draw.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .report import register_figure
+
+
+def _finished(table: pd.DataFrame, scene_kind_metric: str) -> pd.DataFrame:
+    t = table[table["status"] == "finished"]
+    return t[t[scene_kind_metric].notna()] if scene_kind_metric in t.columns else t.iloc[0:0]
+
+
+def _label(row: pd.Series) -> str:
+    params = [c for c in row.index if c.startswith("param.")]
+    return ", ".join(f"{c.removeprefix('param.').split('.')[-1]} = {row[c]}" for c in params
+                     if pd.notna(row[c])) or str(row["case_id"])
+
+
+def _figure(ncols: int = 1):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.5 * ncols, 4.2))
+    return fig, [fig.add_subplot(1, ncols, k + 1) for k in range(ncols)]
+
+
+@register_figure("ejecta_curves")
+def ejecta_curves(table: pd.DataFrame) -> Any:
+    """Fig. 2: cumulative ejecta volume against launch speed, normalised by the crater."""
+    from ..physics.ejecta import hh2011_ejecta_curve
+    from ..scene import load_scene
+
+    rows = _finished(table, "metric.ejecta_count")
+    if rows.empty:
+        return None
+    fig, (ax,) = _figure()
+    hh_done = False
+    for _, row in rows.iterrows():
+        path = Path(row["run_dir"]) / "crater.json"
+        if not path.exists():
+            continue
+        data = json.loads(path.read_text())
+        ej = data["ejecta"]
+        R = row["metric.crater_radius_m"]
+        scene = load_scene(Path(row["run_dir"]) / "scene.toml")
+        g = scene.gravity.magnitude
+        speeds = np.array(ej["speed"])
+        if not len(speeds) or not R:
+            continue
+        rho_b = row["metric.bulk_density_kg_m3"]
+        from ..scene.validate import load_bed_of, resolve_material
+
+        bed = load_bed_of(scene)
+        rho_g = resolve_material(bed, bed.grains.material).density
+        vol = rho_g * 4.0 / 3.0 * math.pi * np.array(ej["radius"]) ** 3 / rho_b
+        order = np.argsort(-speeds)
+        ax.loglog(speeds[order] / math.sqrt(g * R), np.cumsum(vol[order]) / R**3, ".-", ms=2,
+                  lw=0.8, label=_label(row))
+        if not hh_done:
+            p = scene.projectile
+            delta = resolve_material(scene, p.material).density
+            hh = hh2011_ejecta_curve(p.radius, p.speed, delta, rho_b, g)
+            ax.loglog(hh.v_norm, hh.volume_norm, "k--", lw=1, label="Housen & Holsapple 2011")
+            hh_done = True
+    ax.set_xlabel(r"$v/\sqrt{g R_c}$")
+    ax.set_ylabel(r"$V(>v)/R_c^3$")
+    ax.set_ylim(bottom=1e-4)
+    ax.set_title("ejecta speed-volume (review Fig. 2)")
+    ax.legend(fontsize=6)
+    return fig
+
+
+@register_figure("drag_curves")
+def drag_curves(table: pd.DataFrame) -> Any:
+    """Fig. 4: drag force against speed for every penetration case."""
+    rows = _finished(table, "metric.cross_section_m2")
+    if rows.empty:
+        return None
+    fig, (ax,) = _figure()
+    vmax, rho_s = 0.0, None
+    for _, row in rows.iterrows():
+        path = Path(row["run_dir"]) / "penetration.json"
+        if not path.exists():
+            continue
+        d = json.loads(path.read_text())
+        sel = np.array(d["in_fit"], bool)
+        v, f = np.array(d["speed_m_s"])[sel], np.array(d["drag_N"])[sel]
+        ax.plot(v, f, ".", ms=2, label=f"{_label(row)}: C_D = {row.get('metric.drag_coefficient', float('nan')):.2g}")
+        vmax = max(vmax, float(v.max()) if len(v) else 0.0)
+        rho_s = row["metric.bulk_density_kg_m3"] * row["metric.cross_section_m2"]
+    if rho_s:
+        vv = np.linspace(0, vmax, 100)
+        for cd, ls in ((0.5, ":"), (1.0, "--"), (2.0, "-.")):
+            ax.plot(vv, 0.5 * cd * rho_s * vv**2, "k" + ls, lw=0.8, label=f"C_D = {cd:g}")
+    ax.set_xlabel("speed (m/s)")
+    ax.set_ylabel("drag force (N)")
+    ax.set_title("penetration drag (review Fig. 4)")
+    ax.legend(fontsize=6)
+    return fig
+
+
+@register_figure("horn_recovery")
+def horn_recovery(table: pd.DataFrame, *, x: str = "param.contact.pairs[0].restitution",
+                  by: str = "param.contact.pairs[0].friction") -> Any:
+    """Fig. 5: recovered mass fraction against the wall restitution, per wall friction."""
+    rows = _finished(table, "metric.recovered_mass_fraction")
+    if rows.empty or x not in rows.columns:
+        return None
+    fig, (ax,) = _figure()
+    groups = rows.groupby(by) if by in rows.columns else [(None, rows)]
+    for key, grp in groups:
+        grp = grp.sort_values(x)
+        ax.plot(grp[x], grp["metric.recovered_mass_fraction"], "o-",
+                label=f"wall mu = {key}" if key is not None else None)
+    ax.set_xlabel("grain-wall restitution")
+    ax.set_ylabel("fraction of launched mass reaching the catcher")
+    ax.set_ylim(0, 1)
+    ax.set_title("sampler horn recovery (review Fig. 5)")
+    ax.legend(fontsize=7)
+    return fig
+
+
+@register_figure("dust_remnant")
+def dust_remnant(table: pd.DataFrame, *, x: str = "param.aggregates.speed") -> Any:
+    """Largest remnant against collision speed, with 20 sqrt(E_break/m) marked (PHYSICS.md §3)."""
+    import jkr_kernel
+
+    from ..scene import load_scene
+    from ..scene.validate import resolve_material
+
+    rows = _finished(table, "metric.largest_remnant_mass_fraction")
+    if rows.empty or x not in rows.columns:
+        return None
+    fig, (ax,) = _figure()
+    rows = rows.sort_values(x)
+    ax.plot(rows[x], rows["metric.largest_remnant_mass_fraction"], "o-", label="DEM (JKR kernel)")
+    scene = load_scene(Path(rows.iloc[0]["run_dir"]) / "scene.toml")
+    a = scene.aggregates
+    mat = resolve_material(scene, a.material)
+    km = jkr_kernel.Material(radius=a.radius, density=mat.density, youngs_modulus=mat.youngs_modulus,
+                             poisson=mat.poisson_ratio, surface_energy=mat.surface_energy)
+    e_break = 1.54 * km.f_c * km.delta_c  # eq. 10
+    u_crit = 20.0 * math.sqrt(e_break / km.mass)
+    ax.axvline(u_crit, color="k", ls="--", lw=0.8, label=f"20 sqrt(E_break/m) = {u_crit:.3g} m/s")
+    ax.axhline(0.5, color="0.6", lw=0.5)
+    ax.set_xscale("log")
+    ax.set_xlabel("collision speed (m/s)")
+    ax.set_ylabel("largest remnant / total mass")
+    ax.set_title(f"{a.structure} {a.sizes[0]}+{a.sizes[1]} {a.material} grains")
+    ax.legend(fontsize=7)
+    return fig
