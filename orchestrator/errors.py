@@ -11,21 +11,24 @@ class OrchestratorError(Exception):
     """Base class of every error raised by the orchestrator."""
 
 
-class SceneError(OrchestratorError, ValueError):
-    """A scene is invalid.  Raised before any run directory is created.
+class ProblemsError(OrchestratorError, ValueError):
+    """Invalid input, reported as one ``(field, value, reason)`` triple per problem.
 
     Parameters
     ----------
     problems
         One ``(field, value, reason)`` triple per problem; ``field`` is the dotted path.
     source
-        Where the scene came from (file path or preset name), for the message.
+        Where the input came from (file path or preset name), for the message.
     """
+
+    #: What was invalid, for the message ("scene", "campaign").
+    what = "input"
 
     def __init__(self, problems: list[tuple[str, object, str]], source: str | None = None):
         self.problems = list(problems)
         self.source = source
-        head = f"invalid scene{f' {source!s}' if source else ''}"
+        head = f"invalid {self.what}{f' {source!s}' if source else ''}"
         lines = [f"  {field} = {value!r}: {reason}" for field, value, reason in self.problems]
         super().__init__(head + ":\n" + "\n".join(lines))
 
@@ -33,6 +36,12 @@ class SceneError(OrchestratorError, ValueError):
     def fields(self) -> list[str]:
         """Dotted paths of the offending fields."""
         return [field for field, _, _ in self.problems]
+
+
+class SceneError(ProblemsError):
+    """A scene is invalid.  Raised before any run directory is created."""
+
+    what = "scene"
 
 
 class TimeStepError(SceneError):

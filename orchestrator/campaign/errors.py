@@ -1,32 +1,17 @@
 """Errors of campaigns: a bad campaign definition, a campaign that is already running."""
 from __future__ import annotations
 
-from ..errors import OrchestratorError
+from ..errors import OrchestratorError, ProblemsError
 
 
-class CampaignError(OrchestratorError, ValueError):
+class CampaignError(ProblemsError):
     """A campaign definition (or a request to run one) is invalid.  Raised before anything runs.
 
-    Parameters
-    ----------
-    problems
-        One ``(field, value, reason)`` triple per problem; ``field`` is the dotted path in the
-        campaign (``steps.bed.grid."contact.friction"``) or the run option (``workers``).
-    source
-        Where the campaign came from (file path, preset name or ``<dict>``).
+    ``field`` is the dotted path in the campaign (``steps.bed.grid."contact.friction"``) or the
+    run option (``workers``); ``source`` is the file path, preset name or ``<dict>``.
     """
 
-    def __init__(self, problems: list[tuple[str, object, str]], source: str | None = None):
-        self.problems = list(problems)
-        self.source = source
-        head = f"invalid campaign{f' {source!s}' if source else ''}"
-        lines = [f"  {field} = {value!r}: {reason}" for field, value, reason in self.problems]
-        super().__init__(head + ":\n" + "\n".join(lines))
-
-    @property
-    def fields(self) -> list[str]:
-        """Dotted paths of the offending fields."""
-        return [field for field, _, _ in self.problems]
+    what = "campaign"
 
 
 class CampaignBusyError(OrchestratorError):

@@ -28,8 +28,25 @@ def _finished(table: pd.DataFrame, scene_kind_metric: str) -> pd.DataFrame:
     return t[t[scene_kind_metric].notna()] if scene_kind_metric in t.columns else t.iloc[0:0]
 
 
+_FIXED_PREFIXES = ("metric.", "upstream.")
+
+
+def _param_columns(table: pd.DataFrame) -> list[str]:
+    """Varied-parameter columns: dotted scene paths (``param.<path>`` where they clash)."""
+    from .table import FIXED
+
+    return [c for c in table.columns if c not in FIXED and not c.startswith(_FIXED_PREFIXES)]
+
+
+def _col(table: pd.DataFrame, name: str) -> str | None:
+    for cand in (name, f"param.{name}"):
+        if cand in table.columns:
+            return cand
+    return None
+
+
 def _label(row: pd.Series) -> str:
-    params = [c for c in row.index if c.startswith("param.")]
+    params = [c for c in _param_columns(row.to_frame().T)]
     return ", ".join(f"{c.removeprefix('param.').split('.')[-1]} = {row[c]}" for c in params
                      if pd.notna(row[c])) or str(row["case_id"])
 
@@ -117,11 +134,12 @@ def drag_curves(table: pd.DataFrame) -> Any:
 
 
 @register_figure("horn_recovery")
-def horn_recovery(table: pd.DataFrame, *, x: str = "param.contact.pairs[0].restitution",
-                  by: str = "param.contact.pairs[0].friction") -> Any:
+def horn_recovery(table: pd.DataFrame, *, x: str = "contact.pairs[0].restitution",
+                  by: str = "contact.pairs[0].friction") -> Any:
     """Fig. 5: recovered mass fraction against the wall restitution, per wall friction."""
     rows = _finished(table, "metric.recovered_mass_fraction")
-    if rows.empty or x not in rows.columns:
+    x, by = _col(rows, x), _col(rows, by) or by
+    if rows.empty or x is None:
         return None
     fig, (ax,) = _figure()
     groups = rows.groupby(by) if by in rows.columns else [(None, rows)]
@@ -138,7 +156,7 @@ def horn_recovery(table: pd.DataFrame, *, x: str = "param.contact.pairs[0].resti
 
 
 @register_figure("dust_remnant")
-def dust_remnant(table: pd.DataFrame, *, x: str = "param.aggregates.speed") -> Any:
+def dust_remnant(table: pd.DataFrame, *, x: str = "aggregates.speed") -> Any:
     """Largest remnant against collision speed, with 20 sqrt(E_break/m) marked (PHYSICS.md §3)."""
     import jkr_kernel
 
@@ -146,7 +164,8 @@ def dust_remnant(table: pd.DataFrame, *, x: str = "param.aggregates.speed") -> A
     from ..scene.validate import resolve_material
 
     rows = _finished(table, "metric.largest_remnant_mass_fraction")
-    if rows.empty or x not in rows.columns:
+    x = _col(rows, x)
+    if rows.empty or x is None:
         return None
     fig, (ax,) = _figure()
     rows = rows.sort_values(x)
