@@ -10,6 +10,7 @@ neighbour skin, seed), measure observables against the most accurate setting, ta
 Knobs are registered per engine (:mod:`.knobs`), observables by name (:mod:`.observables`);
 see ``orchestrator/accuracy/README.md`` for the measured maps and the defaults they support.
 """
+from . import jkr_knobs as _jkr_knobs  # noqa: F401  (registers the kernel's knobs)
 from .knobs import Knob, get_knob, knobs_for, register_knob
 from .observables import Observable, get_observable, known_observables, register_observable
 from .report import format_table, pareto_plot, to_frame, write_outputs

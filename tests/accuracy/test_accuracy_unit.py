@@ -204,3 +204,21 @@ def test_scene_value_stands_for_the_scene_setting():
     settings = get_knob("dt", "liggghts").settings(sc, plan, ["scene", 0.2])
     assert [s.is_scene_setting for s in settings] == [True, False]
     assert settings[0].overrides == [] and settings[0].value == pytest.approx(plan.timestep.dt_over_tau)
+
+
+def test_jkr_knobs_and_observables_are_registered():
+    from orchestrator.accuracy import get_knob, get_observable
+    from orchestrator.accuracy.jkr_knobs import OPTIONAL
+    from orchestrator.plan import make_plan
+    from orchestrator.scene import load_scene
+
+    scene = load_scene("dust-bpca-collision")
+    plan = make_plan(scene)
+    dt = get_knob("dt", "jkr")
+    assert dt.current(scene, plan) == pytest.approx(0.02)
+    assert dt.overrides(scene, plan, 0.2)[-1] == "time.allow_large_dt=true"
+    off = get_knob("effect_off", "jkr")
+    values = off.default_values(scene, plan)
+    assert values == [float(i) for i, e in enumerate(OPTIONAL, 1) if e in scene.effects]
+    assert "rolling" not in off.overrides(scene, plan, 2.0)[0]
+    assert get_observable("largest_remnant").applies_to("aggregate", "jkr")
