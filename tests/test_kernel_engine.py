@@ -98,3 +98,11 @@ def test_crosscheck_table_passes_on_the_smallest_cases(tmp_path):
     from orchestrator.crosscheck import format_rows, run_crosscheck
     rows = run_crosscheck(tmp_path, ["head-on-elastic", "oblique-friction"])
     assert rows and all(r.ok for r in rows), format_rows(rows)
+
+
+def test_sliding_without_rolling_is_refused(tmp_path):
+    scene = copy.deepcopy(AGGREGATES)
+    scene["effects"] = ["adhesion", "sliding", "twisting"]
+    with pytest.raises(ImpossibleCombinationError, match="'sliding' needs 'rolling'"):
+        api.run(scene, tmp_path / "runs")
+    assert not (tmp_path / "runs").exists()

@@ -38,6 +38,13 @@ def guard(plan: Plan) -> None:
     unsupported = sorted(set(s.effects) - SUPPORTED)
     if unsupported:
         probs.append(("effects", s.effects, f"the JKR kernel does not implement {unsupported}"))
+    if s.has("adhesion") and s.has("sliding") and not s.has("rolling"):
+        # Wada's sliding displacement is measured on the contact pointers, which only the
+        # rolling spring keeps in place: without it the bookkeeping jumps (measured: 1-8 % of
+        # the energy scale within ~1000 steps on 100 + 100 BPCA grains).
+        probs.append(("effects", s.effects, "JKR 'sliding' needs 'rolling' (the sliding "
+                      "displacement is measured on pointers that the rolling spring keeps in "
+                      "place; without it the energy bookkeeping is not closed)"))
     if isinstance(s, PairScene):
         p = s.pair
         if p.radius2 != p.radius or p.material2 != p.material:
