@@ -20,6 +20,19 @@ from .errors import (CaseBusyError, EngineError, InputRejectedError, Orchestrato
                      ProgramNotFoundError, SceneError)
 
 DEMO_CAMPAIGN = "demo"
+#: The headline metric(s) of each scene kind, printed after the demo.
+DEMO_METRICS = ("porosity", "mean_coordination", "crater_radius_m", "crater_depth_m",
+                "ejecta_slope", "drag_coefficient", "rebounded", "recovered_mass_fraction",
+                "outcome", "largest_remnant_mass_fraction", "restitution_normal",
+                "contact_time_over_tau")
+
+
+def _present(value: object) -> bool:
+    return value is not None and not (isinstance(value, float) and value != value) and value != ""
+
+
+def _short(value: object) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
 def _fail(err: Exception, code: int) -> None:
@@ -138,6 +151,11 @@ def demo(out: str | None, workers: int) -> None:
     report = campaign_report(DEMO_CAMPAIGN, out)
     cols = [c for c in ("step", "scene", "engine", "status", "wall_time_s") if c in table.columns]
     click.echo(table[cols].to_string(index=False))
+    click.echo("")
+    for _, row in table.iterrows():
+        shown = [f"{k} = {_short(row[f'metric.{k}'])}" for k in DEMO_METRICS
+                 if f"metric.{k}" in row.index and _present(row[f"metric.{k}"])]
+        click.echo(f"  {row['step']:<12} {row['engine']:<9} " + ", ".join(shown))
     click.echo(f"report: {report}")
     failed = table[table["status"] != "finished"] if "status" in table.columns else table.iloc[0:0]
     if len(failed):
