@@ -114,16 +114,20 @@ def run(scene: str, out: str | None, np_: int, sets: tuple[str, ...], force: boo
               help="directory for the deck (default: runs/<scene>/<case-id>)")
 @click.option("--set", "sets", multiple=True, metavar="FIELD=VALUE", help="override a scene field")
 @click.option("--np", "np_", type=click.IntRange(min=1), default=1, help="MPI ranks it will run on")
-def render(scene: str, out: str | None, sets: tuple[str, ...], np_: int) -> None:
-    """Validate SCENE and write its deck and resolved scene; run nothing."""
+@click.option("--root", type=click.Path(file_okay=False), default=None,
+              help="where finished scenes it starts from (an impact's bed) are (default: runs)")
+@click.option("--engine", type=click.Choice(["liggghts", "jkr"]), default=None, help="force an engine")
+def render(scene: str, out: str | None, sets: tuple[str, ...], np_: int, root: str | None,
+           engine: str | None) -> None:
+    """Validate SCENE and write its deck (or kernel set-up) and resolved scene; run nothing."""
     try:
-        directory = api.render(scene, out, overrides=list(sets), np=np_)
+        directory = api.render(scene, out, overrides=list(sets), np=np_, root=root, engine=engine)
     except SceneError as err:
         _fail(err, 2)
     except OrchestratorError as err:
         _fail(err, 1)
     else:
-        click.echo(f"wrote {directory / 'in.deck'} and {directory / 'scene.toml'}")
+        click.echo(f"wrote {', '.join(sorted(p.name for p in directory.iterdir()))} in {directory}")
 
 
 @cli.command()
