@@ -84,3 +84,11 @@ def test_horn_recovery_falls_with_wall_restitution_and_friction(tmp_path):
     # / (0.9, 0.9); the margins below are a third of the measured gaps.
     assert f["e0.1 mu0.1"] > f["e0.9 mu0.1"] + 0.15, f
     assert f["e0.9 mu0.1"] > f["e0.9 mu0.9"] + 0.05, f
+    # the review's Fig. 5 from these cases, as a campaign report would draw it
+    import pandas as pd
+    from orchestrator.campaign.review_figures import horn_recovery
+    table = pd.DataFrame([{"status": r.status, "run_dir": r.run_dir, "case_id": r.case_id,
+                           "contact.pairs[0].restitution": e, "contact.pairs[0].friction": mu,
+                           "metric.recovered_mass_fraction": r.metrics["recovered_mass_fraction"]}
+                          for r, e, mu in ((bouncy, 0.9, 0.1), (rough, 0.9, 0.9), (soft, 0.1, 0.1))])
+    assert horn_recovery(table) is not None
