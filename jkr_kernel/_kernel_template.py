@@ -31,7 +31,8 @@ from jkr_kernel.params import (BLOCK, PAR_MIN, D_BREAK, D_DAMP, D_FORM, D_ROLL, 
                                K_REBUILDS, K_STEP, NCHAN, P_BETA, P_CUTOFF, P_DELTA0, P_DELTAC,
                                P_DT, P_ESTAR, P_ETA, P_FC, P_FORM, P_GSTAR, P_GX, P_GY, P_GZ,
                                P_HALF_SKIN2, P_INERTIA, P_KR, P_KS, P_KT, P_MASS, P_MAX_OVERLAP,
-                               P_MU, P_PAR, P_PHIC, P_RADIUS, P_RED_M, P_RED_R, P_XIR2, P_XIS2, S_CODE,
+                               P_MU, P_PAR, P_PHIC, P_RADIUS, P_RED_M, P_RED_R, P_WALL_ESTAR, P_WALL_Z, P_XIR2,
+                               P_XIS2, S_CODE,
                                S_DONE, S_INDEX, S_INDEX2, ST_NAN, ST_OK, ST_OVERLAP)
 from jkr_kernel.tangential import (cross, dot, reanchor_free_rolling, renormalized,
                                    reanchor_free_sliding, roll_correct, rolling_displacement,
@@ -49,6 +50,7 @@ GRAVITY = False
 POINTERS = True
 HISTORY = False
 TORQUES = True
+WALL = False
 C_F = 0
 C_Y = 3
 C_TI = 4
@@ -561,9 +563,43 @@ def pair_forces(npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
     return nbroken, ovl
 
 
+# ============================================================================ plane wall
+@njit(cache=True, nogil=True, error_model="numpy")
+def _wall_force(i, x, v, f, prm, kick, wst):
+    """z force of the frictionless Hertz plane wall z = P_WALL_Z (normal +z) on grain i.
+
+    The wall is a flat body of infinite radius and mass: R = r, m* = m, E* = P_WALL_ESTAR.
+    Its elastic energy U = (8/15) E* sqrt(r) delta^(5/2) is a function of the position
+    (booked in energies()); its dashpot (LIGGGHTS form, as for grain pairs) is booked like the
+    pair dashpots: wst[i, 0] holds the damping force of the last evaluation, wst[i, 1] the
+    accumulated damping work dt f_d v_k, booked at the next evaluation. Called with f[i] still
+    holding the previous force F_k and v[i] the half-step velocity v_(k+1/2) when ``kick``.
+    """
+    r = prm[P_RADIUS]
+    delta = prm[P_WALL_Z] + r - x[i, 2]
+    hm = 0.5 * prm[P_DT] / prm[P_MASS]
+    if DAMPING and kick:
+        # the damping force of evaluation k acted in two half kicks: work dt f_d v_k
+        wst[i, 1] -= prm[P_DT] * wst[i, 0] * (v[i, 2] - hm * f[i, 2])
+    fz = 0.0
+    fdz = 0.0
+    if delta > 0.0:
+        fz = hertz_force(delta, prm[P_WALL_ESTAR], r)
+        if DAMPING:
+            # velocity extrapolated to the force time (see the pair dashpot)
+            vz = v[i, 2] + hm * f[i, 2] if kick else v[i, 2]
+            s_n = 2.0 * prm[P_WALL_ESTAR] * math.sqrt(r * delta)
+            eta = -2.0 * SQRT_5_6 * prm[P_BETA] * math.sqrt(s_n * prm[P_MASS])
+            fdz = -eta * vz
+            fz += fdz
+    if DAMPING:
+        wst[i, 0] = fdz
+    return fz
+
+
 # ============================================================================ grain sums
 @njit(cache=True, nogil=True, error_model="numpy")
-def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
+def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
@@ -600,6 +636,8 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
             fx += m * prm[P_GX]
             fy += m * prm[P_GY]
             fz += m * prm[P_GZ]
+        if WALL:
+            fz += _wall_force(i, x, v, f, prm, kick, wst)
         f[i, 0] = fx
         f[i, 1] = fy
         f[i, 2] = fz
@@ -623,22 +661,22 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
+def _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst):
     for b in prange(gstat.shape[0]):
-        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
+        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat):
+def reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst):
     """Sum each grain's contacts (and gravity) into F, T; optionally the closing half kick.
 
     Returns the first grain index with a non-finite state, or -1.
     """
     if _parallel(x.shape[0], prm):
-        _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
+        _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst)
     else:
         for b in range(gstat.shape[0]):
-            _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat)
+            _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst)
     for b in range(gstat.shape[0]):
         if gstat[b] >= 0:
             return gstat[b]
@@ -853,7 +891,8 @@ def remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat):
 
 # ============================================================================ step loop
 @njit(cache=True, nogil=True, error_model="numpy")
-def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, moving, gstat_out):
+def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, moving, gstat_out,
+                   wst):
     """Forces/torques of the current state without moving anything.
 
     With ``init`` the damping bookkeeping is primed: the first evaluation's damping force acts
@@ -867,7 +906,12 @@ def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, 
     # time-stepping call sites
     pair_forces(npair, x, v, w, f, t, pint, pf, prm, moving, pstat)
     gstat = np.zeros(_nblocks(x.shape[0]), np.int64)
-    gstat_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat)
+    gstat_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat, wst)
+    if WALL and DAMPING and init:
+        # as for the pairs below: the first wall damping force acts in one half kick only
+        hmw = 0.5 * prm[P_DT] / prm[P_MASS]
+        for i in range(x.shape[0]):
+            dtot[D_DAMP] += 0.25 * prm[P_DT] * wst[i, 0] * (2.0 * v[i, 2] - hmw * f[i, 2])
     if DAMPING and init:
         hm = 0.5 * prm[P_DT] / prm[P_MASS]
         for p in range(npair):
@@ -885,7 +929,7 @@ def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
-            nsteps, status, moving):
+            nsteps, status, moving, wst):
     """Advance ``nsteps`` velocity-Verlet steps; stop early on a numerical problem.
 
     Returns the (possibly reallocated) tables (slots, nbr, pint, pf); ``status`` receives the
@@ -925,7 +969,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, p
         nbroken, ovl = pair_forces(npair, x, v, w, f, t, pint, pf, prm, moving, pstat)
         if nbroken > 0:
             remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat)
-        bad = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat)
+        bad = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat, wst)
         cnt[K_STEP] += 1
         status[S_DONE] = s + 1
         if bad >= 0:
@@ -942,7 +986,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, p
 
 # ============================================================================ energies
 @njit(cache=True, nogil=True, error_model="numpy")
-def _energy_grain_block(b, x, v, w, prm, out):
+def _energy_grain_block(b, x, v, w, f, prm, out, wst):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
@@ -951,14 +995,25 @@ def _energy_grain_block(b, x, v, w, prm, out):
     kt = 0.0
     kr = 0.0
     ug = 0.0
+    uw = 0.0
+    dw = 0.0
+    hm = 0.5 * prm[P_DT] / m
     for i in range(lo, hi):
         kt += 0.5 * m * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
         kr += 0.5 * inertia * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
         if GRAVITY:
             ug -= m * (prm[P_GX] * x[i, 0] + prm[P_GY] * x[i, 1] + prm[P_GZ] * x[i, 2])
+        if WALL:
+            uw += hertz_energy(prm[P_WALL_Z] + prm[P_RADIUS] - x[i, 2], prm[P_WALL_ESTAR],
+                               prm[P_RADIUS])
+            if DAMPING:
+                # booked work plus the pending half kick of the last damping force
+                dw += wst[i, 1] - 0.25 * prm[P_DT] * wst[i, 0] * (2.0 * v[i, 2] - hm * f[i, 2])
     out[b, 0] = kt
     out[b, 1] = kr
     out[b, 2] = ug
+    out[b, 3] = uw
+    out[b, 4] = dw
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1023,22 +1078,22 @@ def _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm):
+def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm, wst):
     """Energy bookkeeping of the synchronised state [J]: array of
     (K_trans, K_rot, U_gravity, U_normal, U_sliding, U_rolling, U_twisting,
      D_breaking, D_formation, D_rolling, D_sliding, D_twisting, D_damping)."""
     npair = cnt[K_NPAIR]
-    og = np.zeros((_nblocks(x.shape[0]), 3))
+    og = np.zeros((_nblocks(x.shape[0]), 5))
     op = np.zeros((_nblocks(npair), 9))
     # serial: energies are evaluated every energy_check_every steps only
     for b in range(og.shape[0]):
-        _energy_grain_block(b, x, v, w, prm, og)
+        _energy_grain_block(b, x, v, w, f, prm, og, wst)
     for b in range(op.shape[0]):
         _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, op)
-    g = np.zeros(3)
+    g = np.zeros(5)
     q = np.zeros(9)
     for b in range(og.shape[0]):
-        for c in range(3):
+        for c in range(5):
             g[c] += og[b, c]
     for b in range(op.shape[0]):
         for c in range(9):
@@ -1047,7 +1102,7 @@ def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm):
     out[0] = g[0]
     out[1] = g[1]
     out[2] = g[2]
-    out[3] = q[0]
+    out[3] = q[0] + g[3]     # the wall's elastic energy (0 without a wall)
     out[4] = q[1]
     out[5] = q[2]
     out[6] = q[3]
@@ -1056,7 +1111,7 @@ def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm):
     out[9] = dtot[D_ROLL] + q[4]
     out[10] = dtot[D_SLIDE] + q[5]
     out[11] = dtot[D_TWIST] + q[6]
-    out[12] = dtot[D_DAMP] + q[7]
+    out[12] = dtot[D_DAMP] + q[7] + g[4]
     return out
 
 
@@ -1069,7 +1124,7 @@ MODE_ENERGIES = 3     # energy vector into ``eout``
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def call(mode, nsteps, x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
-         status, pairs, eout):
+         status, pairs, eout, wst):
     """The one compiled entry point of an effect set (a single entry point means the whole
     call tree is compiled and optimised once, not once per Python-facing function).
 
@@ -1078,17 +1133,17 @@ def call(mode, nsteps, x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, c
     moving = mode == MODE_RUN          # a runtime bool (see compute_forces)
     if moving:
         return advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
-                       nsteps, status, moving)
+                       nsteps, status, moving, wst)
     if mode == MODE_INIT:
         pint, pf, slots = add_contacts(pairs, x, pint, pf, slots, nslot, cnt, prm)
     if mode == MODE_ENERGIES:
-        e = energies(x, v, w, f, t, pint, pf, cnt, dtot, prm)
+        e = energies(x, v, w, f, t, pint, pf, cnt, dtot, prm, wst)
         for c in range(e.shape[0]):
             eout[c] = e[c]
         return slots, nbr, pint, pf
     gs = np.zeros(1, np.int64)
     compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, mode == MODE_INIT,
-                   moving, gs)
+                   moving, gs, wst)
     status[S_CODE] = ST_OK if gs[0] < 0 else ST_NAN
     status[S_INDEX] = gs[0]
     return slots, nbr, pint, pf

@@ -60,6 +60,7 @@ def spec_block(spec: KernelSpec) -> str:
         "HERTZ": spec.hertz, "ROLLING": spec.rolling, "SLIDING": spec.sliding,
         "TWISTING": spec.twisting, "DAMPING": spec.damping, "GRAVITY": spec.gravity,
         "POINTERS": spec.pointers, "HISTORY": spec.history, "TORQUES": spec.torques,
+        "WALL": spec.wall,
     }
     lines = [_BEGIN, f"# generated for {spec.key}"]
     lines += [f"{k} = {bool(v)}" for k, v in flags.items()]

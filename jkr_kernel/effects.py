@@ -106,13 +106,17 @@ class Effects:
                              "JKR scenes use normal_damping")
         return hertz
 
-    def kernel_key(self, material: Material, gravity: bool) -> "KernelSpec":
-        """The compile-time specialisation key for this effect set."""
+    def kernel_key(self, material: Material, gravity: bool, wall: bool = False) -> "KernelSpec":
+        """The compile-time specialisation key for this effect set (``wall``: one plane wall,
+        Hertz mode only)."""
         hertz = self.resolve_hertz(material)
+        if wall and not hertz:
+            raise ValueError("wall_z: a plane wall is offered in Hertz mode only (JKR walls are "
+                             "not implemented)")
         if hertz:
             damping = self.restitution is not None and self.restitution < 1.0
             return KernelSpec(hertz=True, rolling=False, sliding=self.sliding, twisting=False,
-                              damping=damping, gravity=bool(gravity))
+                              damping=damping, gravity=bool(gravity), wall=bool(wall))
         return KernelSpec(hertz=False, rolling=self.rolling, sliding=self.sliding,
                           twisting=self.twisting, damping=bool(self.normal_damping),
                           gravity=bool(gravity))
@@ -128,13 +132,15 @@ class KernelSpec:
     twisting: bool
     damping: bool
     gravity: bool
+    wall: bool = False      # one frictionless Hertz plane wall z = wall_z (Hertz mode only)
 
     @property
     def key(self) -> str:
-        """Short identifier, e.g. ``jkr_r1s1t1d0g0``."""
+        """Short identifier, e.g. ``jkr_r1s1t1d0g0`` (``..._w1`` with a wall)."""
         b = lambda v: "1" if v else "0"  # noqa: E731
         return (("hertz" if self.hertz else "jkr") + f"_r{b(self.rolling)}s{b(self.sliding)}"
-                f"t{b(self.twisting)}d{b(self.damping)}g{b(self.gravity)}")
+                f"t{b(self.twisting)}d{b(self.damping)}g{b(self.gravity)}"
+                + ("_w1" if self.wall else ""))
 
     @property
     def pointers(self) -> bool:

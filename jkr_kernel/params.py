@@ -32,7 +32,9 @@ P_CUTOFF = 24       # neighbour-list cutoff 2 r + skin [m]
 P_FORM = 25         # contact-making distance 2 r [m]
 P_MAX_OVERLAP = 26  # compression beyond which grains count as interpenetrated [m]
 P_PAR = 27          # 1.0: more than one numba thread is available (set before every call)
-NPARAM = 28
+P_WALL_Z = 28       # plane wall z = wall_z, normal +z [m] (kernels with the WALL flag only)
+P_WALL_ESTAR = 29   # grain-wall E*: 1/E* = (1 - nu^2)/E + (1 - nu_w^2)/E_w [Pa]
+NPARAM = 30
 
 # --- dissipation channels (global totals array) ------------------------------------------
 D_BREAK = 0         # energy stored in contacts when they break (normal + tangential springs)

@@ -77,6 +77,16 @@ class Simulation:
     max_overlap : float [m] or None
         Compression at which grains count as interpenetrated (NumericalInstabilityError);
         default 0.5 r.
+    wall_z : float [m] or None
+        Hertz mode only: one frictionless plane wall z = wall_z with normal +z (grains live
+        above it), a flat body of infinite radius and mass: F = (4/3) E* sqrt(r) delta^(3/2),
+        delta = wall_z + r - z, 1/E* = (1 - nu^2)/E + (1 - nu_w^2)/E_w, damped with
+        ``Effects.restitution`` in LIGGGHTS' form (m* = m, S_n = 2 E* sqrt(r delta)); as
+        LIGGGHTS' ``fix wall/gran model hertz tangential no_history primitive zplane``.
+        Its elastic energy is booked in ``stored_normal``, its damping work in
+        ``dissipated_damping``. None (default) compiles no wall code.
+    wall_material : Material or None
+        Elastic constants (E_w, nu_w) of the wall; default the grain material.
     """
 
     def __init__(self, positions: Any, velocities: Any = None, omegas: Any = None,
@@ -85,7 +95,8 @@ class Simulation:
                  allow_large_dt: bool = False, skin: float | None = None,
                  energy_check_every: int = 1000, energy_tolerance: float = 1e-2,
                  max_initial_overlap: float | None = None, contact_tolerance: float = 1e-9,
-                 v_ref: float | None = None, max_overlap: float | None = None) -> None:
+                 v_ref: float | None = None, max_overlap: float | None = None,
+                 wall_z: float | None = None, wall_material: Material | None = None) -> None:
         if not isinstance(material, Material):
             raise ValueError(f"material = {material!r}: a jkr_kernel.Material is required")
         effects = Effects() if effects is None else effects
@@ -116,7 +127,32 @@ class Simulation:
                 g = None
         self.gravity = g
         self.hertz = effects.resolve_hertz(material)
-        self.spec: KernelSpec = effects.kernel_key(material, gravity=g is not None)
+        if wall_z is not None:
+            try:
+                wz = float(wall_z)
+            except (TypeError, ValueError):
+                raise ValueError(f"wall_z = {wall_z!r}: a finite height [m] is required") from None
+            if not math.isfinite(wz):
+                raise ValueError(f"wall_z = {wall_z!r}: a finite height [m] is required")
+            if not self.hertz:
+                raise ValueError("wall_z: a plane wall is offered in Hertz mode only (JKR walls "
+                                 "are not implemented)")
+            wall_z = wz
+        if wall_material is not None:
+            if not isinstance(wall_material, Material):
+                raise ValueError(f"wall_material = {wall_material!r}: a jkr_kernel.Material is "
+                                 "required")
+            if wall_z is None:
+                raise ValueError("wall_material given without wall_z")
+        self.wall_z = wall_z
+        self.wall_material = (wall_material or material) if wall_z is not None else None
+        self.wall_e_star = 0.0
+        if self.wall_material is not None:
+            wm = self.wall_material
+            self.wall_e_star = 1.0 / ((1.0 - material.poisson**2) / material.youngs_modulus
+                                      + (1.0 - wm.poisson**2) / wm.youngs_modulus)
+        self.spec: KernelSpec = effects.kernel_key(material, gravity=g is not None,
+                                                   wall=wall_z is not None)
         r = material.radius
 
         # ---- time step
@@ -126,8 +162,15 @@ class Simulation:
         else:
             self.v_ref = float(v_ref) if v_ref else None
         bound = _max_dt(material, effects, self.v_ref)
+        tau_wall = None
+        if self.wall_z is not None:
+            # grain-wall contact time, eq. 1 with R = r, M = m, at the grain speed v_ref
+            tau_wall = self.wall_contact_time(self.v_ref)
+            bound = min(bound, tau_wall / 20.0)
         if dt is None:
             dt = _recommended_dt(material, effects, self.v_ref)
+            if tau_wall is not None:
+                dt = min(dt, tau_wall / 50.0)
         dt = float(dt)
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt = {dt!r}: the time step must be a finite value > 0 s")
@@ -156,6 +199,15 @@ class Simulation:
         self.max_overlap = 0.5 * r if max_overlap is None else float(max_overlap)
 
         self._check_overlaps(x, float(max_initial_overlap))
+        if self.wall_z is not None:
+            ovl = self.wall_z + r - x[:, 2]
+            bad = np.flatnonzero(ovl > float(max_initial_overlap))
+            if bad.size:
+                k = int(bad[np.argmax(ovl[bad])])
+                raise OverlapError(f"{bad.size} grains overlap the wall z = {self.wall_z} by more "
+                                   f"than {float(max_initial_overlap):.3e} m; largest "
+                                   f"{ovl[k]:.3e} m (grain {self.ids[k]})",
+                                   [(int(self.ids[k]), -1, float(ovl[k]))])
 
         # ---- parameter vector
         self._prm = self._params(dt, skin, g)
@@ -173,6 +225,8 @@ class Simulation:
         self._cnt = np.zeros(P.NCOUNT, np.int64)
         self._dtot = np.zeros(P.NCHAN)
         self._status = np.zeros(P.NSTATUS, np.int64)
+        # per-grain wall state: damping force of the last evaluation, booked damping work
+        self._wst = np.zeros((n, 2)) if spec.wall else np.zeros((0, 2))
         self.layout = spec.layout()
         pairs = self._initial_pairs(x, contact_tolerance)
         cap = max(1024, int(1.5 * len(pairs)) + n // 4)
@@ -229,6 +283,9 @@ class Simulation:
         prm[P.P_CUTOFF] = 2.0 * m.radius + skin
         prm[P.P_FORM] = 2.0 * m.radius
         prm[P.P_MAX_OVERLAP] = self.max_overlap
+        if self.wall_z is not None:
+            prm[P.P_WALL_Z] = self.wall_z
+            prm[P.P_WALL_ESTAR] = self.wall_e_star
         return prm
 
     def _check_overlaps(self, x: np.ndarray, tol: float) -> None:
@@ -278,8 +335,22 @@ class Simulation:
         return self.material.jkr_time
 
     def max_dt(self) -> float:
-        """Largest accepted dt for this scene [s] (see timestep.py)."""
-        return _max_dt(self.material, self.effects, self.v_ref)
+        """Largest accepted dt for this scene [s] (see timestep.py; with a wall also
+        tau_wall/20)."""
+        bound = _max_dt(self.material, self.effects, self.v_ref)
+        if self.wall_z is not None:
+            bound = min(bound, self.wall_contact_time(self.v_ref) / 20.0)
+        return bound
+
+    def wall_contact_time(self, v: float) -> float:
+        """Hertz grain-wall contact duration at impact speed v [s]: eq. 1 with R = r, M = m,
+        tau = 2.87 (m^2 / (r E*^2 v))^(1/5), E* the grain-wall modulus."""
+        if self.wall_z is None:
+            raise ValueError("wall_contact_time: this simulation has no wall")
+        if not (v > 0):
+            raise ValueError(f"v = {v!r}: the contact time needs an impact speed > 0 m/s")
+        m = self.material
+        return 2.87 * (m.mass**2 / (m.radius * self.wall_e_star**2 * v)) ** 0.2
 
     @property
     def time(self) -> float:
@@ -344,7 +415,8 @@ class Simulation:
         self._slots, self._nbr, self._pint, self._pf = self.kernel.call(
             mode, nsteps, self._x, self._v, self._w, self._f, self._t, self._xref, self._slots,
             self._nslot, self._nbr, self._nnbr, self._pint, self._pf, self._cnt, self._dtot,
-            self._prm, self._status, self._NO_PAIRS if pairs is None else pairs, self._eout)
+            self._prm, self._status, self._NO_PAIRS if pairs is None else pairs, self._eout,
+            self._wst)
 
     def _advance(self, nsteps: int) -> None:
         st = self._status

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 from .physics.timestep import Body, TimeStepChoice, choose_time_step
 from .scene.materials import Material
-from .scene.model import (AggregateScene, BedScene, HornScene, ImpactScene, PairScene, PenetrationScene,
+from .scene.model import (AggregateScene, BedScene, DropScene, HornScene, ImpactScene, PairScene, PenetrationScene,
                           ProjectileScene, SceneModel)
 from .scene.validate import load_bed_of, resolve_material
 
@@ -75,6 +75,8 @@ class Plan:
             return s.grains.radius
         if isinstance(s, AggregateScene):
             return s.aggregates.radius
+        if isinstance(s, DropScene):
+            return s.drop.radius
         return max(s.pair.radius, s.pair.radius2)
 
 
@@ -99,6 +101,9 @@ def _typed_materials(scene: SceneModel) -> list[tuple[str, Material]]:
         add(scene, scene.horn.wall_material)
     elif isinstance(scene, AggregateScene):
         add(scene, scene.aggregates.material)
+    elif isinstance(scene, DropScene):
+        add(scene, scene.drop.material)
+        add(scene, scene.drop.wall)
     else:
         add(scene, scene.pair.material)
         add(scene, scene.pair.material2)
@@ -137,6 +142,8 @@ def expected_speed(scene: SceneModel) -> float:
         return scene.projectile.speed
     if isinstance(scene, AggregateScene):
         return scene.aggregates.speed
+    if isinstance(scene, DropScene):
+        return scene.drop.speed
     if isinstance(scene, HornScene):
         from .physics.launch import max_launch_speed
         return 2.0 * max_launch_speed(scene)  # a rebounding grain meets an outgoing one
@@ -161,6 +168,9 @@ def _bodies(scene: SceneModel, types: list[AtomType]) -> list[Body]:
                 _body(by_name[scene.horn.wall_material], math.inf)]
     if isinstance(scene, AggregateScene):
         return [_body(types[0], scene.aggregates.radius)]
+    if isinstance(scene, DropScene):
+        return [_body(by_name[scene.drop.material], scene.drop.radius),
+                _body(by_name[scene.drop.wall], math.inf)]
     p = scene.pair
     t1 = next(t for t in types if t.name == p.material)
     t2 = next(t for t in types if t.name == p.material2)
@@ -201,6 +211,8 @@ def make_plan(scene: SceneModel, engine: str | None = None) -> Plan:
         count = scene.grains.count
     elif isinstance(scene, AggregateScene):
         count = sum(scene.aggregates.sizes)
+    elif isinstance(scene, DropScene):
+        count = 1
     else:
         count = 2
     notes = []

@@ -176,3 +176,18 @@ def test_frictionless_bed_settles_denser(tmp_path, small_bed):
     smooth = api.run(smooth_scene, tmp_path)
     assert smooth.metrics["porosity"] < rough.metrics["porosity"] - 0.015
     assert smooth.metrics["mean_coordination"] > rough.metrics["mean_coordination"] + 0.5
+
+
+def test_grain_on_a_wall_matches_eq1_with_a_flat_rigid_body(tmp_path):
+    """A flat wall is a body of infinite radius and mass: eq. 1 with R = r, M = m. Elastic:
+    contact time within 2 % (the rounded prefactor and interpolated crossings); e = 0.5 within
+    2 % (LIGGGHTS' damping form reproduces e, up to ~dt/tau)."""
+    scene = load_scene("drop-quartz", ["contact.restitution=1.0"])
+    elastic = api.run(scene, tmp_path)
+    assert elastic.metrics["restitution_normal"] == pytest.approx(1.0, abs=1e-3)
+    assert elastic.metrics["contact_time_over_tau"] == pytest.approx(1.0, rel=0.02)
+    damped = api.run("drop-quartz", tmp_path)
+    assert damped.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.02)
+    deck = (damped.path / "in.deck").read_text()
+    assert "wall/gran model hertz tangential no_history primitive type 2 zplane 0.0" in deck
+    assert "fix gravity" not in deck

@@ -101,3 +101,43 @@ def collision_warnings(metrics: dict[str, Any]) -> list[str]:
         out.append(f"restitution {metrics['restitution_normal']:.4g} > 1: the integration created "
                    "energy (dt too large)")
     return out
+
+
+def wall_bounce_metrics(timesteps: np.ndarray, z: np.ndarray, vz: np.ndarray, radius: float,
+                        dt: float, tau_wall: float, wall_z: float = 0.0) -> dict[str, Any]:
+    """Restitution and contact time of a grain bouncing on the plane z = wall_z.
+
+    Parameters: timesteps (F,), z and vz (F,) of the grain's centre (m, m/s), radius (m),
+    dt (s), tau_wall: the Hertz contact time with a flat rigid wall at the impact speed (s).
+    """
+    overlap = wall_z + radius - z
+    touching = np.flatnonzero(overlap > 0)
+    if touching.size == 0:
+        return {"collided": False}
+    first, last = int(touching[0]), int(touching[-1])
+    if first == 0 or last == len(z) - 1:
+        return {"collided": True, "complete": False}
+    t = timesteps * dt
+
+    def crossing(i: int, j: int) -> float:
+        return float(t[i] + (t[j] - t[i]) * (0 - overlap[i]) / (overlap[j] - overlap[i]))
+
+    duration = crossing(last, last + 1) - crossing(first - 1, first)
+    e = -float(vz[last + 1]) / float(vz[first - 1])
+    out = {"collided": True, "complete": True, "restitution_normal": e,
+           "contact_time_s": duration, "contact_time_over_tau": duration / tau_wall,
+           "tau_wall_s": tau_wall, "max_overlap_m": float(overlap.max())}
+    if e > 1.0 + 1e-3:
+        out["energy_created"] = True
+    return out
+
+
+def analyse_drop(path: Path, dt: float, tau_wall: float, scene: Any) -> dict[str, Any]:
+    """Wall-bounce metrics from a drop scene's trajectory dump."""
+    from .dump_text import iter_dump
+
+    frames = [f for f in iter_dump(path) if len(f) == 1]
+    ts = np.array([f.timestep for f in frames])
+    z = np.array([float(f["z"][0]) for f in frames])
+    vz = np.array([float(f["vz"][0]) for f in frames])
+    return wall_bounce_metrics(ts, z, vz, scene.drop.radius, dt, tau_wall)

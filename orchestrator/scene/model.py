@@ -22,6 +22,8 @@ Scene kinds
 ``horn``
     Grains laid on the floor of the sampler horn (an STL mesh) are launched upward with the
     Housen & Holsapple ejecta law in microgravity; the metric is the mass reaching the catcher.
+``drop``
+    One grain bouncing on a plane wall (wall restitution and contact time).
 ``aggregate``
     Two BPCA or BCCA dust aggregates of JKR grains collide (the JKR kernel's regime).
 """
@@ -293,6 +295,23 @@ class AggregateSetup(_Strict):
         return v
 
 
+class DropSetup(_Strict):
+    """One grain moving straight down onto the floor (a plane wall at z = 0)."""
+
+    material: str = Field(min_length=1)
+    radius: float = Field(gt=0, description="m")
+    speed: float = Field(gt=0, description="impact speed, m/s")
+    gap: float = Field(default=0.05, gt=0, description="initial gap / radius")
+    wall_material: str | None = Field(default=None, description="default: the grain material")
+    duration_contact_times: float = Field(
+        default=3.0, gt=1, description="simulated time in units of the Hertz contact time")
+
+    @property
+    def wall(self) -> str:
+        """The wall's material."""
+        return self.wall_material or self.material
+
+
 class SceneBase(_Strict):
     """Fields every scene has."""
 
@@ -475,6 +494,13 @@ class HornScene(SceneBase):
     launch: Launch = Field(default_factory=Launch)
 
 
+class DropScene(SceneBase):
+    """A grain bouncing on a plane wall (restitution, contact time; engine cross-check)."""
+
+    kind: Literal["drop"]
+    drop: DropSetup
+
+
 class AggregateScene(SceneBase):
     """A collision of two dust aggregates (JKR kernel)."""
 
@@ -484,5 +510,6 @@ class AggregateScene(SceneBase):
 
 ProjectileScene = (ImpactScene, PenetrationScene)
 Scene = Annotated[Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene,
-                        AggregateScene], Field(discriminator="kind")]
-SceneModel = Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene, AggregateScene]
+                        AggregateScene, DropScene], Field(discriminator="kind")]
+SceneModel = Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene, AggregateScene,
+                   DropScene]

@@ -13,7 +13,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from ..errors import SceneError
 from .materials import Material, library
-from .model import (KERNEL_EFFECTS, AggregateScene, BedScene, HornScene, ImpactScene, PairScene, PenetrationScene,
+from .model import (KERNEL_EFFECTS, AggregateScene, BedScene, DropScene, HornScene, ImpactScene, PairScene, PenetrationScene,
                     ProjectileScene, Scene, SceneModel)
 
 _ADAPTER: TypeAdapter = TypeAdapter(Scene)
@@ -53,7 +53,7 @@ def problems_from_pydantic(err: ValidationError, data: Any) -> list[tuple[str, o
         reason = e["msg"]
         if e["type"] == "union_tag_invalid" or e["type"] == "union_tag_not_found":
             field, value = "kind", (data.get("kind", _MISSING) if isinstance(data, dict) else data)
-            reason = "scene kind must be one of 'bed', 'pair', 'impact', 'penetration', 'horn', 'aggregate'"
+            reason = "scene kind must be one of 'bed', 'pair', 'impact', 'penetration', 'horn', 'aggregate', 'drop'"
         elif e["type"] == "extra_forbidden":
             reason = "unknown field (misspelt, or not part of this section)"
         elif e["type"] == "literal_error" and field.startswith("effects"):
@@ -90,6 +90,10 @@ def _check_materials(scene: SceneModel) -> list[tuple[str, object, str]]:
         refs.append(("projectile.material", scene.projectile.material))
     elif isinstance(scene, AggregateScene):
         refs.append(("aggregates.material", scene.aggregates.material))
+    elif isinstance(scene, DropScene):
+        refs.append(("drop.material", scene.drop.material))
+        if scene.drop.wall_material is not None:
+            refs.append(("drop.wall_material", scene.drop.wall_material))
     elif isinstance(scene, HornScene):
         refs.append(("grains.material", scene.grains.material))
         refs.append(("horn.wall_material", scene.horn.wall_material))
@@ -257,6 +261,8 @@ def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneMode
         probs += _check_horn(scene)
     elif isinstance(scene, AggregateScene):
         probs += _check_aggregate(scene)
+    elif isinstance(scene, DropScene) and not scene.has("walls"):
+        probs.append(("effects", scene.effects, "a grain dropped on the floor needs 'walls'"))
     if probs:
         raise SceneError(probs, source)
     return scene

@@ -7,7 +7,7 @@ from typing import Any
 
 from ...errors import InputRejectedError, OutputUnreadableError, RunFailedError
 from ...plan import Plan
-from ...scene.model import BedScene, HornScene, ImpactScene, PairScene, ProjectileScene
+from ...scene.model import BedScene, DropScene, HornScene, ImpactScene, PairScene, ProjectileScene
 from ..base import Execution, ProgressCallback
 from . import logparse
 from .profile import LiggghtsProfile, signal_name
@@ -230,6 +230,13 @@ class LiggghtsEngine:
                         "no steady penetration, so the drag fit describes a collision, not the "
                         "drag law (use a larger projectile / finer grains / higher speed)")
             metrics["stopped_by_criterion"] = stopped
+            return metrics, warnings, info
+        if isinstance(scene, DropScene):
+            from ...post import pair as pair_analysis
+
+            metrics = pair_analysis.analyse_drop(directory / TRAJECTORY_FILE, plan.timestep.dt,
+                                                 context["tau_wall"], scene)
+            warnings += pair_analysis.collision_warnings(metrics)
             return metrics, warnings, info
         if isinstance(scene, HornScene):
             from ...post import horn as horn_analysis

@@ -19,7 +19,8 @@ import numpy as np
 from ... import __version__
 from ...errors import ImpossibleCombinationError
 from ...plan import Plan
-from ...scene.model import (KERNEL_EFFECTS, AggregateScene, BedScene, HornScene, ImpactScene,
+from ...scene.model import (KERNEL_EFFECTS, AggregateScene, BedScene, DropScene, HornScene,
+                           ImpactScene,
                            PairScene, ProjectileScene)
 
 #: Files the deck writes, relative to the run directory.
@@ -319,6 +320,34 @@ def pair_context(plan: Plan, case_id: str) -> dict[str, Any]:
     return ctx
 
 
+def drop_context(plan: Plan, case_id: str) -> dict[str, Any]:
+    """Template values for a grain dropped onto the floor."""
+    s = plan.scene
+    assert isinstance(s, DropScene)
+    d = s.drop
+    ctx = _common_context(plan, case_id)
+    z0 = d.radius * (1.0 + d.gap)
+    half = 4.0 * d.radius
+    g = plan.type_of(d.material)
+    from ...physics.contact_time import wall_hertz_contact_time
+
+    w = plan.type_of(d.wall)
+    tau_w = wall_hertz_contact_time(d.radius, g.material.density, g.youngs_modulus,
+                                    g.material.poisson_ratio, w.youngs_modulus,
+                                    w.material.poisson_ratio, d.speed)
+    steps = math.ceil((d.gap * d.radius / d.speed + d.duration_contact_times * tau_w) / plan.timestep.dt)
+    ctx.update({
+        "box": {"lo": [-half, -half, 0.0], "hi": [half, half, z0 + half]},
+        "boundary": "f f fm",
+        "walls": [{"id": "wall_floor", "plane": "zplane", "coord": 0.0, "type": w.index}],
+        "grain": {"type": g.index, "radius": d.radius, "density": g.material.density,
+                  "position": [0.0, 0.0, z0], "speed": d.speed},
+        "steps": steps, "max_steps": steps, "tau_wall": tau_w,
+        "check_every": max(1, min(s.output.thermo_every, steps // 20)),
+    })
+    return ctx
+
+
 def render_deck(plan: Plan, case_id: str, np_ranks: int = 1) -> Deck:
     """Guard and render the deck of a plan."""
     guard(plan, np_ranks)
@@ -333,6 +362,8 @@ def render_deck(plan: Plan, case_id: str, np_ranks: int = 1) -> Deck:
 
         template = "impact.deck.j2" if isinstance(s, ImpactScene) else "penetration.deck.j2"
         ctx, files = impact_context(plan, case_id, _common_context(plan, case_id))
+    elif isinstance(s, DropScene):
+        template, ctx = "drop.deck.j2", drop_context(plan, case_id)
     elif isinstance(s, HornScene):
         from .horn_setup import horn_context
 

@@ -1,0 +1,160 @@
+"""One optional frictionless Hertz plane wall (Hertz mode): force law, elastic and damped
+bounces, settling under gravity, compile-time specialisation.
+
+The wall is LIGGGHTS' ``fix wall/gran model hertz tangential no_history primitive zplane``:
+a flat body of infinite radius and mass, F = (4/3) E* sqrt(r) delta^(3/2),
+1/E* = (1 - nu^2)/E + (1 - nu_w^2)/E_w, LIGGGHTS damping with m* = m.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from jkr_kernel import Effects, Material, Simulation
+from jkr_kernel.codegen import generated_source
+
+ELASTIC = Effects.hertz(restitution=None, sliding=False)
+WALL_Z = 0.0
+
+
+@pytest.fixture(scope="module")
+def glass():
+    # the soft 1 mm grains of test_jkr_hertz.py
+    return Material(radius=1e-3, density=2500.0, youngs_modulus=5e7, poisson=0.25,
+                    surface_energy=0.0, name="soft glass")
+
+
+@pytest.fixture(scope="module")
+def steel():
+    return Material(radius=1e-3, density=7800.0, youngs_modulus=2e8, poisson=0.3,
+                    surface_energy=0.0, name="stiff wall")
+
+
+def _e_star(m, w):
+    return 1.0 / ((1 - m.poisson**2) / m.youngs_modulus + (1 - w.poisson**2) / w.youngs_modulus)
+
+
+def _drop(m, v, eff, frac=0.01, gravity=None, gap=1e-6, wall_material=None):
+    x = np.array([[0.0, 0.0, WALL_Z + m.radius + gap]])
+    vel = np.array([[0.0, 0.0, -v]])
+    e_star = _e_star(m, wall_material or m)
+    tau = 2.87 * (m.mass**2 / (m.radius * e_star**2 * v)) ** 0.2 if v > 0 else None
+    dt = frac * tau if tau else None
+    sim = Simulation(x, vel, None, m, eff, dt=dt, gravity=gravity, wall_z=WALL_Z,
+                     wall_material=wall_material, energy_check_every=50)
+    return sim, tau, e_star
+
+
+def test_wall_force_is_minus_dU_ddelta(glass, steel):
+    m = glass
+    r = m.radius
+    e_star = _e_star(m, steel)
+
+    def at(delta):
+        x = np.array([[0.0, 0.0, WALL_Z + r - delta]])
+        sim = Simulation(x, None, None, m, ELASTIC, dt=1e-7, wall_z=WALL_Z, wall_material=steel,
+                         max_initial_overlap=1e-3 * r)
+        return sim.state()["forces"][0, 2], sim.energies()["stored_normal"]
+
+    for delta in (1e-7, 1e-6, 5e-7):
+        f, u = at(delta)
+        h = 1e-3 * delta
+        dudd = (at(delta + h)[1] - at(delta - h)[1]) / (2 * h)
+        assert f == pytest.approx(4 / 3 * e_star * math.sqrt(r) * delta**1.5, rel=1e-12)
+        assert u == pytest.approx(8 / 15 * e_star * math.sqrt(r) * delta**2.5, rel=1e-12)
+        # force on the grain is +z = -dU/dz = +dU/d(delta)
+        assert f == pytest.approx(dudd, rel=1e-6)
+
+
+def test_elastic_bounce_speed_and_contact_time(glass):
+    sim, tau, _ = _drop(glass, 1.0, ELASTIC, frac=0.005)
+    e0 = sim.energies()
+    r = glass.radius
+    in_contact = 0
+    worst = 0.0
+    for _ in range(int(3 * tau / sim.dt)):
+        sim.run(1)
+        if sim.state()["positions"][0, 2] < WALL_Z + r:
+            in_contact += 1
+        e = sim.energies()
+        worst = max(worst, abs(e["total"] - e0["total"]) / e0["kinetic"])
+    vz = sim.state()["velocities"][0, 2]
+    t_contact = in_contact * sim.dt
+    print(f"elastic: v_out = {vz:.6f} m/s, t_contact/tau = {t_contact / tau:.4f}, "
+          f"max |dE|/K0 = {worst:.2e}")
+    assert vz == pytest.approx(1.0, abs=1e-3)
+    assert t_contact == pytest.approx(tau, rel=0.02)
+    assert worst < 1e-3
+    assert sim.energies()["stored_normal"] == 0.0
+
+
+@pytest.mark.parametrize("e", [0.5])
+def test_damped_bounce_restitution(glass, e):
+    sim, tau, _ = _drop(glass, 1.0, Effects.hertz(restitution=e, sliding=False), frac=0.02)
+    e0 = sim.energies()
+    sim.run(int(3 * tau / sim.dt))
+    vz = sim.state()["velocities"][0, 2]
+    en = sim.energies()
+    closure = abs(en["total"] - e0["total"]) / e0["kinetic"]
+    print(f"e = {e}: rebound ratio {vz / 1.0:.5f}, energy closure {closure:.2e}, "
+          f"damping {en['dissipated_damping'] / e0['kinetic']:.5f} K0")
+    assert vz / 1.0 == pytest.approx(e, rel=0.02)
+    # the dashpot's work is booked exactly: the dissipated energy is the lost kinetic energy
+    assert en["dissipated_damping"] == pytest.approx(e0["kinetic"] - en["kinetic"], rel=1e-3)
+    assert closure < 1e-3
+
+
+def test_settles_on_wall_under_gravity(glass):
+    m = glass
+    g = 9.81
+    e_star = _e_star(m, m)
+    # released at rest 1 um above the wall (impact 4.4 mm/s); dt set for the resting oscillation
+    x = np.array([[0.0, 0.0, WALL_Z + m.radius + 1e-6]])
+    sim = Simulation(x, None, None, m,
+                     Effects.hertz(restitution=0.5, sliding=False), dt=5e-6,
+                     gravity=[0.0, 0.0, -g], wall_z=WALL_Z, energy_check_every=100)
+    e0 = sim.energies()
+    drop = m.mass * g * 1e-6
+    sim.run(8000)   # 40 ms
+    delta = WALL_Z + m.radius - sim.state()["positions"][0, 2]
+    expect = (m.mass * g / (4 / 3 * e_star * math.sqrt(m.radius))) ** (2 / 3)
+    en = sim.energies()
+    closure = abs(en["total"] - e0["total"]) / drop
+    vz = sim.state()["velocities"][0, 2]
+    print(f"settled: delta/delta_static = {delta / expect:.6f}, v = {vz:.2e} m/s, "
+          f"closure {closure:.2e} of m g h")
+    assert delta == pytest.approx(expect, rel=0.01)
+    assert abs(vz) < 1e-5
+    assert closure < 1e-2
+
+
+def test_wall_validation(glass, ice):
+    x = np.array([[0.0, 0.0, 2e-3]])
+    with pytest.raises(ValueError, match="Hertz mode only"):
+        Simulation(np.array([[0.0, 0.0, 1.0]]), None, None, ice, Effects(), wall_z=0.0)
+    with pytest.raises(ValueError, match="without wall_z"):
+        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, wall_material=glass)
+    with pytest.raises(ValueError):
+        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, wall_z=float("nan"))
+    with pytest.raises(ValueError, match="overlap the wall"):
+        Simulation(np.array([[0.0, 0.0, 0.5e-3]]), None, None, glass, ELASTIC, dt=1e-7,
+                   wall_z=0.0)
+
+
+def test_no_wall_compiles_no_wall_code(glass):
+    x = np.array([[0.0, 0.0, 2e-3]])
+    plain = Simulation(x, None, None, glass, ELASTIC, dt=1e-7)
+    walled = Simulation(x, None, None, glass, ELASTIC, dt=1e-7, wall_z=0.0)
+    assert not plain.spec.wall and walled.spec.wall
+    assert plain.spec.key == "hertz_r0s0t0d0g0" and walled.spec.key == "hertz_r0s0t0d0g0_w1"
+    assert plain.kernel is not walled.kernel
+    assert "WALL = False" in generated_source(plain.spec)
+    assert "WALL = True" in generated_source(walled.spec)
+    assert plain.kernel.WALL is False and walled.kernel.WALL is True
+    assert plain._wst.size == 0 and walled._wst.shape == (1, 2)
+    plain.run(10)
+    # numba prunes the dead ``if WALL:`` branch: the wall helper is never compiled for it
+    assert plain.kernel._wall_force.signatures == []
+    assert plain.energies()["stored_normal"] == 0.0
