@@ -7,14 +7,16 @@ Cases (each a ``pair`` scene of 1 mm quartz grains, real stiffness, the default 
 * ``head-on``: e = 0.5 at 1 m/s -- restitution and contact time (and both against eq. 1);
 * ``head-on-elastic``: e = 1 -- contact time against eq. 1 (tau), restitution 1;
 * ``oblique-friction``: impact parameter 0.5 (r1 + r2), mu = 0.3 -- normal and tangential
-  restitution and the spin after the collision.
+  restitution and the spin after the collision;
+* ``wall``, ``wall-elastic``: a grain on a steel floor (a ``drop`` scene; the kernel's plane
+  wall) -- restitution and contact time, the elastic one against eq. 1 with R = r, M = m.
 
 Tolerances: 1 % between engines for damped normal quantities (the schemes feed the dashpot
 different sub-step velocities: an O(dt/tau) = 1.6 % effect at most, 0.4 % measured), 2 % for
 the tangential ones (the history spring integrates that difference over the contact: 0.5 % in
 the tangential restitution, 1.4 % in the spin, measured), 0.1 % for elastic contacts; 2 %
 against eq. 1 (its prefactor 2.87 is rounded, and crossings are interpolated).
-Not yet covered (the kernel has no plane walls): a sphere on a wall, a small settled pile.
+Not yet covered: a small settled pile (the kernel's wall is a single frictionless floor).
 """
 from __future__ import annotations
 
@@ -48,6 +50,21 @@ def _case(name: str, **changes: Any) -> dict[str, Any]:
     return d
 
 
+DROP = {
+    "name": "crosscheck-wall", "kind": "drop", "effects": ["walls"],
+    "drop": {"material": "quartz", "radius": 1.0e-3, "speed": 1.0, "wall_material": "steel"},
+    "contact": {"restitution": 0.5},
+    "output": {"dump_every": 1, "precision": 17, "thermo_every": 100},
+}
+
+
+def _drop(name: str, restitution: float) -> dict[str, Any]:
+    d = copy.deepcopy(DROP)
+    d["name"] = f"crosscheck-{name}"
+    d["contact"]["restitution"] = restitution
+    return d
+
+
 CASES: dict[str, tuple[dict[str, Any], dict[str, float]]] = {
     "head-on": (_case("head-on"), {"restitution_normal": 1e-2, "contact_time_s": 1e-2}),
     "head-on-elastic": (_case("head-on-elastic", contact__restitution=1.0),
@@ -57,6 +74,10 @@ CASES: dict[str, tuple[dict[str, Any], dict[str, float]]] = {
                                pair__impact_parameter=1.0e-3),
                          {"restitution_normal": 1e-2, "restitution_tangential": 2e-2,
                           "spin_after_rad_s": 2e-2}),
+    "wall": (_drop("wall", 0.5), {"restitution_normal": 1e-2, "contact_time_s": 1e-2}),
+    "wall-elastic": (_drop("wall-elastic", 1.0),
+                     {"restitution_normal": 1e-3, "contact_time_s": 1e-3,
+                      "contact_time_over_tau": 2e-2}),
 }
 
 

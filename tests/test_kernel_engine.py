@@ -47,7 +47,7 @@ def test_liggghts_refuses_jkr_physics(tmp_path):
 
 
 def test_kernel_refuses_granular_beds(tmp_path, small_bed):
-    with pytest.raises(ImpossibleCombinationError, match="runs 'pair' and 'aggregate'"):
+    with pytest.raises(ImpossibleCombinationError, match="runs 'pair', 'aggregate' and 'drop'"):
         api.run(small_bed, tmp_path / "runs", engine="jkr")
 
 
@@ -96,7 +96,7 @@ def test_hertz_pair_agrees_between_kernel_and_liggghts(tmp_path):
 @needs_liggghts
 def test_crosscheck_table_passes_on_the_smallest_cases(tmp_path):
     from orchestrator.crosscheck import format_rows, run_crosscheck
-    rows = run_crosscheck(tmp_path, ["head-on-elastic", "oblique-friction"])
+    rows = run_crosscheck(tmp_path, ["head-on-elastic", "oblique-friction", "wall", "wall-elastic"])
     assert rows and all(r.ok for r in rows), format_rows(rows)
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import ImpossibleCombinationError, RunFailedError
 from ..physics.jkr import grain_radius, kernel_material
 from ..plan import Plan
-from ..scene.model import AggregateScene, PairScene
+from ..scene.model import AggregateScene, DropScene, PairScene
 from .base import Execution, ProgressCallback
 
 SETUP_FILE = "kernel.json"
@@ -25,16 +25,20 @@ TRAJECTORY_FILE = "trajectory.dump"
 FINAL_FILE = "final.dump"
 ENERGY_FILE = "energy.csv"
 #: Effects the kernel implements.
-SUPPORTED = {"adhesion", "sliding", "rolling", "twisting", "normal_damping", "friction", "gravity"}
+SUPPORTED = {"adhesion", "sliding", "rolling", "twisting", "normal_damping", "friction", "gravity",
+             "walls"}
 
 
 def guard(plan: Plan) -> None:
     """Refuse what the kernel cannot run: other scene kinds, unsupported effects, mixed grains."""
     s = plan.scene
     probs: list[tuple[str, object, str]] = []
-    if not isinstance(s, (PairScene, AggregateScene)):
-        probs.append(("engine", "jkr", f"the JKR kernel runs 'pair' and 'aggregate' scenes, not "
-                      f"'{s.kind}' (use engine 'liggghts')"))
+    if not isinstance(s, (PairScene, AggregateScene, DropScene)):
+        probs.append(("engine", "jkr", f"the JKR kernel runs 'pair', 'aggregate' and 'drop' scenes, "
+                      f"not '{s.kind}' (use engine 'liggghts')"))
+    if isinstance(s, DropScene) and (s.has("adhesion") or s.has("friction")):
+        probs.append(("effects", s.effects, "the kernel's plane wall is frictionless Hertz "
+                      "(no adhesion, no friction)"))
     unsupported = sorted(set(s.effects) - SUPPORTED)
     if unsupported:
         probs.append(("effects", s.effects, f"the JKR kernel does not implement {unsupported}"))
@@ -68,6 +72,23 @@ def kernel_effects(plan: Plan):
                                     sliding=s.has("friction"))
 
 
+def wall_tau(plan: Plan) -> float:
+    """Hertz contact time of a drop scene's grain on its (flat, rigid) wall, s."""
+    from ..physics.contact_time import wall_hertz_contact_time
+
+    d = plan.scene.drop
+    g, w = plan.type_of(d.material), plan.type_of(d.wall)
+    return wall_hertz_contact_time(d.radius, g.material.density, g.youngs_modulus,
+                                   g.material.poisson_ratio, w.youngs_modulus,
+                                   w.material.poisson_ratio, d.speed)
+
+
+def _wall_material(plan: Plan):
+    d = plan.scene.drop
+    w = plan.type_of(d.wall)
+    return kernel_material(w.material, d.radius, w.youngs_modulus, adhesive=False)
+
+
 def _material(plan: Plan):
     t = plan.types[0]
     return kernel_material(t.material, grain_radius(plan.scene), t.youngs_modulus,
@@ -81,6 +102,13 @@ def initial_state(plan: Plan) -> dict[str, Any]:
     s = plan.scene
     dt = plan.timestep.dt
     r = grain_radius(s)
+    if isinstance(s, DropScene):
+        d = s.drop
+        z0 = r * (1.0 + d.gap)
+        steps = math.ceil((d.gap * r / d.speed + d.duration_contact_times * wall_tau(plan)) / dt)
+        return {"positions": np.array([[0.0, 0.0, z0]]), "velocities": np.array([[0.0, 0.0, -d.speed]]),
+                "omegas": np.zeros((1, 3)), "labels": np.array([0]), "steps": steps,
+                "callback_every": 1}
     if isinstance(s, PairScene):
         p = s.pair
         contact = 2.0 * r
@@ -177,11 +205,13 @@ class KernelEngine:
             g = np.array(s.gravity.direction, float)
             gravity = s.gravity.magnitude * g / np.linalg.norm(g)
         t0 = time.perf_counter()
+        wall = {"wall_z": 0.0, "wall_material": _wall_material(plan)} \
+            if isinstance(s, DropScene) else {}
         try:
             sim = jkr_kernel.Simulation(st["positions"], st["velocities"], st["omegas"],
                                         _material(plan), kernel_effects(plan), dt=plan.timestep.dt,
                                         gravity=gravity, allow_large_dt=s.time.allow_large_dt,
-                                        ids=np.arange(1, len(st["positions"]) + 1))
+                                        ids=np.arange(1, len(st["positions"]) + 1), **wall)
         except (ValueError, jkr_kernel.JKRKernelError) as err:
             raise RunFailedError(f"the JKR kernel refused the set-up: {err}") from err
         record = _Recorder(plan, st, directory, DumpWriter, r)
@@ -247,7 +277,7 @@ class _Recorder:
         self.pos: list[np.ndarray] = []
         self.vel: list[np.ndarray] = []
         self.omega: list[np.ndarray] = []
-        self.pair = isinstance(plan.scene, PairScene)
+        self.pair = isinstance(plan.scene, (PairScene, DropScene))
 
     def sample(self, sim: Any) -> None:
         state = sim.state()
@@ -290,7 +320,14 @@ class _Recorder:
             pd.DataFrame(self.energy_rows).to_csv(self.dir / ENERGY_FILE, index=False)
 
     def _pair_metrics(self, sim: Any) -> dict[str, Any]:
-        from ..post.pair import collision_metrics
+        from ..post.pair import collision_metrics, wall_bounce_metrics
+
+        if isinstance(self.plan.scene, DropScene):
+            pos, vel = np.stack(self.pos), np.stack(self.vel)
+            m = wall_bounce_metrics(np.array(self.steps), pos[:, 0, 2], vel[:, 0, 2], self.r,
+                                    self.plan.timestep.dt, wall_tau(self.plan))
+            m["energy"] = {k: float(v) for k, v in sim.energies().items()}
+            return m
 
         m = collision_metrics(np.array(self.steps), np.stack(self.pos), np.stack(self.vel),
                               np.full(2, self.r), self.plan.timestep.dt, self.plan.timestep.tau_hertz,

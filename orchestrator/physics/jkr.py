@@ -23,6 +23,8 @@ def grain_radius(scene: Any) -> float:
     """The (single) grain radius of a kernel scene, m."""
     if scene.kind == "aggregate":
         return scene.aggregates.radius
+    if scene.kind == "drop":
+        return scene.drop.radius
     return scene.pair.radius
 
 

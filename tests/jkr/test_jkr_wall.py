@@ -55,7 +55,7 @@ def test_wall_force_is_minus_dU_ddelta(glass, steel):
     def at(delta):
         x = np.array([[0.0, 0.0, WALL_Z + r - delta]])
         sim = Simulation(x, None, None, m, ELASTIC, dt=1e-7, wall_z=WALL_Z, wall_material=steel,
-                         max_initial_overlap=1e-3 * r)
+                         max_initial_overlap=1e-2 * r)
         return sim.state()["forces"][0, 2], sim.energies()["stored_normal"]
 
     for delta in (1e-7, 1e-6, 5e-7):
