@@ -44,6 +44,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from orchestrator.campaign import run_campaign  # noqa: E402
+from orchestrator.scene.loader import scene_data  # noqa: E402
 
 BED = {
     "name": "bench-bed", "kind": "bed", "effects": ["gravity", "walls", "friction"],
@@ -53,14 +54,7 @@ BED = {
     "settle": {"check_every": 500, "min_time": 0.05, "max_time": 1.0},
     "output": {"dump_every": 5000, "thermo_every": 500},
 }
-PAIR = {
-    "name": "bench-pair", "kind": "pair", "effects": [],
-    "pair": {"material": "quartz", "radius": 1.0e-3, "speed": 1.0},
-    "contact": {"restitution": 0.5},
-    "output": {"dump_every": 1, "precision": 17, "thermo_every": 100,
-               "columns": ["id", "type", "x", "y", "z", "vx", "vy", "vz",
-                           "omegax", "omegay", "omegaz", "radius"]},
-}
+PAIR = scene_data("pair-quartz")[0] | {"name": "bench-pair"}  # the bundled preset, renamed
 
 
 def campaign(kind: str, n: int) -> dict:

@@ -2,7 +2,8 @@
 same scenes (issue 7 §3): the same scene runs on both engines through ``api.run`` and the
 observables are compared with stated tolerances.
 
-Cases (each a ``pair`` scene of 1 mm quartz grains, real stiffness, the default dt = tau/64):
+Cases (the presets ``pair-quartz`` and ``drop-quartz``: 1 mm quartz grains, real stiffness, the
+default dt = tau/64):
 
 * ``head-on``: e = 0.5 at 1 m/s -- restitution and contact time (and both against eq. 1);
 * ``head-on-elastic``: e = 1 -- contact time against eq. 1 (tau), restitution 1;
@@ -20,62 +21,35 @@ Not yet covered: a small settled pile (the kernel's wall is a single frictionles
 """
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from . import api
+from .scene.loader import apply_override, scene_data
 
-BASE = {
-    "name": "crosscheck-pair", "kind": "pair", "effects": [],
-    "pair": {"material": "quartz", "radius": 1.0e-3, "speed": 1.0},
-    "contact": {"restitution": 0.5},
-    "output": {"dump_every": 1, "precision": 17, "thermo_every": 100,
-               "columns": ["id", "type", "x", "y", "z", "vx", "vy", "vz",
-                           "omegax", "omegay", "omegaz", "radius"]},
-}
-
-
-def _case(name: str, **changes: Any) -> dict[str, Any]:
-    d = copy.deepcopy(BASE)
-    d["name"] = f"crosscheck-{name}"
-    for dotted, value in changes.items():
-        node = d
-        keys = dotted.split("__")
-        for k in keys[:-1]:
-            node = node.setdefault(k, {})
-        node[keys[-1]] = value
-    return d
-
-
-DROP = {
-    "name": "crosscheck-wall", "kind": "drop", "effects": ["walls"],
-    "drop": {"material": "quartz", "radius": 1.0e-3, "speed": 1.0, "wall_material": "steel"},
-    "contact": {"restitution": 0.5},
-    "output": {"dump_every": 1, "precision": 17, "thermo_every": 100},
-}
-
-
-def _drop(name: str, restitution: float) -> dict[str, Any]:
-    d = copy.deepcopy(DROP)
-    d["name"] = f"crosscheck-{name}"
-    d["contact"]["restitution"] = restitution
-    return d
+def _case(preset: str, name: str, **fields: Any) -> dict[str, Any]:
+    """The bundled preset's scene with ``fields`` set by dotted path (as ``--set`` does)."""
+    data, _ = scene_data(preset)
+    apply_override(data, "name", f"crosscheck-{name}")
+    for dotted, value in fields.items():
+        apply_override(data, dotted, value)
+    return data
 
 
 CASES: dict[str, tuple[dict[str, Any], dict[str, float]]] = {
-    "head-on": (_case("head-on"), {"restitution_normal": 1e-2, "contact_time_s": 1e-2}),
-    "head-on-elastic": (_case("head-on-elastic", contact__restitution=1.0),
+    "head-on": (_case("pair-quartz", "head-on"),
+                {"restitution_normal": 1e-2, "contact_time_s": 1e-2}),
+    "head-on-elastic": (_case("pair-quartz", "head-on-elastic", **{"contact.restitution": 1.0}),
                         {"restitution_normal": 1e-3, "contact_time_s": 1e-3,
                          "contact_time_over_tau": 2e-2}),
-    "oblique-friction": (_case("oblique-friction", effects=["friction"], contact__friction=0.3,
-                               pair__impact_parameter=1.0e-3),
+    "oblique-friction": (_case("pair-quartz", "oblique-friction", effects=["friction"],
+                               **{"contact.friction": 0.3, "pair.impact_parameter": 1.0e-3}),
                          {"restitution_normal": 1e-2, "restitution_tangential": 2e-2,
                           "spin_after_rad_s": 2e-2}),
-    "wall": (_drop("wall", 0.5), {"restitution_normal": 1e-2, "contact_time_s": 1e-2}),
-    "wall-elastic": (_drop("wall-elastic", 1.0),
+    "wall": (_case("drop-quartz", "wall"), {"restitution_normal": 1e-2, "contact_time_s": 1e-2}),
+    "wall-elastic": (_case("drop-quartz", "wall-elastic", **{"contact.restitution": 1.0}),
                      {"restitution_normal": 1e-3, "contact_time_s": 1e-3,
                       "contact_time_over_tau": 2e-2}),
 }

@@ -80,8 +80,9 @@ class Plan:
         return max(s.pair.radius, s.pair.radius2)
 
 
-def _typed_materials(scene: SceneModel) -> list[tuple[str, Material]]:
-    """(name, material) per atom type, in type order: grains, walls, then the other body."""
+def _typed_materials(scene: SceneModel, bed: BedScene | None = None) -> list[tuple[str, Material]]:
+    """(name, material) per atom type, in type order: grains, walls, then the other body.
+    ``bed``: the bed an impact/penetration scene starts from (loaded here if not given)."""
     out: list[tuple[str, Material]] = []
 
     def add(owner: SceneModel, name: str) -> None:
@@ -92,7 +93,7 @@ def _typed_materials(scene: SceneModel) -> list[tuple[str, Material]]:
         add(scene, scene.grains.material)
         add(scene, scene.container.wall_material or scene.grains.material)
     elif isinstance(scene, ProjectileScene):
-        bed = load_bed_of(scene)
+        bed = bed or load_bed_of(scene)
         add(bed, bed.grains.material)
         add(bed, bed.container.wall_material or bed.grains.material)
         add(scene, scene.projectile.material)
@@ -110,10 +111,10 @@ def _typed_materials(scene: SceneModel) -> list[tuple[str, Material]]:
     return out
 
 
-def atom_types(scene: SceneModel) -> list[AtomType]:
+def atom_types(scene: SceneModel, bed: BedScene | None = None) -> list[AtomType]:
     """Atom types in render order (1-based), moduli multiplied by ``contact.softening``."""
     return [AtomType(i, name, mat, mat.youngs_modulus * scene.contact.softening)
-            for i, (name, mat) in enumerate(_typed_materials(scene), start=1)]
+            for i, (name, mat) in enumerate(_typed_materials(scene, bed), start=1)]
 
 
 def bed_grain_count(scene: BedScene) -> int:
@@ -154,10 +155,10 @@ def _body(t: AtomType, radius: float) -> Body:
     return Body(radius, t.material.density, t.youngs_modulus, t.material.poisson_ratio)
 
 
-def _bodies(scene: SceneModel, types: list[AtomType]) -> list[Body]:
+def _bodies(scene: SceneModel, types: list[AtomType], bed: BedScene | None = None) -> list[Body]:
     by_name = {t.name: t for t in types}
     if isinstance(scene, (BedScene, *ProjectileScene)):
-        bed = load_bed_of(scene) if isinstance(scene, ProjectileScene) else scene
+        bed = scene if isinstance(scene, BedScene) else (bed or load_bed_of(scene))
         bodies = [_body(types[0], r) for r in bed.grains.radii]
         bodies.append(_body(by_name[bed.container.wall_material or bed.grains.material], math.inf))
         if isinstance(scene, ProjectileScene):
@@ -190,14 +191,15 @@ def route_engine(scene: SceneModel, forced: str | None = None) -> str:
 
 def make_plan(scene: SceneModel, engine: str | None = None) -> Plan:
     """Derive the plan of a validated scene (raises :class:`TimeStepError` for a bad dt)."""
-    types = atom_types(scene)
+    bed = load_bed_of(scene) if isinstance(scene, ProjectileScene) else None  # loaded once
+    types = atom_types(scene, bed)
     t = scene.time
     chosen_engine = route_engine(scene, engine)
     if scene.has("adhesion"):
         from .physics.jkr import jkr_time_step
         choice = jkr_time_step(scene, types[0], expected_speed(scene))
     else:
-        choice = choose_time_step(_bodies(scene, types), expected_speed(scene), dt=t.dt,
+        choice = choose_time_step(_bodies(scene, types, bed), expected_speed(scene), dt=t.dt,
                                   hertz_fraction=t.hertz_fraction,
                                   rayleigh_fraction=t.rayleigh_fraction,
                                   allow_large_dt=t.allow_large_dt)
@@ -205,8 +207,8 @@ def make_plan(scene: SceneModel, engine: str | None = None) -> Plan:
     if isinstance(scene, BedScene):
         count = bed_grain_count(scene)
     elif isinstance(scene, ProjectileScene):
-        deps["bed"] = load_bed_of(scene)
-        count = bed_grain_count(deps["bed"]) + 1
+        deps["bed"] = bed
+        count = bed_grain_count(bed) + 1
     elif isinstance(scene, HornScene):
         count = scene.grains.count
     elif isinstance(scene, AggregateScene):

@@ -145,6 +145,7 @@ class KernelEngine:
     def __init__(self, threads: int | None = None):
         self.threads = threads
         self._state: dict[str, Any] | None = None
+        self._files: tuple[int, str, dict[str, str]] | None = None  # (id(plan), case id, files)
 
     def version(self) -> str:
         """Kernel and numba versions."""
@@ -158,13 +159,18 @@ class KernelEngine:
         guard(plan)
 
     def input_files(self, plan: Plan, case_id: str) -> dict[str, str]:
-        """The kernel's inputs as files: the setup (JSON) and the initial grains (dump)."""
+        """The kernel's inputs as files: the setup (JSON) and the initial grains (dump).
+        Built once per plan and case (aggregate generation is not free)."""
+        if self._files is not None and self._files[:2] == (id(plan), case_id):
+            return self._files[2]
         guard(plan)
         st = initial_state(plan)
         self._state = st
-        return {SETUP_FILE: self._setup_json(plan, case_id, st),
-                "initial.dump": _dump_text(st["positions"], st["velocities"], st["omegas"],
-                                           st["labels"], grain_radius(plan.scene))}
+        files = {SETUP_FILE: self._setup_json(plan, case_id, st),
+                 "initial.dump": _dump_text(st["positions"], st["velocities"], st["omegas"],
+                                            st["labels"], grain_radius(plan.scene))}
+        self._files = (id(plan), case_id, files)
+        return files
 
     def render(self, plan: Plan, case_id: str) -> str:
         """The kernel's setup as text (the counterpart of a deck), guarded."""

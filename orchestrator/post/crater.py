@@ -162,14 +162,12 @@ def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: dic
     grown = np.flatnonzero(vols >= (1.0 - GROWTH_TOLERANCE) * vols.max())
     final, transient = frames[-1], frames[k_max]
 
-    rho_bulk = bed_bulk_density(bed_dir)
+    rho_bulk = bed_bulk_density(bed_dir, f0)
     p = scene.projectile
     delta = context["projectile"]["mass"] / (4.0 / 3.0 * math.pi * p.radius**3)
     R_c = final["radius"] if final["radius"] > 0 else float("nan")
     ej = find_ejecta(case / "ejecta.dump", h0, lo, cell, centre, pid)
-    grain_rho = float(f0["mass"][0] / (4.0 / 3.0 * math.pi * f0["radius"][0] ** 3)) if "mass" in f0 \
-        else rho_bulk
-    ej_vol = grain_rho * 4.0 / 3.0 * math.pi * ej["radius"] ** 3 / rho_bulk
+    ej_vol = grain_density(f0) * 4.0 / 3.0 * math.pi * ej["radius"] ** 3 / rho_bulk
     v_sorted, V_cum = cumulative_volume(ej["speed"], ej_vol)
     v_norm = v_sorted / math.sqrt(g * R_c) if R_c == R_c else v_sorted
     V_norm = V_cum / R_c**3 if R_c == R_c else V_cum
@@ -216,14 +214,20 @@ def _middle_slope(v_norm: np.ndarray, V_norm: np.ndarray) -> tuple[float | None,
         return None, None
 
 
-def bed_bulk_density(bed_dir: Path) -> float:
-    """Bulk density of the bed (kg/m^3): solid fraction x grain density, from its result."""
+def grain_density(frame: Any) -> float:
+    """Density of the grains of a frame with ``mass`` and ``radius`` columns, kg/m^3."""
+    return float(frame["mass"][0] / (4.0 / 3.0 * math.pi * frame["radius"][0] ** 3))
+
+
+def bed_bulk_density(bed_dir: Path, final_frame: Any = None) -> float:
+    """Bulk density of the bed (kg/m^3): solid fraction x grain density, from its result
+    (``final_frame``: the bed's final state, when the caller has read it already)."""
     res = json.loads((bed_dir / "result.json").read_text())
     phi = res["metrics"]["solid_fraction"]
-    with DumpReader(bed_dir / "final.dump") as reader:
-        f = reader[-1]
-    rho_grain = float(f["mass"][0] / (4.0 / 3.0 * math.pi * f["radius"][0] ** 3))
-    return phi * rho_grain
+    if final_frame is None:
+        with DumpReader(bed_dir / "final.dump") as reader:
+            final_frame = reader[-1]
+    return phi * grain_density(final_frame)
 
 
 def _projectile_track(path: Path) -> dict[str, np.ndarray] | None:

@@ -63,6 +63,7 @@ class LiggghtsEngine:
         self._deck_text = ""
         self._max_steps = 0
         self._context: dict[str, Any] = {}
+        self._rendered: tuple[int, str, Any] | None = None  # (id(plan), case id, Deck)
 
     def version(self) -> str:
         """LIGGGHTS' version, e.g. ``'LIGGGHTS-PUBLIC 3.8.0'``."""
@@ -82,7 +83,12 @@ class LiggghtsEngine:
         return {DECK_FILE: deck.text, **deck.files}
 
     def _render(self, plan: Plan, case_id: str):
+        """Render once per plan and case: the guard before the case directory exists and
+        :meth:`prepare` share the deck (an impact's reads the bed's final dump)."""
+        if self._rendered is not None and self._rendered[:2] == (id(plan), case_id):
+            return self._rendered[2]
         deck = render_deck(plan, case_id, self.profile.np)
+        self._rendered = (id(plan), case_id, deck)
         self._max_steps = int(deck.context.get("max_steps", 0))
         self._context = deck.context
         return deck

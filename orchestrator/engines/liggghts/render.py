@@ -314,8 +314,6 @@ def pair_context(plan: Plan, case_id: str) -> dict[str, Any]:
                    "position": [x2, p.impact_parameter, 0.0], "velocity": [-p.speed, 0.0, 0.0]},
         "steps": steps,
         "max_steps": steps,
-        # short runs: let LIGGGHTS' time-step check look at least ~20 times
-        "check_every": max(1, min(s.output.thermo_every, steps // 20)),
     })
     return ctx
 
@@ -343,7 +341,6 @@ def drop_context(plan: Plan, case_id: str) -> dict[str, Any]:
         "grain": {"type": g.index, "radius": d.radius, "density": g.material.density,
                   "position": [0.0, 0.0, z0], "speed": d.speed},
         "steps": steps, "max_steps": steps, "tau_wall": tau_w,
-        "check_every": max(1, min(s.output.thermo_every, steps // 20)),
     })
     return ctx
 
@@ -371,5 +368,7 @@ def render_deck(plan: Plan, case_id: str, np_ranks: int = 1) -> Deck:
         ctx, files = horn_context(plan, case_id, _common_context(plan, case_id))
     else:  # pragma: no cover - the scene union is closed
         raise ImpossibleCombinationError([("kind", s.kind, "no LIGGGHTS deck for this kind")])
+    if ctx.get("max_steps"):  # short runs: let LIGGGHTS' time-step check look >= ~20 times
+        ctx["check_every"] = max(1, min(s.output.thermo_every, int(ctx["max_steps"]) // 20))
     text = environment().get_template(template).render(**ctx)
     return Deck(text=text, template=template, context=ctx, files=files)
