@@ -31,9 +31,10 @@ from jkr_kernel.params import (BLOCK, PAR_MIN, D_BREAK, D_DAMP, D_FORM, D_ROLL, 
                                K_REBUILDS, K_STEP, NCHAN, P_BETA, P_CUTOFF, P_DELTA0, P_DELTAC,
                                P_DT, P_ESTAR, P_ETA, P_FC, P_FORM, P_GSTAR, P_GX, P_GY, P_GZ,
                                P_HALF_SKIN2, P_INERTIA, P_KR, P_KS, P_KT, P_MASS, P_MAX_OVERLAP,
-                               P_MU, P_PAR, P_PHIC, P_RADIUS, P_RED_M, P_RED_R, P_WALL_ESTAR, P_WALL_Z, P_XIR2,
+                               P_MU, P_PAR, P_PHIC, P_RADIUS, P_RED_M, P_RED_R, P_XIR2,
                                P_XIS2, S_CODE,
-                               S_DONE, S_INDEX, S_INDEX2, ST_NAN, ST_OK, ST_OVERLAP)
+                               S_DONE, S_INDEX, S_INDEX2, ST_NAN, ST_OK, ST_OVERLAP, W_AXIS,
+                               W_BETA, W_ESTAR, W_GSTAR, W_MU, W_POS, W_SIDE)
 from jkr_kernel.tangential import (cross, dot, reanchor_free_rolling, renormalized,
                                    reanchor_free_sliding, roll_correct, rolling_displacement,
                                    rolling_torques, rotate_vector, slide_correct,
@@ -51,6 +52,7 @@ POINTERS = True
 HISTORY = False
 TORQUES = True
 WALL = False
+WALL_FRICTION = False
 C_F = 0
 C_Y = 3
 C_TI = 4
@@ -69,6 +71,15 @@ C_DS = 20
 C_DT = 21
 C_DD = -1
 NC = 22
+WS_FD = 0
+WS_DD = 1
+WS_XI = -1
+WS_FT = -1
+WS_TT = -1
+WS_DS = -1
+WS_EB = -1
+WS_IN = -1
+WC = 2
 # <</spec>>
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
@@ -492,27 +503,29 @@ def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
                     xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
             if advance_state:
                 xi = (xi[0] + vt[0] * dt, xi[1] + vt[1] * dt, xi[2] + vt[2] * dt)
-            gt = 0.0
-            if DAMPING:
+            # LIGGGHTS' tangential_model_history: the spring alone is held to the Coulomb
+            # limit (eq. 3); a sliding contact has no tangential dashpot. (Capping spring plus
+            # dashpot, as LAMMPS' gran/hertz/history does, re-sets the spring to
+            # -(F_cap + gamma_t v_t)/k_t, which can store more energy than before without any
+            # work: in a settling pile that put 25 % of the dissipated energy out of balance.)
+            fmax = prm[P_MU] * abs(fn)
+            m_before = math.sqrt(dot(xi, xi))
+            ftd = (0.0, 0.0, 0.0)
+            if kt * m_before > fmax:
+                sc = fmax / (kt * m_before)
+                xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
+                m_after = math.sqrt(dot(xi, xi))
+                # work against the capped spring force (same reasoning as the JKR springs)
+                pf[p, C_DS] += kt * m_after * (m_before - m_after)
+            elif DAMPING:
                 gt = -2.0 * SQRT_5_6 * prm[P_BETA] * math.sqrt(kt * prm[P_RED_M])
-                # its work is booked exactly one step later (see the normal dashpot)
                 ftd = (-gt * vt[0], -gt * vt[1], -gt * vt[2])
+            if DAMPING:
+                # its work is booked exactly one step later (see the normal dashpot)
                 _put(pf, p, C_FT, ftd)
                 q = cross(nc, ftd)
                 _put(pf, p, C_TT, (-r * q[0], -r * q[1], -r * q[2]))
-            ft = (-kt * xi[0] - gt * vt[0], -kt * xi[1] - gt * vt[1], -kt * xi[2] - gt * vt[2])
-            fmax = prm[P_MU] * abs(fn)
-            ftm = math.sqrt(dot(ft, ft))
-            if ftm > fmax:
-                m_before = math.sqrt(dot(xi, xi))
-                sc = fmax / ftm
-                ft = (ft[0] * sc, ft[1] * sc, ft[2] * sc)
-                if kt > 0.0:
-                    xi = (-(ft[0] + gt * vt[0]) / kt, -(ft[1] + gt * vt[1]) / kt,
-                          -(ft[2] + gt * vt[2]) / kt)
-                m_after = math.sqrt(dot(xi, xi))
-                # work against the capped spring force (same reasoning as the JKR springs)
-                pf[p, C_DS] += kt * m_after * max(0.0, m_before - m_after)
+            ft = (-kt * xi[0] + ftd[0], -kt * xi[1] + ftd[1], -kt * xi[2] + ftd[2])
             _put(pf, p, C_XI, xi)
             fj = (fj[0] + ft[0], fj[1] + ft[1], fj[2] + ft[2])
             tq = cross(nc, ft)
@@ -563,43 +576,180 @@ def pair_forces(npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
     return nbroken, ovl
 
 
-# ============================================================================ plane wall
+# ============================================================================ plane walls
 @njit(cache=True, nogil=True, error_model="numpy")
-def _wall_force(i, x, v, f, prm, kick, wst):
-    """z force of the frictionless Hertz plane wall z = P_WALL_Z (normal +z) on grain i.
+def _wall_tangential(i, c0, nrm, delta, fn, x, v, w, f, t, prm, kick, wst, wp, k):
+    """Tangential force and torque of wall ``wp[k]`` on grain i (LIGGGHTS' history model, see
+    walls.py); updates the wall state block ``c0`` of grain i and books its energies:
+    the k_t change (the history spring is not a potential), the Coulomb cut-back and, at
+    separation, the spring energy left (the stored energy at the last evaluation minus the
+    work of its last half kick, as for a pair breaking)."""
+    r = prm[P_RADIUS]
+    dt = prm[P_DT]
+    hm = 0.5 * dt / prm[P_MASS]
+    hI = 0.5 * dt / prm[P_INERTIA]
+    was_in = wst[i, c0 + WS_IN] > 0.0
+    if delta <= 0.0 and not was_in:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    a = int(wp[k, W_AXIS])
+    side = wp[k, W_SIDE]
+    xi = (wst[i, c0 + WS_XI], wst[i, c0 + WS_XI + 1], wst[i, c0 + WS_XI + 2])
+    kt_old = 0.0
+    if kick and was_in:
+        # compression of the previous evaluation, recovered from x - dt v_(k+1/2)
+        d_old = r - side * (x[i, a] - dt * v[i, a] - wp[k, W_POS])
+        kt_old = 8.0 * wp[k, W_GSTAR] * math.sqrt(r * max(d_old, 0.0))
+    if delta <= 0.0:
+        if kick and was_in:
+            fs = (-kt_old * xi[0], -kt_old * xi[1], -kt_old * xi[2])
+            q = cross(nrm, fs)
+            kw = 0.0
+            for d in range(3):
+                kw += fs[d] * (2.0 * v[i, d] - hm * f[i, d])
+                kw += -r * q[d] * (2.0 * w[i, d] - hI * t[i, d])
+            wst[i, c0 + WS_EB] += 0.5 * kt_old * dot(xi, xi) - 0.25 * dt * kw
+        for d in range(3):
+            wst[i, c0 + WS_XI + d] = 0.0
+            wst[i, c0 + WS_FT + d] = 0.0
+            wst[i, c0 + WS_TT + d] = 0.0
+        wst[i, c0 + WS_IN] = 0.0
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    # velocity of the grain's contact point (x - r n) relative to the wall, tangential part
+    vv = (v[i, 0], v[i, 1], v[i, 2])
+    wxn = cross((w[i, 0], w[i, 1], w[i, 2]), nrm)
+    vn = dot(vv, nrm)
+    vt = (vv[0] - vn * nrm[0] - r * wxn[0], vv[1] - vn * nrm[1] - r * wxn[1],
+          vv[2] - vn * nrm[2] - r * wxn[2])
+    kt = 8.0 * wp[k, W_GSTAR] * math.sqrt(r * delta)
+    xi_old = xi
+    advance = kick and was_in
+    if advance:
+        # the plane does not turn: xi stays in it (v_t is tangential)
+        xi = (xi[0] + vt[0] * dt, xi[1] + vt[1] * dt, xi[2] + vt[2] * dt)
+    xi_adv = xi
+    ftd = (0.0, 0.0, 0.0)
+    fmax = wp[k, W_MU] * abs(fn)
+    m_before = math.sqrt(dot(xi, xi))
+    if kt * m_before > fmax:
+        # sliding: the spring is cut back to the Coulomb limit (eq. 3), no dashpot (LIGGGHTS)
+        sc = fmax / (kt * m_before)
+        xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
+    elif DAMPING:
+        gt = -2.0 * SQRT_5_6 * wp[k, W_BETA] * math.sqrt(kt * prm[P_MASS])
+        ftd = (-gt * vt[0], -gt * vt[1], -gt * vt[2])
+    if advance:
+        # The spring's energy balance over the drift: the kinetic work of its force (the
+        # trapezoid of the two half kicks, -(k_o xi_o + k xi) . (xi_adv - xi_o)/2) plus the
+        # change of 0.5 k |xi|^2 is what the step dissipated: the Coulomb cut-back and the work
+        # k_t does not do while it follows delta (the history spring is not a potential;
+        # booking only 0.5 |xi_o|^2 (k - k_o) leaves an O(dt) error per impact)
+        d_ = 0.0
+        for d in range(3):
+            d_ += 0.5 * (kt_old * xi_old[d] + kt * xi[d]) * (xi_adv[d] - xi_old[d])
+        d_ += 0.5 * kt_old * dot(xi_old, xi_old) - 0.5 * kt * dot(xi, xi)
+        wst[i, c0 + WS_DS] += d_
+    ft = (-kt * xi[0] + ftd[0], -kt * xi[1] + ftd[1], -kt * xi[2] + ftd[2])
+    q = cross(nrm, ft)
+    tq = (-r * q[0], -r * q[1], -r * q[2])
+    qd = cross(nrm, ftd)
+    for d in range(3):
+        wst[i, c0 + WS_XI + d] = xi[d]
+        wst[i, c0 + WS_FT + d] = ftd[d]
+        wst[i, c0 + WS_TT + d] = -r * qd[d]
+    wst[i, c0 + WS_IN] = 1.0
+    return ft, tq
 
-    The wall is a flat body of infinite radius and mass: R = r, m* = m, E* = P_WALL_ESTAR.
-    Its elastic energy U = (8/15) E* sqrt(r) delta^(5/2) is a function of the position
-    (booked in energies()); its dashpot (LIGGGHTS form, as for grain pairs) is booked like the
-    pair dashpots: wst[i, 0] holds the damping force of the last evaluation, wst[i, 1] the
-    accumulated damping work dt f_d v_k, booked at the next evaluation. Called with f[i] still
-    holding the previous force F_k and v[i] the half-step velocity v_(k+1/2) when ``kick``.
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _wall_force(i, x, v, w, f, t, prm, kick, wst, wp):
+    """Force and torque of all plane walls (rows of ``wp``, see walls.py) on grain i, as
+    ((fx, fy, fz), (tx, ty, tz)).
+
+    Each wall is a flat body of infinite radius and mass: R = r, m* = m. Its elastic energy
+    U = (8/15) E* sqrt(r) delta^(5/2) is a function of the position (booked in energies()); its
+    dashpots (LIGGGHTS form, as for grain pairs) are booked like the pair dashpots: the wall
+    state keeps the damping forces of the last evaluation, whose work dt f_d . v_k is booked at
+    the next evaluation. Called with f[i], t[i] still holding F_k, T_k and v[i], w[i] the
+    half-step velocities when ``kick``.
     """
     r = prm[P_RADIUS]
-    delta = prm[P_WALL_Z] + r - x[i, 2]
-    hm = 0.5 * prm[P_DT] / prm[P_MASS]
-    if DAMPING and kick:
-        # the damping force of evaluation k acted in two half kicks: work dt f_d v_k
-        wst[i, 1] -= prm[P_DT] * wst[i, 0] * (v[i, 2] - hm * f[i, 2])
+    dt = prm[P_DT]
+    hm = 0.5 * dt / prm[P_MASS]
+    hI = 0.5 * dt / prm[P_INERTIA]
+    fx = 0.0
+    fy = 0.0
     fz = 0.0
-    fdz = 0.0
-    if delta > 0.0:
-        fz = hertz_force(delta, prm[P_WALL_ESTAR], r)
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    for k in range(wp.shape[0]):
+        c0 = k * WC
+        a = int(wp[k, W_AXIS])
+        side = wp[k, W_SIDE]
+        nrm = (side if a == 0 else 0.0, side if a == 1 else 0.0, side if a == 2 else 0.0)
+        delta = r - side * (x[i, a] - wp[k, W_POS])
+        in_before = wst[i, c0 + WS_FD] != 0.0
+        if WALL_FRICTION:
+            in_before = in_before or wst[i, c0 + WS_IN] > 0.0
+        if DAMPING and kick and in_before:
+            # the damping forces of evaluation k acted in two half kicks: work dt f_d . v_k
+            wkd = wst[i, c0 + WS_FD] * side * (v[i, a] - hm * f[i, a])
+            if WALL_FRICTION:
+                for d in range(3):
+                    wkd += wst[i, c0 + WS_FT + d] * (v[i, d] - hm * f[i, d])
+                    wkd += wst[i, c0 + WS_TT + d] * (w[i, d] - hI * t[i, d])
+            wst[i, c0 + WS_DD] -= dt * wkd
+        fn = 0.0
+        fdn = 0.0
+        if delta > 0.0:
+            fn = hertz_force(delta, wp[k, W_ESTAR], r)
+            if DAMPING:
+                # velocity extrapolated to the force time (see the pair dashpot)
+                vn = side * (v[i, a] + hm * f[i, a] if kick else v[i, a])
+                s_n = 2.0 * wp[k, W_ESTAR] * math.sqrt(r * delta)
+                eta = -2.0 * SQRT_5_6 * wp[k, W_BETA] * math.sqrt(s_n * prm[P_MASS])
+                fdn = -eta * vn
+                fn += fdn
+            fx += fn * nrm[0]
+            fy += fn * nrm[1]
+            fz += fn * nrm[2]
         if DAMPING:
-            # velocity extrapolated to the force time (see the pair dashpot)
-            vz = v[i, 2] + hm * f[i, 2] if kick else v[i, 2]
-            s_n = 2.0 * prm[P_WALL_ESTAR] * math.sqrt(r * delta)
-            eta = -2.0 * SQRT_5_6 * prm[P_BETA] * math.sqrt(s_n * prm[P_MASS])
-            fdz = -eta * vz
-            fz += fdz
-    if DAMPING:
-        wst[i, 0] = fdz
-    return fz
+            wst[i, c0 + WS_FD] = fdn
+        if WALL_FRICTION and (delta > 0.0 or wst[i, c0 + WS_IN] > 0.0):
+            # (tested here: a call with this many array arguments costs ~0.1 us in reference
+            # counting even when it returns at once)
+            ft, tq = _wall_tangential(i, c0, nrm, delta, fn, x, v, w, f, t, prm, kick, wst,
+                                      wp, k)
+            fx += ft[0]
+            fy += ft[1]
+            fz += ft[2]
+            tx += tq[0]
+            ty += tq[1]
+            tz += tq[2]
+    return (fx, fy, fz), (tx, ty, tz)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _wall_pending_damping(i, v, w, f, t, prm, wst, wp):
+    """(dt/4) f_d . (v_(k-1/2) + v_k) summed over grain i's wall dashpots: the work of the one
+    half kick the last damping forces have acted in so far (v holds v_k, f F_k)."""
+    hm = 0.5 * prm[P_DT] / prm[P_MASS]
+    hI = 0.5 * prm[P_DT] / prm[P_INERTIA]
+    s_ = 0.0
+    for k in range(wp.shape[0]):
+        c0 = k * WC
+        a = int(wp[k, W_AXIS])
+        s_ += wst[i, c0 + WS_FD] * wp[k, W_SIDE] * (2.0 * v[i, a] - hm * f[i, a])
+        if WALL_FRICTION:
+            for d in range(3):
+                s_ += wst[i, c0 + WS_FT + d] * (2.0 * v[i, d] - hm * f[i, d])
+                s_ += wst[i, c0 + WS_TT + d] * (2.0 * w[i, d] - hI * t[i, d])
+    return 0.25 * prm[P_DT] * s_
 
 
 # ============================================================================ grain sums
 @njit(cache=True, nogil=True, error_model="numpy")
-def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst):
+def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst, wp):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
@@ -637,7 +787,14 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, ws
             fy += m * prm[P_GY]
             fz += m * prm[P_GZ]
         if WALL:
-            fz += _wall_force(i, x, v, f, prm, kick, wst)
+            wf, wt = _wall_force(i, x, v, w, f, t, prm, kick, wst, wp)
+            fx += wf[0]
+            fy += wf[1]
+            fz += wf[2]
+            if TORQUES:
+                tx += wt[0]
+                ty += wt[1]
+                tz += wt[2]
         f[i, 0] = fx
         f[i, 1] = fy
         f[i, 2] = fz
@@ -661,22 +818,23 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, ws
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst):
+def _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst, wp):
     for b in prange(gstat.shape[0]):
-        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst)
+        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst,
+                      wp)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst):
+def reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst, wp):
     """Sum each grain's contacts (and gravity) into F, T; optionally the closing half kick.
 
     Returns the first grain index with a non-finite state, or -1.
     """
     if _parallel(x.shape[0], prm):
-        _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst)
+        _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst, wp)
     else:
         for b in range(gstat.shape[0]):
-            _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst)
+            _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst, wp)
     for b in range(gstat.shape[0]):
         if gstat[b] >= 0:
             return gstat[b]
@@ -892,7 +1050,7 @@ def remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat):
 # ============================================================================ step loop
 @njit(cache=True, nogil=True, error_model="numpy")
 def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, moving, gstat_out,
-                   wst):
+                   wst, wp):
     """Forces/torques of the current state without moving anything.
 
     With ``init`` the damping bookkeeping is primed: the first evaluation's damping force acts
@@ -906,12 +1064,12 @@ def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, 
     # time-stepping call sites
     pair_forces(npair, x, v, w, f, t, pint, pf, prm, moving, pstat)
     gstat = np.zeros(_nblocks(x.shape[0]), np.int64)
-    gstat_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat, wst)
+    gstat_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat, wst,
+                               wp)
     if WALL and DAMPING and init:
-        # as for the pairs below: the first wall damping force acts in one half kick only
-        hmw = 0.5 * prm[P_DT] / prm[P_MASS]
+        # as for the pairs below: the first wall damping forces act in one half kick only
         for i in range(x.shape[0]):
-            dtot[D_DAMP] += 0.25 * prm[P_DT] * wst[i, 0] * (2.0 * v[i, 2] - hmw * f[i, 2])
+            dtot[D_DAMP] += _wall_pending_damping(i, v, w, f, t, prm, wst, wp)
     if DAMPING and init:
         hm = 0.5 * prm[P_DT] / prm[P_MASS]
         for p in range(npair):
@@ -929,7 +1087,7 @@ def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
-            nsteps, status, moving, wst):
+            nsteps, status, moving, wst, wp):
     """Advance ``nsteps`` velocity-Verlet steps; stop early on a numerical problem.
 
     Returns the (possibly reallocated) tables (slots, nbr, pint, pf); ``status`` receives the
@@ -969,7 +1127,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, p
         nbroken, ovl = pair_forces(npair, x, v, w, f, t, pint, pf, prm, moving, pstat)
         if nbroken > 0:
             remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat)
-        bad = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat, wst)
+        bad = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat, wst, wp)
         cnt[K_STEP] += 1
         status[S_DONE] = s + 1
         if bad >= 0:
@@ -986,34 +1144,52 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, p
 
 # ============================================================================ energies
 @njit(cache=True, nogil=True, error_model="numpy")
-def _energy_grain_block(b, x, v, w, f, prm, out, wst):
+def _energy_grain_block(b, x, v, w, f, t, prm, out, wst, wp):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
     m = prm[P_MASS]
     inertia = prm[P_INERTIA]
+    r = prm[P_RADIUS]
     kt = 0.0
     kr = 0.0
     ug = 0.0
     uw = 0.0
     dw = 0.0
-    hm = 0.5 * prm[P_DT] / m
+    us = 0.0
+    ds = 0.0
+    eb = 0.0
     for i in range(lo, hi):
         kt += 0.5 * m * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
         kr += 0.5 * inertia * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
         if GRAVITY:
             ug -= m * (prm[P_GX] * x[i, 0] + prm[P_GY] * x[i, 1] + prm[P_GZ] * x[i, 2])
         if WALL:
-            uw += hertz_energy(prm[P_WALL_Z] + prm[P_RADIUS] - x[i, 2], prm[P_WALL_ESTAR],
-                               prm[P_RADIUS])
+            for k in range(wp.shape[0]):
+                c0 = k * WC
+                a = int(wp[k, W_AXIS])
+                delta = r - wp[k, W_SIDE] * (x[i, a] - wp[k, W_POS])
+                uw += hertz_energy(delta, wp[k, W_ESTAR], r)
+                if DAMPING:
+                    dw += wst[i, c0 + WS_DD]
+                if WALL_FRICTION:
+                    ds += wst[i, c0 + WS_DS]
+                    eb += wst[i, c0 + WS_EB]
+                    if wst[i, c0 + WS_IN] > 0.0 and delta > 0.0:
+                        x2 = (wst[i, c0 + WS_XI] ** 2 + wst[i, c0 + WS_XI + 1] ** 2
+                              + wst[i, c0 + WS_XI + 2] ** 2)
+                        us += 0.5 * 8.0 * wp[k, W_GSTAR] * math.sqrt(r * delta) * x2
             if DAMPING:
-                # booked work plus the pending half kick of the last damping force
-                dw += wst[i, 1] - 0.25 * prm[P_DT] * wst[i, 0] * (2.0 * v[i, 2] - hm * f[i, 2])
+                # booked work plus the pending half kick of the last damping forces
+                dw -= _wall_pending_damping(i, v, w, f, t, prm, wst, wp)
     out[b, 0] = kt
     out[b, 1] = kr
     out[b, 2] = ug
     out[b, 3] = uw
     out[b, 4] = dw
+    out[b, 5] = us
+    out[b, 6] = ds
+    out[b, 7] = eb
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1078,22 +1254,22 @@ def _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm, wst):
+def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm, wst, wp):
     """Energy bookkeeping of the synchronised state [J]: array of
     (K_trans, K_rot, U_gravity, U_normal, U_sliding, U_rolling, U_twisting,
      D_breaking, D_formation, D_rolling, D_sliding, D_twisting, D_damping)."""
     npair = cnt[K_NPAIR]
-    og = np.zeros((_nblocks(x.shape[0]), 5))
+    og = np.zeros((_nblocks(x.shape[0]), 8))
     op = np.zeros((_nblocks(npair), 9))
     # serial: energies are evaluated every energy_check_every steps only
     for b in range(og.shape[0]):
-        _energy_grain_block(b, x, v, w, f, prm, og, wst)
+        _energy_grain_block(b, x, v, w, f, t, prm, og, wst, wp)
     for b in range(op.shape[0]):
         _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, op)
-    g = np.zeros(5)
+    g = np.zeros(8)
     q = np.zeros(9)
     for b in range(og.shape[0]):
-        for c in range(5):
+        for c in range(8):
             g[c] += og[b, c]
     for b in range(op.shape[0]):
         for c in range(9):
@@ -1103,13 +1279,13 @@ def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm, wst):
     out[1] = g[1]
     out[2] = g[2]
     out[3] = q[0] + g[3]     # the wall's elastic energy (0 without a wall)
-    out[4] = q[1]
+    out[4] = q[1] + g[5]     # wall history springs (0 without wall friction)
     out[5] = q[2]
     out[6] = q[3]
-    out[7] = dtot[D_BREAK]
+    out[7] = dtot[D_BREAK] + g[7]
     out[8] = dtot[D_FORM] + q[8]
     out[9] = dtot[D_ROLL] + q[4]
-    out[10] = dtot[D_SLIDE] + q[5]
+    out[10] = dtot[D_SLIDE] + q[5] + g[6]
     out[11] = dtot[D_TWIST] + q[6]
     out[12] = dtot[D_DAMP] + q[7] + g[4]
     return out
@@ -1124,7 +1300,7 @@ MODE_ENERGIES = 3     # energy vector into ``eout``
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def call(mode, nsteps, x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
-         status, pairs, eout, wst):
+         status, pairs, eout, wst, wp):
     """The one compiled entry point of an effect set (a single entry point means the whole
     call tree is compiled and optimised once, not once per Python-facing function).
 
@@ -1133,17 +1309,17 @@ def call(mode, nsteps, x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, c
     moving = mode == MODE_RUN          # a runtime bool (see compute_forces)
     if moving:
         return advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
-                       nsteps, status, moving, wst)
+                       nsteps, status, moving, wst, wp)
     if mode == MODE_INIT:
         pint, pf, slots = add_contacts(pairs, x, pint, pf, slots, nslot, cnt, prm)
     if mode == MODE_ENERGIES:
-        e = energies(x, v, w, f, t, pint, pf, cnt, dtot, prm, wst)
+        e = energies(x, v, w, f, t, pint, pf, cnt, dtot, prm, wst, wp)
         for c in range(e.shape[0]):
             eout[c] = e[c]
         return slots, nbr, pint, pf
     gs = np.zeros(1, np.int64)
     compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, mode == MODE_INIT,
-                   moving, gs, wst)
+                   moving, gs, wst, wp)
     status[S_CODE] = ST_OK if gs[0] < 0 else ST_NAN
     status[S_INDEX] = gs[0]
     return slots, nbr, pint, pf

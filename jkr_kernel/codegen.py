@@ -60,7 +60,7 @@ def spec_block(spec: KernelSpec) -> str:
         "HERTZ": spec.hertz, "ROLLING": spec.rolling, "SLIDING": spec.sliding,
         "TWISTING": spec.twisting, "DAMPING": spec.damping, "GRAVITY": spec.gravity,
         "POINTERS": spec.pointers, "HISTORY": spec.history, "TORQUES": spec.torques,
-        "WALL": spec.wall,
+        "WALL": spec.wall, "WALL_FRICTION": spec.wall_friction,
     }
     lines = [_BEGIN, f"# generated for {spec.key}"]
     lines += [f"{k} = {bool(v)}" for k, v in flags.items()]
@@ -68,6 +68,10 @@ def spec_block(spec: KernelSpec) -> str:
                  "DR", "DS", "DT", "DD"):
         lines.append(f"C_{name} = {lay.get(name, -1)}")
     lines.append(f"NC = {lay['NC']}")
+    wl = spec.wall_layout()
+    for name in ("FD", "DD", "XI", "FT", "TT", "DS", "EB", "IN"):
+        lines.append(f"WS_{name} = {wl.get(name, -1)}")
+    lines.append(f"WC = {wl['WC']}")
     lines.append(_END)
     return "\n".join(lines)
 

@@ -106,17 +106,22 @@ class Effects:
                              "JKR scenes use normal_damping")
         return hertz
 
-    def kernel_key(self, material: Material, gravity: bool, wall: bool = False) -> "KernelSpec":
-        """The compile-time specialisation key for this effect set (``wall``: one plane wall,
-        Hertz mode only)."""
+    def kernel_key(self, material: Material, gravity: bool, wall: bool = False,
+                   wall_friction: bool = False, wall_damping: bool = False) -> "KernelSpec":
+        """The compile-time specialisation key for this effect set (``wall``: plane walls,
+        Hertz mode only; ``wall_friction``: their tangential history spring; ``wall_damping``:
+        their dashpot, which needs the damping code even when grain pairs are elastic)."""
         hertz = self.resolve_hertz(material)
         if wall and not hertz:
             raise ValueError("wall_z: a plane wall is offered in Hertz mode only (JKR walls are "
                              "not implemented)")
+        if (wall_friction or wall_damping) and not wall:
+            raise ValueError("wall_friction/wall_damping: the scene has no wall")
         if hertz:
-            damping = self.restitution is not None and self.restitution < 1.0
+            damping = (self.restitution is not None and self.restitution < 1.0) or wall_damping
             return KernelSpec(hertz=True, rolling=False, sliding=self.sliding, twisting=False,
-                              damping=damping, gravity=bool(gravity), wall=bool(wall))
+                              damping=bool(damping), gravity=bool(gravity), wall=bool(wall),
+                              wall_friction=bool(wall_friction))
         return KernelSpec(hertz=False, rolling=self.rolling, sliding=self.sliding,
                           twisting=self.twisting, damping=bool(self.normal_damping),
                           gravity=bool(gravity))
@@ -132,15 +137,17 @@ class KernelSpec:
     twisting: bool
     damping: bool
     gravity: bool
-    wall: bool = False      # one frictionless Hertz plane wall z = wall_z (Hertz mode only)
+    wall: bool = False      # Hertz plane walls (any number, axis-aligned; Hertz mode only)
+    wall_friction: bool = False   # their tangential history spring (Coulomb wall friction)
 
     @property
     def key(self) -> str:
-        """Short identifier, e.g. ``jkr_r1s1t1d0g0`` (``..._w1`` with a wall)."""
+        """Short identifier, e.g. ``jkr_r1s1t1d0g0`` (``..._w1`` with walls, ``..._w1f1`` with
+        frictional walls)."""
         b = lambda v: "1" if v else "0"  # noqa: E731
         return (("hertz" if self.hertz else "jkr") + f"_r{b(self.rolling)}s{b(self.sliding)}"
                 f"t{b(self.twisting)}d{b(self.damping)}g{b(self.gravity)}"
-                + ("_w1" if self.wall else ""))
+                + ("_w1" if self.wall else "") + ("f1" if self.wall_friction else ""))
 
     @property
     def pointers(self) -> bool:
@@ -155,7 +162,25 @@ class KernelSpec:
     @property
     def torques(self) -> bool:
         """Any torque-producing effect."""
-        return self.rolling or self.sliding or self.twisting
+        return self.rolling or self.sliding or self.twisting or self.wall_friction
+
+    def wall_layout(self) -> dict[str, int]:
+        """Column offsets of the per-grain wall state, one block of 'WC' columns per wall.
+
+        Columns: normal dashpot force along the wall normal at the last evaluation (1) and its
+        booked work (1); with wall friction also the history xi (3), the tangential dashpot
+        force (3) and its torque (3) at the last evaluation, the booked sliding dissipation (1),
+        the spring energy lost at separation (1) and an in-contact flag (1).
+        """
+        cols = {"FD": 0, "DD": 1}
+        c = 2
+        if self.wall_friction:
+            for name, width in (("XI", 3), ("FT", 3), ("TT", 3), ("DS", 1), ("EB", 1),
+                                ("IN", 1)):
+                cols[name] = c
+                c += width
+        cols["WC"] = c
+        return cols
 
     def layout(self) -> dict[str, int]:
         """Column offsets of the per-contact float table for this spec; 'NC' is the width.

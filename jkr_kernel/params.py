@@ -32,9 +32,19 @@ P_CUTOFF = 24       # neighbour-list cutoff 2 r + skin [m]
 P_FORM = 25         # contact-making distance 2 r [m]
 P_MAX_OVERLAP = 26  # compression beyond which grains count as interpenetrated [m]
 P_PAR = 27          # 1.0: more than one numba thread is available (set before every call)
-P_WALL_Z = 28       # plane wall z = wall_z, normal +z [m] (kernels with the WALL flag only)
-P_WALL_ESTAR = 29   # grain-wall E*: 1/E* = (1 - nu^2)/E + (1 - nu_w^2)/E_w [Pa]
+P_WALL_Z = 28       # (unused since the walls moved to the wall table; kept for the layout)
+P_WALL_ESTAR = 29   # (unused, see P_WALL_Z)
 NPARAM = 30
+
+# --- wall table (float64, one row per axis-aligned plane wall; kernels with WALL only) -----
+W_AXIS = 0          # 0, 1, 2 for a plane x, y, z = const
+W_SIDE = 1          # +1: grains live on the + side (normal +e_axis); -1: on the - side
+W_POS = 2           # plane position [m]
+W_ESTAR = 3         # grain-wall E*: 1/E* = (1 - nu^2)/E + (1 - nu_w^2)/E_w [Pa]
+W_GSTAR = 4         # grain-wall G*: 1/G* = 2(2 - nu)(1 + nu)/E + 2(2 - nu_w)(1 + nu_w)/E_w [Pa]
+W_BETA = 5          # ln e_w / sqrt(ln^2 e_w + pi^2) (<= 0; 0 = elastic)
+W_MU = 6            # grain-wall Coulomb coefficient
+NWPARAM = 7
 
 # --- dissipation channels (global totals array) ------------------------------------------
 D_BREAK = 0         # energy stored in contacts when they break (normal + tangential springs)

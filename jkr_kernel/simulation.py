@@ -25,6 +25,7 @@ from .material import Material
 from .neighbors import build_half_list
 from .timestep import max_dt as _max_dt
 from .timestep import recommended_dt as _recommended_dt
+from .walls import PlaneWall, wall_e_star, wall_table
 
 Callback = Callable[["Simulation"], Any]
 
@@ -84,9 +85,22 @@ class Simulation:
         ``Effects.restitution`` in LIGGGHTS' form (m* = m, S_n = 2 E* sqrt(r delta)); as
         LIGGGHTS' ``fix wall/gran model hertz tangential no_history primitive zplane``.
         Its elastic energy is booked in ``stored_normal``, its damping work in
-        ``dissipated_damping``. None (default) compiles no wall code.
+        ``dissipated_damping``. None (default) compiles no wall code. Shorthand for
+        ``walls=[PlaneWall("z", wall_z, +1)]``.
+    walls : sequence of PlaneWall or None
+        Hertz mode only: axis-aligned plane walls (a box: ``walls.box_walls(lo, hi)``), each a
+        flat body of infinite radius and mass with the contact law of walls.py (LIGGGHTS'
+        ``fix wall/gran model hertz tangential history primitive``). Not with ``wall_z``.
     wall_material : Material or None
-        Elastic constants (E_w, nu_w) of the wall; default the grain material.
+        Elastic constants (E_w, nu_w) of the walls; default the grain material.
+    wall_restitution : float or None
+        Grain-wall coefficient of restitution e_w in (0, 1] (LIGGGHTS' damping form, PHYSICS.md
+        s1; it also damps the wall's tangential spring); default ``effects.restitution``.
+    wall_friction : float or None
+        Grain-wall Coulomb coefficient mu_w >= 0 (eq. 3). None or 0: frictionless walls, and
+        the kernel compiles no wall-friction code. Its tangential spring energy is booked in
+        ``stored_sliding``, the Coulomb cut-backs in ``dissipated_sliding``, the spring energy
+        left at separation in ``dissipated_breaking``.
     """
 
     def __init__(self, positions: Any, velocities: Any = None, omegas: Any = None,
@@ -96,7 +110,9 @@ class Simulation:
                  energy_check_every: int = 1000, energy_tolerance: float = 1e-2,
                  max_initial_overlap: float | None = None, contact_tolerance: float = 1e-9,
                  v_ref: float | None = None, max_overlap: float | None = None,
-                 wall_z: float | None = None, wall_material: Material | None = None) -> None:
+                 wall_z: float | None = None, wall_material: Material | None = None,
+                 walls: Any = None, wall_restitution: float | None = None,
+                 wall_friction: float | None = None) -> None:
         if not isinstance(material, Material):
             raise ValueError(f"material = {material!r}: a jkr_kernel.Material is required")
         effects = Effects() if effects is None else effects
@@ -127,32 +143,29 @@ class Simulation:
                 g = None
         self.gravity = g
         self.hertz = effects.resolve_hertz(material)
-        if wall_z is not None:
-            try:
-                wz = float(wall_z)
-            except (TypeError, ValueError):
-                raise ValueError(f"wall_z = {wall_z!r}: a finite height [m] is required") from None
-            if not math.isfinite(wz):
-                raise ValueError(f"wall_z = {wall_z!r}: a finite height [m] is required")
-            if not self.hertz:
-                raise ValueError("wall_z: a plane wall is offered in Hertz mode only (JKR walls "
-                                 "are not implemented)")
-            wall_z = wz
-        if wall_material is not None:
-            if not isinstance(wall_material, Material):
-                raise ValueError(f"wall_material = {wall_material!r}: a jkr_kernel.Material is "
-                                 "required")
-            if wall_z is None:
-                raise ValueError("wall_material given without wall_z")
-        self.wall_z = wall_z
-        self.wall_material = (wall_material or material) if wall_z is not None else None
-        self.wall_e_star = 0.0
-        if self.wall_material is not None:
-            wm = self.wall_material
-            self.wall_e_star = 1.0 / ((1.0 - material.poisson**2) / material.youngs_modulus
-                                      + (1.0 - wm.poisson**2) / wm.youngs_modulus)
+        self.walls = self._walls(wall_z, walls)
+        self.wall_z = float(wall_z) if wall_z is not None else None
+        has_wall = bool(self.walls)
+        if has_wall and not self.hertz:
+            raise ValueError("wall_z/walls: plane walls are offered in Hertz mode only (JKR walls "
+                             "are not implemented)")
+        if wall_material is not None and not isinstance(wall_material, Material):
+            raise ValueError(f"wall_material = {wall_material!r}: a jkr_kernel.Material is required")
+        for name, value in (("wall_material", wall_material), ("wall_restitution", wall_restitution),
+                            ("wall_friction", wall_friction)):
+            if value is not None and not has_wall:
+                raise ValueError(f"{name} given without wall_z or walls")
+        self.wall_material = (wall_material or material) if has_wall else None
+        self.wall_restitution = self._wall_restitution(wall_restitution) if has_wall else None
+        self.wall_friction = self._wall_friction(wall_friction) if has_wall else 0.0
+        self.wall_e_star = wall_e_star(material, self.wall_material) if has_wall else 0.0
+        self._wp = (wall_table(self.walls, material, self.wall_material, self.wall_restitution,
+                               self.wall_friction) if has_wall else np.zeros((0, P.NWPARAM)))
+        wall_damping = self.wall_restitution is not None and self.wall_restitution < 1.0
         self.spec: KernelSpec = effects.kernel_key(material, gravity=g is not None,
-                                                   wall=wall_z is not None)
+                                                   wall=has_wall,
+                                                   wall_friction=self.wall_friction > 0.0,
+                                                   wall_damping=wall_damping)
         r = material.radius
 
         # ---- time step
@@ -163,7 +176,7 @@ class Simulation:
             self.v_ref = float(v_ref) if v_ref else None
         bound = _max_dt(material, effects, self.v_ref)
         tau_wall = None
-        if self.wall_z is not None:
+        if self.walls:
             # grain-wall contact time, eq. 1 with R = r, M = m, at the grain speed v_ref
             tau_wall = self.wall_contact_time(self.v_ref)
             bound = min(bound, tau_wall / 20.0)
@@ -199,12 +212,14 @@ class Simulation:
         self.max_overlap = 0.5 * r if max_overlap is None else float(max_overlap)
 
         self._check_overlaps(x, float(max_initial_overlap))
-        if self.wall_z is not None:
-            ovl = self.wall_z + r - x[:, 2]
+        for wall in self.walls:
+            ovl = wall.overlap(x, r)
             bad = np.flatnonzero(ovl > float(max_initial_overlap))
             if bad.size:
                 k = int(bad[np.argmax(ovl[bad])])
-                raise OverlapError(f"{bad.size} grains overlap the wall z = {self.wall_z} by more "
+                where = (f"z = {wall.position}" if self.wall_z is not None
+                         else f"{wall.name}")
+                raise OverlapError(f"{bad.size} grains overlap the wall {where} by more "
                                    f"than {float(max_initial_overlap):.3e} m; largest "
                                    f"{ovl[k]:.3e} m (grain {self.ids[k]})",
                                    [(int(self.ids[k]), -1, float(ovl[k]))])
@@ -226,7 +241,9 @@ class Simulation:
         self._dtot = np.zeros(P.NCHAN)
         self._status = np.zeros(P.NSTATUS, np.int64)
         # per-grain wall state: damping force of the last evaluation, booked damping work
-        self._wst = np.zeros((n, 2)) if spec.wall else np.zeros((0, 2))
+        # (one block of spec.wall_layout()["WC"] columns per wall, see effects.py)
+        wc = spec.wall_layout()["WC"]
+        self._wst = np.zeros((n, wc * len(self.walls))) if spec.wall else np.zeros((0, wc))
         self.layout = spec.layout()
         pairs = self._initial_pairs(x, contact_tolerance)
         cap = max(1024, int(1.5 * len(pairs)) + n // 4)
@@ -283,10 +300,53 @@ class Simulation:
         prm[P.P_CUTOFF] = 2.0 * m.radius + skin
         prm[P.P_FORM] = 2.0 * m.radius
         prm[P.P_MAX_OVERLAP] = self.max_overlap
-        if self.wall_z is not None:
-            prm[P.P_WALL_Z] = self.wall_z
-            prm[P.P_WALL_ESTAR] = self.wall_e_star
         return prm
+
+    @staticmethod
+    def _walls(wall_z: Any, walls: Any) -> tuple[PlaneWall, ...]:
+        if wall_z is not None and walls is not None:
+            raise ValueError("wall_z and walls: give one of them (wall_z is the floor "
+                             "walls=[PlaneWall('z', wall_z, +1)])")
+        if wall_z is not None:
+            try:
+                wz = float(wall_z)
+            except (TypeError, ValueError):
+                raise ValueError(f"wall_z = {wall_z!r}: a finite height [m] is required") from None
+            if not math.isfinite(wz):
+                raise ValueError(f"wall_z = {wall_z!r}: a finite height [m] is required")
+            return (PlaneWall("z", wz, 1),)
+        if walls is None:
+            return ()
+        out = tuple(walls)
+        for k, wl in enumerate(out):
+            if not isinstance(wl, PlaneWall):
+                raise ValueError(f"walls[{k}] = {wl!r}: a jkr_kernel.walls.PlaneWall is required")
+        if not out:
+            raise ValueError("walls = []: give at least one wall, or None for no walls")
+        return out
+
+    def _wall_restitution(self, e: Any) -> float | None:
+        if e is None:
+            return self.effects.restitution
+        try:
+            ev = float(e)
+        except (TypeError, ValueError):
+            raise ValueError(f"wall_restitution = {e!r}: a number in (0, 1] is required") from None
+        if not (math.isfinite(ev) and 0.0 < ev <= 1.0):
+            raise ValueError(f"wall_restitution = {e!r}: must lie in (0, 1]")
+        return ev
+
+    @staticmethod
+    def _wall_friction(mu: Any) -> float:
+        if mu is None:
+            return 0.0
+        try:
+            mv = float(mu)
+        except (TypeError, ValueError):
+            raise ValueError(f"wall_friction = {mu!r}: a number >= 0 is required") from None
+        if not (math.isfinite(mv) and mv >= 0.0):
+            raise ValueError(f"wall_friction = {mu!r}: must be a finite value >= 0")
+        return mv
 
     def _check_overlaps(self, x: np.ndarray, tol: float) -> None:
         from scipy.spatial import cKDTree
@@ -338,14 +398,14 @@ class Simulation:
         """Largest accepted dt for this scene [s] (see timestep.py; with a wall also
         tau_wall/20)."""
         bound = _max_dt(self.material, self.effects, self.v_ref)
-        if self.wall_z is not None:
+        if self.walls:
             bound = min(bound, self.wall_contact_time(self.v_ref) / 20.0)
         return bound
 
     def wall_contact_time(self, v: float) -> float:
         """Hertz grain-wall contact duration at impact speed v [s]: eq. 1 with R = r, M = m,
         tau = 2.87 (m^2 / (r E*^2 v))^(1/5), E* the grain-wall modulus."""
-        if self.wall_z is None:
+        if not self.walls:
             raise ValueError("wall_contact_time: this simulation has no wall")
         if not (v > 0):
             raise ValueError(f"v = {v!r}: the contact time needs an impact speed > 0 m/s")
@@ -416,7 +476,7 @@ class Simulation:
             mode, nsteps, self._x, self._v, self._w, self._f, self._t, self._xref, self._slots,
             self._nslot, self._nbr, self._nnbr, self._pint, self._pf, self._cnt, self._dtot,
             self._prm, self._status, self._NO_PAIRS if pairs is None else pairs, self._eout,
-            self._wst)
+            self._wst, self._wp)
 
     def _advance(self, nsteps: int) -> None:
         st = self._status

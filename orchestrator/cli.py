@@ -168,12 +168,19 @@ def demo(out: str | None, workers: int) -> None:
 
 @cli.command()
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="root of the run directories")
-@click.option("--case", "cases", multiple=True, help="run only these cases (repeatable)")
-def crosscheck(out: str | None, cases: tuple[str, ...]) -> None:
+@click.option("--case", "cases", multiple=True,
+              help="run only these cases (repeatable; e.g. head-on, wall, pile-300, pile-1000)")
+@click.option("--seeds", default="1", show_default=True,
+              help="seeds of the pile cases, comma-separated (rows show their means and spread)")
+def crosscheck(out: str | None, cases: tuple[str, ...], seeds: str) -> None:
     """Run shared-physics scenes on LIGGGHTS and on the JKR kernel's Hertz mode; compare."""
     from .crosscheck import format_rows, run_crosscheck
 
-    rows = run_crosscheck(out or "runs", list(cases) or None)
+    try:
+        seed_list = [int(s) for s in seeds.split(",") if s.strip()]
+    except ValueError:
+        raise click.BadParameter(f"{seeds!r}: comma-separated integers", param_hint="--seeds")
+    rows = run_crosscheck(out or "runs", list(cases) or None, seed_list or None)
     click.echo(format_rows(rows))
     if not all(r.ok for r in rows):
         sys.exit(1)

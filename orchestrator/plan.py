@@ -112,9 +112,18 @@ def _typed_materials(scene: SceneModel, bed: BedScene | None = None) -> list[tup
 
 
 def atom_types(scene: SceneModel, bed: BedScene | None = None) -> list[AtomType]:
-    """Atom types in render order (1-based), moduli multiplied by ``contact.softening``."""
-    return [AtomType(i, name, mat, mat.youngs_modulus * scene.contact.softening)
+    """Atom types in render order (1-based), moduli multiplied by ``contact.softening``
+    (a projectile's own material by ``projectile.softening`` where set)."""
+    return [AtomType(i, name, mat, mat.youngs_modulus * _softening_of(scene, name))
             for i, (name, mat) in enumerate(_typed_materials(scene, bed), start=1)]
+
+
+def _softening_of(scene: SceneModel, material: str) -> float:
+    """E_sim / E_real of the atom type made of ``material``."""
+    if isinstance(scene, ProjectileScene) and scene.projectile.softening is not None \
+            and material == scene.projectile.material:
+        return scene.projectile.softening
+    return scene.contact.softening
 
 
 def bed_grain_count(scene: BedScene) -> int:
@@ -220,6 +229,9 @@ def make_plan(scene: SceneModel, engine: str | None = None) -> Plan:
     notes = []
     if scene.contact.softening < 1.0:
         notes.append(f"softened grains: E_sim = {scene.contact.softening:g} x E_real")
+    if isinstance(scene, ProjectileScene) and scene.projectile.softening is not None:
+        notes.append(f"projectile ({scene.projectile.material}): E_sim = "
+                     f"{scene.projectile.softening:g} x E_real")
     if choice.user_dt and choice.tau_kind == "hertz" and choice.dt > t.hertz_fraction * choice.tau_hertz:
         notes.append(f"dt = {choice.dt_over_tau:.3g} tau_Hertz is above the bound "
                      f"{t.hertz_fraction:g} tau_Hertz (allowed by time.allow_large_dt): expect "

@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import copy
+import json
 
+import numpy as np
 import pytest
 import tomli_w
 
@@ -12,6 +14,7 @@ from orchestrator.errors import OrchestratorError, SceneError
 from orchestrator.scene import load_scene
 
 pytestmark = needs_liggghts
+BED_LO, BED_HI = (0.0, 0.0), (0.03, 0.03)
 
 
 def _scenes(tmp_path):
@@ -108,6 +111,38 @@ def test_penetration_fits_drag_and_dumps_nothing_else(impact_result):
     assert "trajectory.dump" not in files and "ejecta.dump" not in files
     deck = (res.path / "in.deck").read_text()
     assert "dump trajectory" not in deck and "dump ejecta" not in deck
+    # the fit window starts fit_from_depth (default 0.5) projectile radii below first contact
+    series = json.loads((res.path / "penetration.json").read_text())
+    depth = np.array(series["depth_m"])[np.array(series["in_fit"], bool)]
+    assert depth.min() >= 0.5 * 4e-3 and m["fit_from_depth_m"] == pytest.approx(2e-3)
+    assert m["speed_at_fit_depth_m_s"] < 4.0
+
+
+def test_penetration_aim_moves_the_impact_point(impact_result):
+    _, tmp = impact_result
+    _, impact = _scenes(tmp)
+    pen = {k: v for k, v in impact.items() if k != "crater"}
+    pen.update(name="penetration-aim", kind="penetration",
+               projectile={"material": "steel", "radius": 2e-3, "speed": 1.0, "gap": 0.1,
+                           "aim": [0.003, -0.002]},
+               penetration={"max_time": 0.001, "min_time": 0.001, "check_every": 200})
+    deck = api.render(pen, tmp / "aim-deck", root=tmp / "runs")
+    data = (deck / "bed.data").read_text().split("Atoms")[1].split("Velocities")[0]
+    rows = [ln.split() for ln in data.strip().splitlines() if ln.strip()]
+    projectile = max(rows, key=lambda r: int(r[0]))
+    centre = [0.5 * (lo + hi) for lo, hi in zip(BED_LO, BED_HI)]
+    assert float(projectile[4]) == pytest.approx(centre[0] + 0.003)
+    assert float(projectile[5]) == pytest.approx(centre[1] - 0.002)
+
+
+@pytest.mark.parametrize("aim,walled,field", [([0.02, 0.0], True, "projectile.aim[0]"),
+                                              ([0.0, -0.02], True, "projectile.aim[1]")])
+def test_aim_off_the_bed_is_refused(tmp_path, aim, walled, field):
+    _, impact = _scenes(tmp_path)
+    impact["projectile"]["aim"] = aim
+    with pytest.raises(SceneError) as err:
+        load_scene(impact)
+    assert err.value.fields == [field] and "side wall" in str(err.value)
 
 
 def np_isfinite(x) -> bool:

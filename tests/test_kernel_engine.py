@@ -106,3 +106,17 @@ def test_sliding_without_rolling_is_refused(tmp_path):
     with pytest.raises(ImpossibleCombinationError, match="'sliding' needs 'rolling'"):
         api.run(scene, tmp_path / "runs")
     assert not (tmp_path / "runs").exists()
+
+
+@needs_liggghts
+def test_crosscheck_pile_agrees_between_kernel_and_liggghts(tmp_path):
+    """The smallest pile (300 grains, floor + 4 frictional steel walls, 0.4 s of settling):
+    both engines from the same initial grains; porosity, coordination and the kinetic-energy
+    decay agree within the stated tolerances (~2x the seed-to-seed spread, see
+    orchestrator/crosscheck.py and the README's cross-check section)."""
+    from orchestrator.crosscheck import format_rows, run_crosscheck
+    rows = run_crosscheck(tmp_path, ["pile-300"])
+    print(format_rows(rows))
+    assert {r.observable for r in rows} >= {"porosity", "mean_coordination", "t_ke_1e-3_s"}
+    assert all(r.ok for r in rows), format_rows(rows)
+    assert (tmp_path / "crosscheck-piles" / "crosscheck-pile-300-s1" / "liggghts" / "final.dump").exists()

@@ -4,7 +4,9 @@ Knobs: ``dt`` as a fraction of the JKR time t_c (the kernel's bound is 0.1 t_c; 
 recommended step 0.02 t_c), and ``effect_off``: the optional effects switched off one at a time
 (value 0 = all of the scene's effects, the reference; value k = without the k-th of
 ``OPTIONAL``, in that order, when the scene has it).
-Observables: ``largest_remnant`` and ``filling_factor`` (aggregates), ``final_speed`` (pairs).
+Observables: ``largest_remnant`` and ``filling_factor`` (aggregates), ``final_speed`` and
+``sticking_threshold`` (pairs; the latter from a ``[sticking]`` bisection, exact: the model's
+energy balance 0.9355 F_c delta_c, PHYSICS.md §3).
 """
 from __future__ import annotations
 
@@ -68,3 +70,16 @@ register_observable(Observable(
 register_observable(Observable(
     "final_speed", "final_relative_speed_m_s", "m/s", "relative", ("pair",),
     "relative speed of the two grains at the end of the run", engines=("jkr",)))
+
+
+def _model_sticking_speed(scene: SceneModel) -> float | None:
+    from ..engines.sticking import model_sticking_speed
+
+    return model_sticking_speed(scene)
+
+
+register_observable(Observable(
+    "sticking_threshold", "sticking_speed_m_s", "m/s", "relative", ("pair",),
+    "head-on sticking speed of two grains, bisection (pair scenes with [sticking]); exact: the "
+    "model's energy balance (1/2) m* v^2 = 0.9355 F_c delta_c", engines=("jkr",),
+    exact=_model_sticking_speed))

@@ -123,7 +123,8 @@ def format_table(sw: Sweep) -> str:
              for v in sw.variants if v.error]
     legend = ("  error: relative (%) or absolute (observable's unit) against (ref); * on the "
               "Pareto front; x faster: reference cost / cost"
-              + ("; vs exact: against the value the physics should give (input e)" if exact else ""))
+              + ("; vs exact: against the value the physics should give (restitution: the input "
+                 "e; sticking_threshold: the energy balance 0.9355 F_c delta_c)" if exact else ""))
     return "\n".join([title, *lines, legend, *tail])
 
 

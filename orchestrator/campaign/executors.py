@@ -93,6 +93,8 @@ def run_case(task: dict[str, Any]) -> dict[str, Any]:
     """
     from .. import api
 
+    if _STOPPING:  # this worker was stopped (SIGTERM): run nothing more
+        raise SystemExit(128 + signal.SIGTERM)
     t0 = time.perf_counter()
     directory = case_dir(task["out"], task["scene_name"], task["case_id"])
     out: dict[str, Any] = {"key": task["key"], "case_id": task["case_id"], "result": None,
@@ -156,7 +158,14 @@ class Executor(Protocol):
         """Release the workers (``wait``: until the running cases ended)."""
 
 
+#: Set in a worker once it was told to stop: the pool may already hold the worker's next case
+#: in its call queue, which must not start.
+_STOPPING = False
+
+
 def _terminate(signum: int, _frame: object) -> None:
+    global _STOPPING
+    _STOPPING = True
     raise SystemExit(128 + signum)
 
 
@@ -220,6 +229,14 @@ class LocalExecutor:
 
     def close(self, wait: bool = True) -> None:
         self._pool.shutdown(wait=wait, cancel_futures=True)
+
+    def interrupt(self) -> None:
+        """Stop the running cases: SIGTERM to every worker (each marks its case
+        ``interrupted`` and stops its engine), then release the pool."""
+        for proc in list(getattr(self._pool, "_processes", {}).values()):
+            if proc.is_alive():
+                proc.terminate()
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 class DaskExecutor:

@@ -4,6 +4,9 @@
   case's ``crater.json``), one line per (e, mu), with Housen & Holsapple (2011) for sand.
 * ``drag_curves`` (Fig. 4): drag force against speed for every penetration case (from
   ``penetration.json``), with 1/2 C_D rho S v^2 for C_D = 0.5, 1, 2.
+* ``drag_ensemble`` (Fig. 4, pooled): cases that differ only in ``projectile.aim`` (or ``seed``)
+  are realisations of one (e, mu): their drag samples binned by speed and one pooled fit, its
+  error from the scatter of the single-run fits.
 * ``horn_recovery`` (Fig. 5): recovered mass fraction against the wall restitution, one line per
   wall friction.
 * ``dust_remnant``: largest remnant mass fraction against collision speed, with the speed
@@ -123,13 +126,90 @@ def drag_curves(table: pd.DataFrame) -> Any:
         vmax = max(vmax, float(v.max()) if len(v) else 0.0)
         rho_s = row["metric.bulk_density_kg_m3"] * row["metric.cross_section_m2"]
     if rho_s:
-        vv = np.linspace(0, vmax, 100)
-        for cd, ls in ((0.5, ":"), (1.0, "--"), (2.0, "-.")):
-            ax.plot(vv, 0.5 * cd * rho_s * vv**2, "k" + ls, lw=0.8, label=f"C_D = {cd:g}")
+        _drag_axes(ax, rho_s, vmax, "penetration drag (review Fig. 4)")
+    return fig
+
+
+def _drag_axes(ax: Any, rho_s: float, vmax: float, title: str) -> None:
+    """The review's reference lines 1/2 C_D rho_t S v^2 (C_D = 0.5, 1, 2), labels, legend."""
+    vv = np.linspace(0, vmax, 100)
+    for cd, ls in ((0.5, ":"), (1.0, "--"), (2.0, "-.")):
+        ax.plot(vv, 0.5 * cd * rho_s * vv**2, "k" + ls, lw=0.8,
+                label=f"1/2 C_D rho S v^2, C_D = {cd:g}")
     ax.set_xlabel("speed (m/s)")
     ax.set_ylabel("drag force (N)")
-    ax.set_title("penetration drag (review Fig. 4)")
-    ax.legend(fontsize=6)
+    ax.set_title(title)
+    ax.legend(fontsize=5)
+
+
+#: The campaign column that tells realisations of the same physics apart (pooled by
+#: ``drag_ensemble``).
+REALISATION_COLUMNS = ("projectile.aim", "seed")
+
+
+def drag_ensembles(table: pd.DataFrame) -> pd.DataFrame:
+    """Pooled drag fits of the penetration cases, one row per group of cases that differ only
+    in a realisation column (``projectile.aim``, ``seed``); see
+    :func:`orchestrator.post.penetration.pooled_drag_fit`."""
+    from ..post.penetration import pooled_drag_fit
+
+    rows = _finished(table, "metric.cross_section_m2")
+    if rows.empty:
+        return pd.DataFrame()
+    params = [c for c in _param_columns(rows)
+              if c.removeprefix("param.") not in REALISATION_COLUMNS]
+    keyed = rows.assign(_key=rows[params].astype(str).agg(", ".join, axis=1) if params else "all")
+    out = []
+    for key, grp in keyed.groupby("_key", sort=False):
+        series = []
+        for _, row in grp.iterrows():
+            path = Path(row["run_dir"]) / "penetration.json"
+            if path.exists():
+                d = json.loads(path.read_text())
+                sel = np.array(d["in_fit"], bool)
+                series.append((np.array(d["speed_m_s"])[sel], np.array(d["drag_N"])[sel]))
+        first = grp.iloc[0]
+        fit = pooled_drag_fit(series, float(first["metric.bulk_density_kg_m3"]),
+                              float(first["metric.cross_section_m2"]))
+        label = ", ".join(f"{c.removeprefix('param.').split('.')[-1]} = {first[c]}" for c in params)
+        out.append({"group": label or "all", **{c.removeprefix("param."): first[c] for c in params},
+                    **fit, "bulk_density_kg_m3": float(first["metric.bulk_density_kg_m3"]),
+                    "cross_section_m2": float(first["metric.cross_section_m2"]),
+                    "_series": series})
+    return pd.DataFrame(out)
+
+
+@register_figure("drag_ensemble")
+def drag_ensemble(table: pd.DataFrame) -> Any:
+    """Fig. 4 from ensembles: per (e, mu) group, the drag of all its runs binned by speed
+    (mean and standard error per bin) and the pooled fit with its standard error over runs."""
+    groups = drag_ensembles(table)
+    if groups.empty or "drag_coefficient" not in groups.columns:
+        return None
+    fig, (ax,) = _figure()
+    vmax = 0.0
+    for k, g in groups.iterrows():
+        v = np.concatenate([s[0] for s in g["_series"]])
+        f = np.concatenate([s[1] for s in g["_series"]])
+        if not len(v):
+            continue
+        edges = np.linspace(v.min(), v.max(), 12)
+        idx = np.clip(np.digitize(v, edges) - 1, 0, len(edges) - 2)
+        centre = 0.5 * (edges[1:] + edges[:-1])
+        mean = np.array([f[idx == i].mean() if (idx == i).any() else np.nan for i in range(len(centre))])
+        sem = np.array([f[idx == i].std() / math.sqrt(max(1, g["runs"])) if (idx == i).any()
+                        else np.nan for i in range(len(centre))])
+        line = ax.errorbar(centre, mean, yerr=sem, fmt="o", ms=3, capsize=2,
+                           label=f"{g['group']} ({g['runs']} runs): C_D = "
+                                 f"{g['drag_coefficient']:.2g} +- {g['drag_coefficient_err']:.2g}")
+        vv = np.linspace(0, v.max(), 100)
+        rho_s = g["bulk_density_kg_m3"] * g["cross_section_m2"]
+        ax.plot(vv, 0.5 * g["drag_coefficient"] * rho_s * vv**2
+                + g["linear_coefficient_N_s_per_m"] * vv + g["constant_force_N"], "-",
+                color=line[0].get_color(), lw=0.8)
+        vmax = max(vmax, float(v.max()))
+    rho_s = groups.iloc[0]["bulk_density_kg_m3"] * groups.iloc[0]["cross_section_m2"]
+    _drag_axes(ax, rho_s, vmax, "penetration drag, pooled over impacts (review Fig. 4)")
     return fig
 
 

@@ -294,6 +294,10 @@ def run_campaign(campaign: "str | Path | dict[str, Any] | Campaign",
         folder = campaign_folder(root, camp.name)
         with CampaignLock(folder):
             return _run(camp, nodes, root, folder, executor, np, busy_timeout, progress)
+    except BaseException:
+        if hasattr(executor, "interrupt"):  # Ctrl-C / SIGTERM: stop the workers' cases too
+            executor.interrupt()
+        raise
     finally:
         executor.close()
 

@@ -95,6 +95,48 @@ def _material(plan: Plan):
                            adhesive=plan.scene.has("adhesion"))
 
 
+def pair_state(plan: Plan, speed: float) -> dict[str, Any]:
+    """A pair scene's two grains, grain 2 approaching grain 1 (at rest) at ``speed`` (m/s):
+    positions (m), velocities (m/s), omegas (rad/s), labels, the approach time ``approach_s``
+    (s) and the run length (steps)."""
+    s = plan.scene
+    p = s.pair
+    dt = plan.timestep.dt
+    contact = 2.0 * grain_radius(s)
+    x2 = contact * (1.0 + p.gap)
+    x = np.array([[0.0, 0.0, 0.0], [x2, p.impact_parameter, 0.0]])
+    v = np.array([[0.0, 0.0, 0.0], [-speed, 0.0, 0.0]])
+    approach = (x2 - math.sqrt(max(contact**2 - p.impact_parameter**2, 0.0))) / speed
+    contact_time = p.duration_contact_times * plan.timestep.tau_hertz
+    if s.has("adhesion"):  # sticking collisions ring; give them time to show it
+        contact_time = max(contact_time, 50.0 * plan.timestep.tau)
+    steps = math.ceil((approach + contact_time) / dt)
+    return {"positions": x, "velocities": v, "omegas": np.zeros((2, 3)),
+            "labels": np.array([0, 1]), "steps": steps, "callback_every": 1,
+            "approach_s": approach}
+
+
+def make_simulation(plan: Plan, st: dict[str, Any]):
+    """A :class:`jkr_kernel.Simulation` of the plan from the state ``st`` (see
+    :func:`initial_state`); a set-up the kernel refuses raises :class:`RunFailedError`."""
+    import jkr_kernel
+
+    s = plan.scene
+    gravity = None
+    if s.has("gravity"):
+        g = np.array(s.gravity.direction, float)
+        gravity = s.gravity.magnitude * g / np.linalg.norm(g)
+    wall = {"wall_z": 0.0, "wall_material": _wall_material(plan)} \
+        if isinstance(s, DropScene) else {}
+    try:
+        return jkr_kernel.Simulation(st["positions"], st["velocities"], st["omegas"],
+                                     _material(plan), kernel_effects(plan), dt=plan.timestep.dt,
+                                     gravity=gravity, allow_large_dt=s.time.allow_large_dt,
+                                     ids=np.arange(1, len(st["positions"]) + 1), **wall)
+    except (ValueError, jkr_kernel.JKRKernelError) as err:
+        raise RunFailedError(f"the JKR kernel refused the set-up: {err}") from err
+
+
 def initial_state(plan: Plan) -> dict[str, Any]:
     """Positions (m), velocities (m/s), omegas (rad/s), labels and the run length (steps)."""
     import jkr_kernel.aggregates as agg
@@ -110,18 +152,7 @@ def initial_state(plan: Plan) -> dict[str, Any]:
                 "omegas": np.zeros((1, 3)), "labels": np.array([0]), "steps": steps,
                 "callback_every": 1}
     if isinstance(s, PairScene):
-        p = s.pair
-        contact = 2.0 * r
-        x2 = contact * (1.0 + p.gap)
-        x = np.array([[0.0, 0.0, 0.0], [x2, p.impact_parameter, 0.0]])
-        v = np.array([[0.0, 0.0, 0.0], [-p.speed, 0.0, 0.0]])
-        approach = (x2 - math.sqrt(max(contact**2 - p.impact_parameter**2, 0.0))) / p.speed
-        contact_time = p.duration_contact_times * plan.timestep.tau_hertz
-        if s.has("adhesion"):  # sticking collisions ring; give them time to show it
-            contact_time = max(contact_time, 50.0 * plan.timestep.tau)
-        steps = math.ceil((approach + contact_time) / dt)
-        return {"positions": x, "velocities": v, "omegas": np.zeros((2, 3)),
-                "labels": np.array([0, 1]), "steps": steps, "callback_every": 1}
+        return pair_state(plan, s.pair.speed)
     a = s.aggregates
     rng = np.random.default_rng(s.seed)
     build = agg.bpca if a.structure == "BPCA" else agg.bcca
@@ -185,13 +216,15 @@ class KernelEngine:
     def _setup_json(plan: Plan, case_id: str, st: dict[str, Any]) -> str:
         m = _material(plan)
         e = kernel_effects(plan)
-        return json.dumps({"case": case_id, "material": {k: getattr(m, k) for k in (
+        setup = {"case": case_id, "material": {k: getattr(m, k) for k in (
             "radius", "density", "youngs_modulus", "poisson", "surface_energy", "xi_crit")},
             "effects": {k: getattr(e, k) for k in ("rolling", "sliding", "twisting",
                                                     "normal_damping", "restitution", "friction",
                                                     "hertz_mode")},
-            "dt_s": plan.timestep.dt, "steps": st["steps"], "grains": len(st["positions"])},
-            indent=2)
+            "dt_s": plan.timestep.dt, "steps": st["steps"], "grains": len(st["positions"])}
+        if isinstance(plan.scene, PairScene) and plan.scene.finds_sticking:
+            setup["sticking"] = plan.scene.sticking.model_dump()  # the steps are per speed
+        return json.dumps(setup, indent=2)
 
     def execute(self, plan: Plan, directory: Path, *, timeout: float | None = None,
                 progress: ProgressCallback | None = None) -> Execution:
@@ -201,25 +234,16 @@ class KernelEngine:
         import jkr_kernel
         from ..post.dump_writer import DumpWriter
 
-        st = self._state or initial_state(plan)
         s = plan.scene
         if self.threads:
             numba.set_num_threads(self.threads)
+        if isinstance(s, PairScene) and s.finds_sticking:
+            from .sticking import execute_sticking
+            return execute_sticking(plan, directory, timeout=timeout, progress=progress)
+        st = self._state or initial_state(plan)
         r = grain_radius(s)
-        gravity = None
-        if s.has("gravity"):
-            g = np.array(s.gravity.direction, float)
-            gravity = s.gravity.magnitude * g / np.linalg.norm(g)
         t0 = time.perf_counter()
-        wall = {"wall_z": 0.0, "wall_material": _wall_material(plan)} \
-            if isinstance(s, DropScene) else {}
-        try:
-            sim = jkr_kernel.Simulation(st["positions"], st["velocities"], st["omegas"],
-                                        _material(plan), kernel_effects(plan), dt=plan.timestep.dt,
-                                        gravity=gravity, allow_large_dt=s.time.allow_large_dt,
-                                        ids=np.arange(1, len(st["positions"]) + 1), **wall)
-        except (ValueError, jkr_kernel.JKRKernelError) as err:
-            raise RunFailedError(f"the JKR kernel refused the set-up: {err}") from err
+        sim = make_simulation(plan, st)
         record = _Recorder(plan, st, directory, DumpWriter, r)
         total = st["steps"]
 

@@ -27,6 +27,7 @@ import numpy as np
 from ..physics.ejecta import crater_radius_gravity, hh2011_ejecta_curve, power_law_slope
 from .dump_text import DumpReader
 from .metrics import surface_height_map
+from .track import read_track
 
 #: A frame's crater has stopped growing once its volume is within this fraction of the largest.
 GROWTH_TOLERANCE = 0.02
@@ -174,7 +175,7 @@ def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: dic
     slope, slope_range = _middle_slope(v_norm, V_norm)
     hh = hh2011_ejecta_curve(p.radius, p.speed, delta, rho_bulk, g)
     R_pi = crater_radius_gravity(p.radius, p.speed, delta, rho_bulk, g)
-    track = _projectile_track(case / "projectile.txt")
+    track = read_track(case / "projectile.txt")
 
     out: dict[str, Any] = {
         "crater_radius_m": final["radius"], "crater_depth_m": final["depth"],
@@ -228,16 +229,6 @@ def bed_bulk_density(bed_dir: Path, final_frame: Any = None) -> float:
         with DumpReader(bed_dir / "final.dump") as reader:
             final_frame = reader[-1]
     return phi * grain_density(final_frame)
-
-
-def _projectile_track(path: Path) -> dict[str, np.ndarray] | None:
-    if not path.exists():
-        return None
-    data = np.loadtxt(path, comments="#", ndmin=2)
-    if data.size == 0:
-        return None
-    names = ["step", "x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"]
-    return {n: data[:, i] for i, n in enumerate(names)}
 
 
 def _write_outputs(case: Path, frames: list[dict], rr: np.ndarray, ej: dict, v_norm: np.ndarray,

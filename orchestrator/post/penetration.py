@@ -4,10 +4,12 @@ The projectile's record (``projectile.txt``: step, position, velocity, total for
 contact force F_c = F - m g; the drag is its component against the motion, -F_c . v/|v|.  Depth is
 measured from the projectile's height at first contact (the first record whose contact force
 exceeds ``CONTACT_FORCE_FRACTION`` of its weight, or 1e-9 N without gravity).  The fit uses the
-samples from first contact until the projectile first stops moving into the bed (a rebounding
-projectile is not in steady drag),
-while the speed is above ``FIT_MIN_SPEED_FRACTION`` of the impact speed (the last, quasi-static
-stage is set by depth-dependent friction, not by speed).  Uncertainties come from a moving-block
+samples from ``penetration.fit_from_depth`` projectile radii below first contact (default 0.5:
+during entry the force is a collisional spike on a growing cap, several times 1/2 rho_t S v^2,
+not drag) until the projectile first stops moving into the bed (a
+rebounding projectile is not in steady drag), while the speed is above
+``FIT_MIN_SPEED_FRACTION`` of the impact speed (the last, quasi-static stage is set by
+depth-dependent friction, not by speed).  Uncertainties come from a moving-block
 bootstrap over the time series, because successive force samples are strongly correlated.
 """
 from __future__ import annotations
@@ -20,17 +22,11 @@ from typing import Any
 import numpy as np
 
 from .crater import bed_bulk_density
+from .track import read_track
 
 FIT_MIN_SPEED_FRACTION = 0.1
 CONTACT_FORCE_FRACTION = 0.01
 BOOTSTRAP_SAMPLES = 300
-TRACK_COLUMNS = ["step", "x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"]
-
-
-def read_track(path: Path) -> dict[str, np.ndarray]:
-    """The projectile record written by the deck's ``fix print``."""
-    data = np.loadtxt(path, comments="#", ndmin=2)
-    return {n: data[:, i] for i, n in enumerate(TRACK_COLUMNS)}
 
 
 def drag_series(track: dict[str, np.ndarray], mass: float, gravity: np.ndarray
@@ -75,6 +71,8 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
     g = np.array(scene.gravity.direction, dtype=float)
     g = scene.gravity.magnitude * g / np.linalg.norm(g) if scene.has("gravity") else np.zeros(3)
     track = read_track(case / "projectile.txt")
+    if track is None:
+        return {"max_depth_m": 0.0, "fit": None, "note": "no projectile record (projectile.txt)"}
     speed, drag = drag_series(track, mass, g)
     f_c = np.column_stack([track["fx"], track["fy"], track["fz"]]) - mass * g
     touching = np.linalg.norm(f_c, axis=1) > max(CONTACT_FORCE_FRACTION * mass * np.linalg.norm(g), 1e-9)
@@ -91,14 +89,18 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
     k = np.arange(len(speed))
     outward = np.flatnonzero((k > first) & (v @ inward <= 0.0))
     end = int(outward[0]) if outward.size else len(speed) - 1
-    sel = (k >= first) & (k <= end) & (speed > FIT_MIN_SPEED_FRACTION * p.speed) & np.isfinite(drag)
+    fit_depth = scene.penetration.fit_from_depth * p.radius
+    sel = (k >= first) & (k <= end) & (speed > FIT_MIN_SPEED_FRACTION * p.speed) \
+        & (depth >= fit_depth) & np.isfinite(drag)
     rebound = float(max(0.0, depth[end] - depth[end:].min()))
     out: dict[str, Any] = {"bulk_density_kg_m3": rho_t, "cross_section_m2": area,
                            "contact_speed_m_s": float(speed[first]),
                            "max_depth_m": float(depth.max()), "final_depth_m": float(depth[-1]),
                            "final_speed_m_s": float(speed[-1]), "samples_in_fit": int(sel.sum()),
                            "first_stop_depth_m": float(depth[end]),
-                           "rebound_height_m": rebound, "rebounded": bool(rebound > p.radius)}
+                           "rebound_height_m": rebound, "rebounded": bool(rebound > p.radius),
+                           "fit_from_depth_m": fit_depth,
+                           "speed_at_fit_depth_m_s": _speed_at_depth(depth, speed, first, fit_depth)}
     if sel.sum() < 10:
         out["fit"] = None
         return out
@@ -113,6 +115,12 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
         "time_s": (track["step"] * dt).tolist(), "depth_m": depth.tolist(),
         "speed_m_s": speed.tolist(), "drag_N": drag.tolist(), "in_fit": sel.tolist()}))
     return out
+
+
+def _speed_at_depth(depth: np.ndarray, speed: np.ndarray, first: int, target: float) -> float | None:
+    """Speed (m/s) when the projectile first reaches ``target`` depth (m), None if never."""
+    reached = np.flatnonzero((np.arange(len(depth)) >= first) & (depth >= target))
+    return float(speed[reached[0]]) if reached.size else None
 
 
 def _plots(case: Path, speed, drag, sel, coef, rho_t, area, depth, time, m) -> None:
@@ -138,3 +146,53 @@ def _plots(case: Path, speed, drag, sel, coef, rho_t, area, depth, time, m) -> N
     fig.tight_layout()
     fig.savefig(case / "drag.png", dpi=120)
     plt.close(fig)
+
+
+def pooled_drag_fit(series: list[tuple[np.ndarray, np.ndarray]], rho_t: float,
+                    area: float) -> dict[str, Any]:
+    """One drag fit over several independent penetrations (an ensemble of impacts).
+
+    The force on a sphere a few grains wide fluctuates with the force chains it meets, so one
+    run's fit is noisy; pooling runs averages those out.  The pooled coefficients come from one
+    least-squares fit over every run's samples; their standard errors from the scatter of the
+    single-run fits, sd / sqrt(n) (runs are independent, samples within a run are not), with a
+    95 % interval from Student's t with n - 1 degrees of freedom.  (A bootstrap over runs
+    covered the truth in only 79 % of synthetic 4-run ensembles at 2 sigma, this error in 86 %,
+    as t with 3 degrees of freedom predicts: ``tests/test_drag_ensemble.py``.)
+
+    Parameters
+    ----------
+    series : list of (speed, drag)
+        Per run, the samples inside its fit window: speed (m/s) and drag (N).
+    rho_t : float
+        Bulk density of the bed, kg/m^3.
+    area : float
+        Cross-section S of the projectile, m^2.
+
+    Returns
+    -------
+    dict
+        ``runs``, ``samples``; ``drag_coefficient``, ``linear_coefficient_N_s_per_m`` (b, N s/m),
+        ``constant_force_N`` (c, N) of the pooled fit; their ``*_err`` (standard errors, NaN
+        below 2 runs) and ``drag_coefficient_ci95`` (half-width of the 95 % interval).
+    """
+    from scipy.stats import t as student_t
+
+    runs = [(np.asarray(v, float), np.asarray(f, float)) for v, f in series if len(v) >= 10]
+    out: dict[str, Any] = {"runs": len(runs), "samples": int(sum(len(v) for v, _ in runs))}
+    if not runs:
+        return out
+    coef = fit_drag(np.concatenate([v for v, _ in runs]), np.concatenate([f for _, f in runs]),
+                    rho_t, area)
+    n = len(runs)
+    err, ci = np.full(3, np.nan), math.nan
+    if n >= 2:
+        single = np.array([fit_drag(v, f, rho_t, area) for v, f in runs])
+        err = np.std(single, axis=0, ddof=1) / math.sqrt(n)
+        ci = float(student_t.ppf(0.975, n - 1) * err[0])
+    out.update({"drag_coefficient": float(coef[0]), "drag_coefficient_err": float(err[0]),
+                "drag_coefficient_ci95": ci,
+                "linear_coefficient_N_s_per_m": float(coef[1]),
+                "linear_coefficient_err": float(err[1]),
+                "constant_force_N": float(coef[2]), "constant_force_err": float(err[2])})
+    return out

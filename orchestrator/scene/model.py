@@ -262,12 +262,64 @@ class PairSetup(_Strict):
         return self.other_material or self.material
 
 
+class StickingSearch(_Strict):
+    """Bisection on the head-on speed for the sticking threshold (PHYSICS.md §3; JKR kernel).
+
+    Each bisection step is one short head-on two-grain run at a speed v, m/s; the grains either
+    stay in contact (stuck) or separate (bounced).  The search starts from ``[lo, hi]`` (lo must
+    stick, hi must bounce) and stops when the bracket's half width is at most ``tolerance``
+    times its midpoint, the reported speed.  ``pair.speed`` is not used by the search.
+    """
+
+    find: bool = Field(default=True, description="run the search (false: an ordinary pair run)")
+    lo: float = Field(gt=0, description="lower end of the initial bracket, m/s (must stick)")
+    hi: float = Field(gt=0, description="upper end of the initial bracket, m/s (must bounce)")
+    tolerance: float = Field(
+        default=1e-3, gt=0, le=0.1,
+        description="relative half width of the final bracket (dimensionless)")
+    max_steps: int = Field(default=60, ge=1, le=200, description="bisection steps at most")
+    verify: int = Field(
+        default=3, ge=0, le=20,
+        description="extra speeds spread over the initial bracket, checked against the final "
+                    "bracket (the outcome must be monotone in speed)")
+    max_jkr_times: float = Field(
+        default=500.0, gt=0,
+        description="contact time per run at most, in JKR times t_c, before it counts as undecided")
+    align_touching: bool = Field(
+        default=True,
+        description="start grain 2 so that the grains touch half a step before a force "
+                    "evaluation (the contact's first kick then matches the continuous impulse "
+                    "to O(dt^2) and the outcome is monotone in speed); false: the scene's "
+                    "pair.gap, whose touching phase varies with the speed")
+
+    @field_validator("hi")
+    @classmethod
+    def _hi_above_lo(cls, v: float, info) -> float:
+        lo = info.data.get("lo")
+        if lo is not None and v <= lo:
+            raise ValueError(f"must be above sticking.lo = {lo!r} m/s")
+        return v
+
+    @field_validator("max_steps")
+    @classmethod
+    def _enough_steps(cls, v: int, info) -> int:
+        lo, hi, tol = (info.data.get(k) for k in ("lo", "hi", "tolerance"))
+        if None not in (lo, hi, tol) and hi > lo:
+            need = math.ceil(math.log2(max((hi - lo) / (2.0 * tol * lo), 1.0)))
+            if v < need:
+                raise ValueError(f"halving [{lo!r}, {hi!r}] m/s to a relative half width of "
+                                 f"{tol!r} takes up to {need} steps: raise max_steps or "
+                                 "the tolerance")
+        return v
+
+
 class Numerics(_Strict):
     """Numerical knobs that trade accuracy or safety for time (not physics)."""
 
     skin_fraction: float = Field(
         default=0.4, gt=0, le=4.0,
-        description="neighbour-list skin as a fraction of the largest grain radius")
+        description="neighbour-list skin as a fraction of the largest radius in the scene "
+                    "(the projectile's in impact and penetration scenes)")
 
 
 class AggregateSetup(_Strict):
@@ -357,10 +409,33 @@ class BedScene(SceneBase):
 
 
 class PairScene(SceneBase):
-    """Two-grain collision."""
+    """Two-grain collision (or, with ``sticking``, a bisection for the sticking threshold)."""
 
     kind: Literal["pair"]
     pair: PairSetup
+    sticking: StickingSearch | None = None
+
+    @property
+    def finds_sticking(self) -> bool:
+        """Whether the scene asks for the sticking-threshold search."""
+        return self.sticking is not None and self.sticking.find
+
+    def sticking_problems(self) -> list[tuple[str, object, str]]:
+        """Whole-scene checks of the sticking search, as ``(field, value, reason)``."""
+        if not self.finds_sticking:
+            return []
+        probs: list[tuple[str, object, str]] = []
+        if not self.has("adhesion"):
+            probs.append(("sticking.find", True, "the sticking threshold needs JKR adhesion: add "
+                          "'adhesion' to effects (contact.model = 'jkr'; JKR kernel only)"))
+        if self.pair.impact_parameter != 0.0:
+            probs.append(("pair.impact_parameter", self.pair.impact_parameter,
+                          "the sticking search is head-on (the model's energy balance, "
+                          "0.9355 F_c delta_c, holds there): set 0"))
+        if self.engine == "liggghts":
+            probs.append(("engine", self.engine, "LIGGGHTS has no JKR adhesion: the sticking "
+                          "search runs on the JKR kernel (engine 'jkr', the default)"))
+        return probs
 
 
 class BedSource(_Strict):
@@ -369,6 +444,10 @@ class BedSource(_Strict):
 
     scene: str = Field(min_length=1, description="bed preset name or TOML path")
     set: list[str] = Field(default_factory=list, description="FIELD=VALUE overrides of the bed")
+    allow_stiffness_switch: bool = Field(
+        default=False,
+        description="let contact.softening differ from the bed's; refused at set-up when the "
+                    "elastic energy the switch can inject exceeds 1 % of the impact energy")
 
 
 class Projectile(_Strict):
@@ -379,6 +458,15 @@ class Projectile(_Strict):
     speed: float = Field(gt=0, description="impact speed, m/s")
     angle: float = Field(default=90.0, gt=0, le=90, description="degrees above the horizontal")
     gap: float = Field(default=0.5, ge=0, description="initial gap above the surface, projectile radii")
+    aim: list[float] = Field(
+        default_factory=lambda: [0.0, 0.0], min_length=2, max_length=2,
+        description="offset (x, y) of the aim point from the centre of the bed's floor, m; on a "
+                    "periodic bed another aim is another, nearly independent, impact on it")
+    softening: float | None = Field(
+        default=None, gt=0, le=1,
+        description="E_sim / E_real of the projectile alone (None: contact.softening); a soft "
+                    "projectile material (plastic) softened with the grains would make "
+                    "projectile-grain contacts the softest in the scene")
 
 
 class ImpactControl(_Strict):
@@ -406,6 +494,12 @@ class PenetrationControl(_Strict):
     min_time: float = Field(default=0.005, ge=0, description="s")
     max_time: float = Field(default=0.2, gt=0, description="s")
     track_every: int = Field(default=20, gt=0, description="steps between projectile records")
+    fit_from_depth: float = Field(
+        default=0.5, ge=0,
+        description="the drag fit uses samples from this depth below first contact on, in "
+                    "projectile radii: the entry transient (a collisional force spike of several "
+                    "times 1/2 rho_t S v^2 while the cap first meets grains, over by 0.45 R in "
+                    "penetration-quick) is left out; at 0.5 the cap's section is 0.75 S")
 
 
 class _ProjectileIntoBed(SceneBase):

@@ -171,7 +171,7 @@ def _check_pair(scene: PairScene) -> list[tuple[str, object, str]]:
                       f"must be below r1 + r2 = {p.radius + p.radius2:.6g} m or the grains miss"))
     if scene.has("walls"):
         probs.append(("effects", scene.effects, "a pair scene has no container: remove 'walls'"))
-    return probs
+    return probs + scene.sticking_problems()
 
 
 def load_bed_of(scene: ImpactScene | PenetrationScene) -> BedScene:
@@ -196,14 +196,32 @@ def _check_impact(scene: ImpactScene | PenetrationScene) -> list[tuple[str, obje
     for effect in ("gravity", "walls"):
         if not scene.has(effect):
             probs.append(("effects", scene.effects, f"an impact into a settled bed needs '{effect}'"))
-    if scene.contact.softening != bed.contact.softening:
+    if scene.contact.softening != bed.contact.softening and not scene.bed.allow_stiffness_switch:
         probs.append(("contact.softening", scene.contact.softening,
-                      f"differs from the bed's ({bed.contact.softening!r}); switching stiffness "
-                      "between bed and impact is not supported: use the same softening"))
+                      f"differs from the bed's ({bed.contact.softening!r}); use the same "
+                      "softening, or set bed.allow_stiffness_switch = true (the elastic energy "
+                      "the switch injects is then bounded at set-up)"))
+    p = scene.projectile
+    bed_materials = {bed.grains.material, bed.container.wall_material or bed.grains.material}
+    if p.softening is not None and p.softening != scene.contact.softening \
+            and p.material in bed_materials:
+        probs.append(("projectile.softening", p.softening,
+                      f"the projectile is made of the bed's '{p.material}' (one atom type): it "
+                      "cannot be softened differently from contact.softening "
+                      f"({scene.contact.softening!r})"))
     lx, ly, _ = bed.container.size
     if 2.0 * scene.projectile.radius >= 0.5 * min(lx, ly):
         probs.append(("projectile.radius", scene.projectile.radius,
                       f"too large for the bed's box ({lx:.4g} m x {ly:.4g} m)"))
+    for axis, (name, length) in enumerate((("x", lx), ("y", ly))):
+        off = abs(p.aim[axis])
+        walled = name in bed.container.walls
+        limit = 0.5 * length - (2.0 * p.radius if walled else 0.0)
+        if off > limit:
+            probs.append((f"projectile.aim[{axis}]", p.aim[axis],
+                          f"the aim must stay within {limit:.4g} m of the bed's centre along {name} "
+                          + ("(its footprint clear of the side wall by a radius)" if walled
+                             else "(half the periodic box)")))
     return probs
 
 

@@ -148,20 +148,47 @@ def _engine_processes_under(root: Path) -> list[int]:
     return pids
 
 
-def test_kill_9_and_resume(tmp_path):
+def test_sigterm_stops_the_running_case_and_starts_no_other(tmp_path):
+    """SIGTERM to the driver: its running case ends ``interrupted``, its engine stops, and the
+    case the pool had already queued for the worker never starts."""
+    proc, path, root, argv = _start_four_bed_campaign(tmp_path, "term")
+    try:
+        deadline = time.monotonic() + 90
+        while "running" not in _states(root).values():
+            assert time.monotonic() < deadline and proc.poll() is None
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) != 0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    time.sleep(3.0)  # a wrongly started next case would have written its result.json by now
+    states = _states(root)
+    assert list(states.values()).count("interrupted") == 1, states
+    assert set(states.values()) <= {"finished", "interrupted"}, states
+    assert not _engine_processes_under(root)
+
+
+def _start_four_bed_campaign(tmp_path: Path, name: str):
+    """A 4-case campaign of 150-grain beds started in its own session, one worker."""
+    import tomli_w
+
     bed = copy.deepcopy(SMALL_BED)
     bed["grains"]["count"] = 150
     bed["container"]["hi"] = [0.008, 0.008, 0.1]
-    import tomli_w
-
-    path = tmp_path / "kill.toml"
-    path.write_text(tomli_w.dumps({"name": "kill", "scene": bed,
+    path = tmp_path / f"{name}.toml"
+    path.write_text(tomli_w.dumps({"name": name, "scene": bed,
                                    "grid": {"contact.restitution": [0.3, 0.5, 0.7, 0.9]}}))
     root = tmp_path / "runs"
     argv = [sys.executable, "-m", "orchestrator", "campaign", "run", str(path), "--workers", "1",
             "--out", str(root), "--no-progress"]
     proc = subprocess.Popen(argv, cwd=REPO, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
+    return proc, path, root, argv
+
+
+def test_kill_9_and_resume(tmp_path):
+    proc, path, root, argv = _start_four_bed_campaign(tmp_path, "kill")
     deadline = time.monotonic() + 90
     folder = campaign_folder(root, "kill")
     reads = 0

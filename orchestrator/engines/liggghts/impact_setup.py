@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import OrchestratorError
+from ...errors import OrchestratorError, SceneError
+from ...physics.stiffness_switch import describe_switch, stored_elastic_energy, switch_energy_bound
 from ...plan import Plan
 from ...post.dump_text import DumpReader
 from ...post.metrics import bed_height
@@ -24,13 +25,18 @@ from .render import FINAL_FILE, dump_format
 DATA_FILE = "bed.data"
 TRACK_FILE = "projectile.txt"
 EJECTA_FILE = "ejecta.dump"
+#: Largest elastic energy a bed-to-impact stiffness switch may inject, as a fraction of the
+#: projectile's kinetic energy: the crater and drag metrics are energy-driven, so 1 % of spurious
+#: energy is below the seed-to-seed spread of every impact observable (orchestrator/accuracy).
+SWITCH_ENERGY_FRACTION = 0.01
 EJECTA_COLUMNS = ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius"]
 
 
-def impact_point(bed: BedScene) -> tuple[float, float]:
-    """Where the projectile hits: the centre of the bed's floor, m."""
+def impact_point(bed: BedScene, aim: tuple[float, float] | list[float] = (0.0, 0.0)
+                 ) -> tuple[float, float]:
+    """Where the projectile hits: the centre of the bed's floor plus the ``aim`` offset, m."""
     c = bed.container
-    return (0.5 * (c.lo[0] + c.hi[0]), 0.5 * (c.lo[1] + c.hi[1]))
+    return (0.5 * (c.lo[0] + c.hi[0]) + aim[0], 0.5 * (c.lo[1] + c.hi[1]) + aim[1])
 
 
 def projectile_start(positions: np.ndarray, radii: np.ndarray, centre: tuple[float, float],
@@ -50,6 +56,29 @@ def projectile_start(positions: np.ndarray, radii: np.ndarray, centre: tuple[flo
     return touch - direction * (gap * radius), direction
 
 
+def _check_stiffness_switch(plan: Plan, bed: BedScene, x: np.ndarray, r: np.ndarray,
+                            impact_energy: float) -> str:
+    """Refuse a bed-to-impact stiffness switch that can inject more than
+    ``SWITCH_ENERGY_FRACTION`` of the impact energy; else the note describing it."""
+    s_old, s_new = bed.contact.softening, plan.scene.contact.softening
+    c = bed.container
+    grain = plan.type_of(bed.grains.material).material
+    wall = plan.type_of(c.wall_material or bed.grains.material).material
+    stored = stored_elastic_energy(
+        x, r, grain.youngs_modulus * s_old, grain.poisson_ratio, c.lo, c.hi,
+        ["x" not in c.walls, "y" not in c.walls, False], c.walls,
+        wall.youngs_modulus * s_old, wall.poisson_ratio)
+    bound = switch_energy_bound(stored, s_old, s_new)
+    if bound > SWITCH_ENERGY_FRACTION * impact_energy:
+        raise SceneError([("contact.softening", s_new,
+                           f"switching the bed's softening {s_old:g} -> {s_new:g} can inject "
+                           f"{bound:.3g} J of elastic energy (stored in the settled bed: "
+                           f"{stored:.3g} J), {bound / impact_energy:.3g} of the impact energy "
+                           f"{impact_energy:.3g} J (limit {SWITCH_ENERGY_FRACTION:g}); prepare "
+                           "the bed at a softening closer to the impact's")])
+    return describe_switch(s_old, s_new, bound, impact_energy)
+
+
 def impact_context(plan: Plan, case_id: str, common: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
     """Template values and the data file of an impact plan (its bed must have finished)."""
     from .render import _walls
@@ -66,7 +95,7 @@ def impact_context(plan: Plan, case_id: str, common: dict[str, Any]) -> tuple[di
     v = np.column_stack([fr["vx"], fr["vy"], fr["vz"]])
     w = np.column_stack([fr["omegax"], fr["omegay"], fr["omegaz"]])
     p = s.projectile
-    centre = impact_point(bed)
+    centre = impact_point(bed, p.aim)
     start, direction = projectile_start(x, r, centre, p.radius, p.angle, p.gap)
     ptype = plan.type_of(p.material)
     pdensity = ptype.material.density
@@ -86,6 +115,8 @@ def impact_context(plan: Plan, case_id: str, common: dict[str, Any]) -> tuple[di
     surface = float(bed_height(x, r, lo_xy=c.lo[:2], hi_xy=c.hi[:2]))
     m_p = 4.0 / 3.0 * math.pi * p.radius**3 * pdensity
     e_imp = 0.5 * m_p * p.speed**2
+    if s.contact.softening != bed.contact.softening:
+        plan.notes.append(_check_stiffness_switch(plan, bed, x, r, e_imp))
     dt = plan.timestep.dt
     cr = s.control
     min_steps = max(1, math.ceil(cr.min_time / dt))

@@ -368,6 +368,9 @@ def render_deck(plan: Plan, case_id: str, np_ranks: int = 1) -> Deck:
         ctx, files = horn_context(plan, case_id, _common_context(plan, case_id))
     else:  # pragma: no cover - the scene union is closed
         raise ImpossibleCombinationError([("kind", s.kind, "no LIGGGHTS deck for this kind")])
+    # a settled bed fills the bottom of its box: splitting z would leave ranks idle
+    ctx["processors"] = "* * 1" if np_ranks > 1 and isinstance(s, (BedScene, ProjectileScene)) \
+        else None
     if ctx.get("max_steps"):  # short runs: let LIGGGHTS' time-step check look >= ~20 times
         ctx["check_every"] = max(1, min(s.output.thermo_every, int(ctx["max_steps"]) // 20))
     text = environment().get_template(template).render(**ctx)
