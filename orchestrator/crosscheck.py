@@ -18,8 +18,9 @@ default dt = tau/64):
 
 Tolerances: 1 % between engines for damped normal quantities (the schemes feed the dashpot
 different sub-step velocities: an O(dt/tau) = 1.6 % effect at most, 0.4 % measured), 2 % for
-the tangential ones (the history spring integrates that difference over the contact: 0.5 % in
-the tangential restitution, 1.4 % in the spin, measured), 0.1 % for elastic contacts; 2 %
+the tangential ones (the history spring integrates that difference over the contact: 0.23 % in
+the tangential restitution, 0.59 % in the spin, measured since the kernel caps only the spring
+at mu |F_n| as LIGGGHTS does; 0.5 % and 1.4 % when it capped spring plus dashpot), 0.1 % for elastic contacts; 2 %
 against eq. 1 (its prefactor 2.87 is rounded, and crossings are interpolated).
 
 Pile tolerances: settling is chaotic, so the engines agree only statistically. With s the

@@ -46,6 +46,17 @@ def test_pooling_beats_a_single_run():
     assert np.std(pooled) < 0.75 * np.std(singles)
 
 
+def test_fit_without_the_linear_term():
+    rng = np.random.default_rng(4)
+    v = np.linspace(10.0, 2.0, 500)
+    f = 0.5 * C_D * RHO * S * v**2 + C + rng.normal(0, 0.01, v.size)
+    cd, b, c = fit_drag(v, f, RHO, S, linear=False)
+    assert b == 0.0 and cd == pytest.approx(C_D, rel=1e-3) and c == pytest.approx(C, rel=1e-2)
+    fit = pooled_drag_fit([(v, f), (v, f + 0.02)], RHO, S)
+    assert fit["drag_coefficient_no_linear"] == pytest.approx(C_D, rel=1e-3)
+    assert fit["drag_coefficient_no_linear_err"] < 1e-3
+
+
 def test_one_run_gives_no_error():
     rng = np.random.default_rng(1)
     fit = pooled_drag_fit([_run(rng)], RHO, S)
@@ -72,5 +83,9 @@ def test_campaign_groups_by_physics_and_pools_over_aims(tmp_path):
     assert sorted(groups["contact.restitution"]) == [0.2, 0.8]
     # three noisy runs per group: within the (wide, t with 2 dof) 95 % interval
     assert all(abs(groups["drag_coefficient"] - C_D) <= groups["drag_coefficient_ci95"])
+    # paired with the first group aim by aim; the first against itself is exactly 0
+    assert list(groups["paired_runs"]) == [3, 3]
+    assert groups["paired_diff_no_linear"].iloc[0] == 0.0
+    assert abs(groups["paired_diff_no_linear"].iloc[1]) < 4 * groups["paired_diff_no_linear_err"].iloc[1]
     assert drag_ensemble(pd.DataFrame(rows)) is not None
     assert drag_ensemble(pd.DataFrame(rows).assign(status="failed")) is None

@@ -151,7 +151,7 @@ def drag_ensembles(table: pd.DataFrame) -> pd.DataFrame:
     """Pooled drag fits of the penetration cases, one row per group of cases that differ only
     in a realisation column (``projectile.aim``, ``seed``); see
     :func:`orchestrator.post.penetration.pooled_drag_fit`."""
-    from ..post.penetration import pooled_drag_fit
+    from ..post.penetration import fit_drag, pooled_drag_fit
 
     rows = _finished(table, "metric.cross_section_m2")
     if rows.empty:
@@ -159,24 +159,46 @@ def drag_ensembles(table: pd.DataFrame) -> pd.DataFrame:
     params = [c for c in _param_columns(rows)
               if c.removeprefix("param.") not in REALISATION_COLUMNS]
     keyed = rows.assign(_key=rows[params].astype(str).agg(", ".join, axis=1) if params else "all")
+    real = [c for c in rows.columns if c.removeprefix("param.") in REALISATION_COLUMNS]
     out = []
     for key, grp in keyed.groupby("_key", sort=False):
-        series = []
+        series, realisations = [], []
         for _, row in grp.iterrows():
             path = Path(row["run_dir"]) / "penetration.json"
             if path.exists():
                 d = json.loads(path.read_text())
                 sel = np.array(d["in_fit"], bool)
                 series.append((np.array(d["speed_m_s"])[sel], np.array(d["drag_N"])[sel]))
+                realisations.append(str([row[c] for c in real]))
         first = grp.iloc[0]
-        fit = pooled_drag_fit(series, float(first["metric.bulk_density_kg_m3"]),
-                              float(first["metric.cross_section_m2"]))
+        rho_t, area = float(first["metric.bulk_density_kg_m3"]), float(first["metric.cross_section_m2"])
+        fit = pooled_drag_fit(series, rho_t, area)
         label = ", ".join(f"{c.removeprefix('param.').split('.')[-1]} = {first[c]}" for c in params)
         out.append({"group": label or "all", **{c.removeprefix("param."): first[c] for c in params},
-                    **fit, "bulk_density_kg_m3": float(first["metric.bulk_density_kg_m3"]),
-                    "cross_section_m2": float(first["metric.cross_section_m2"]),
-                    "_series": series})
-    return pd.DataFrame(out)
+                    **fit, "bulk_density_kg_m3": rho_t, "cross_section_m2": area,
+                    "_series": series, "_single_no_linear": dict(zip(
+                        realisations, (fit_drag(v, f, rho_t, area, linear=False)[0]
+                                       if len(v) >= 10 else np.nan for v, f in series)))})
+    return _paired_with_first(pd.DataFrame(out))
+
+
+def _paired_with_first(groups: pd.DataFrame) -> pd.DataFrame:
+    """C_D (b = 0) of each group minus the first group's, realisation by realisation (the same
+    aim on the same bed): the bed's randomness cancels, so a change of e or mu shows with a
+    smaller error than the groups' own.  Columns ``paired_diff_no_linear`` (mean difference),
+    ``paired_diff_no_linear_err`` (its standard error), ``paired_runs``."""
+    if groups.empty:
+        return groups
+    ref = groups.iloc[0]["_single_no_linear"]
+    diffs, errs, counts = [], [], []
+    for single in groups["_single_no_linear"]:
+        d = np.array([single[k] - ref[k] for k in single if k in ref
+                      and np.isfinite(single[k]) and np.isfinite(ref[k])])
+        diffs.append(float(d.mean()) if d.size else np.nan)
+        errs.append(float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else np.nan)
+        counts.append(int(d.size))
+    return groups.assign(paired_diff_no_linear=diffs, paired_diff_no_linear_err=errs,
+                         paired_runs=counts)
 
 
 @register_figure("drag_ensemble")
@@ -201,7 +223,9 @@ def drag_ensemble(table: pd.DataFrame) -> Any:
                         else np.nan for i in range(len(centre))])
         line = ax.errorbar(centre, mean, yerr=sem, fmt="o", ms=3, capsize=2,
                            label=f"{g['group']} ({g['runs']} runs): C_D = "
-                                 f"{g['drag_coefficient']:.2g} +- {g['drag_coefficient_err']:.2g}")
+                                 f"{g['drag_coefficient']:.2g} +- {g['drag_coefficient_err']:.2g}"
+                                 f" (b = 0: {g['drag_coefficient_no_linear']:.2g} +- "
+                                 f"{g['drag_coefficient_no_linear_err']:.2g})")
         vv = np.linspace(0, v.max(), 100)
         rho_s = g["bulk_density_kg_m3"] * g["cross_section_m2"]
         ax.plot(vv, 0.5 * g["drag_coefficient"] * rho_s * vv**2

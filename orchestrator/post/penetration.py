@@ -40,11 +40,19 @@ def drag_series(track: dict[str, np.ndarray], mass: float, gravity: np.ndarray
     return speed, drag
 
 
-def fit_drag(speed: np.ndarray, drag: np.ndarray, rho_t: float, area: float) -> np.ndarray:
-    """Least-squares (C_D, b, c) of drag = 1/2 C_D rho_t S v^2 + b v + c."""
-    A = np.column_stack([0.5 * rho_t * area * speed**2, speed, np.ones_like(speed)])
-    coef, *_ = np.linalg.lstsq(A, drag, rcond=None)
-    return coef
+def fit_drag(speed: np.ndarray, drag: np.ndarray, rho_t: float, area: float,
+             linear: bool = True) -> np.ndarray:
+    """Least-squares (C_D, b, c) of drag = 1/2 C_D rho_t S v^2 + b v + c.
+
+    ``linear=False`` fits b = 0 (returned as 0): over a speed range of a few x the three basis
+    functions are nearly collinear, so C_D and b trade off; without b, C_D is better determined
+    (the inertial-plus-friction form of Katsuragi & Durian, PHYSICS.md §2).
+    """
+    cols = [0.5 * rho_t * area * speed**2, speed, np.ones_like(speed)]
+    if not linear:
+        del cols[1]
+    coef, *_ = np.linalg.lstsq(np.column_stack(cols), drag, rcond=None)
+    return coef if linear else np.array([coef[0], 0.0, coef[1]])
 
 
 def block_bootstrap(speed: np.ndarray, drag: np.ndarray, rho_t: float, area: float,
@@ -174,7 +182,8 @@ def pooled_drag_fit(series: list[tuple[np.ndarray, np.ndarray]], rho_t: float,
     dict
         ``runs``, ``samples``; ``drag_coefficient``, ``linear_coefficient_N_s_per_m`` (b, N s/m),
         ``constant_force_N`` (c, N) of the pooled fit; their ``*_err`` (standard errors, NaN
-        below 2 runs) and ``drag_coefficient_ci95`` (half-width of the 95 % interval).
+        below 2 runs) and ``drag_coefficient_ci95`` (half-width of the 95 % interval); the same
+        with suffix ``_no_linear`` for the fit with b = 0.
     """
     from scipy.stats import t as student_t
 
@@ -182,17 +191,22 @@ def pooled_drag_fit(series: list[tuple[np.ndarray, np.ndarray]], rho_t: float,
     out: dict[str, Any] = {"runs": len(runs), "samples": int(sum(len(v) for v, _ in runs))}
     if not runs:
         return out
-    coef = fit_drag(np.concatenate([v for v, _ in runs]), np.concatenate([f for _, f in runs]),
-                    rho_t, area)
+    v_all = np.concatenate([v for v, _ in runs])
+    f_all = np.concatenate([f for _, f in runs])
     n = len(runs)
-    err, ci = np.full(3, np.nan), math.nan
-    if n >= 2:
-        single = np.array([fit_drag(v, f, rho_t, area) for v, f in runs])
-        err = np.std(single, axis=0, ddof=1) / math.sqrt(n)
-        ci = float(student_t.ppf(0.975, n - 1) * err[0])
-    out.update({"drag_coefficient": float(coef[0]), "drag_coefficient_err": float(err[0]),
-                "drag_coefficient_ci95": ci,
-                "linear_coefficient_N_s_per_m": float(coef[1]),
-                "linear_coefficient_err": float(err[1]),
-                "constant_force_N": float(coef[2]), "constant_force_err": float(err[2])})
+    for linear, suffix in ((True, ""), (False, "_no_linear")):
+        coef = fit_drag(v_all, f_all, rho_t, area, linear)
+        err, ci = np.full(3, np.nan), math.nan
+        if n >= 2:
+            single = np.array([fit_drag(v, f, rho_t, area, linear) for v, f in runs])
+            err = np.std(single, axis=0, ddof=1) / math.sqrt(n)
+            ci = float(student_t.ppf(0.975, n - 1) * err[0])
+        out.update({f"drag_coefficient{suffix}": float(coef[0]),
+                    f"drag_coefficient{suffix}_err": float(err[0]),
+                    f"drag_coefficient{suffix}_ci95": ci,
+                    f"constant_force{suffix}_N": float(coef[2]),
+                    f"constant_force{suffix}_err": float(err[2])})
+        if linear:
+            out.update({"linear_coefficient_N_s_per_m": float(coef[1]),
+                        "linear_coefficient_err": float(err[1])})
     return out

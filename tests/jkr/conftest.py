@@ -17,6 +17,20 @@ def silicate() -> Material:
     return Material.silicate()
 
 
+@pytest.fixture(scope="session")
+def glass() -> Material:
+    """Soft 1 mm glass grains (a LIGGGHTS-like scene; gamma = 0: the kernel's Hertz mode)."""
+    return Material(radius=1e-3, density=2500.0, youngs_modulus=5e7, poisson=0.25,
+                    surface_energy=0.0, name="soft glass")
+
+
+@pytest.fixture(scope="session")
+def steel() -> Material:
+    """A wall material 4x stiffer than ``glass``."""
+    return Material(radius=1e-3, density=7800.0, youngs_modulus=2e8, poisson=0.3,
+                    surface_energy=0.0, name="stiff wall")
+
+
 def _head_on(material: Material, v: float, effects: Effects | None = None, dt_frac: float = 0.01,
              max_tc: float = 300.0) -> tuple[bool, float, Simulation]:
     """Head-on collision of two grains at relative speed v; returns (stuck, v_out, sim)."""

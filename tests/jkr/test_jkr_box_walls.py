@@ -22,16 +22,6 @@ ELASTIC = Effects.hertz(restitution=None, sliding=False)
 G = 9.81
 
 
-@pytest.fixture(scope="module")
-def glass():
-    return Material(radius=1e-3, density=2500.0, youngs_modulus=5e7, poisson=0.25,
-                    surface_energy=0.0, name="soft glass")
-
-
-@pytest.fixture(scope="module")
-def steel():
-    return Material(radius=1e-3, density=7800.0, youngs_modulus=2e8, poisson=0.3,
-                    surface_energy=0.0, name="stiff wall")
 
 
 def _frictional(restitution=0.5, friction=0.5):

@@ -9,12 +9,6 @@ import pytest
 from jkr_kernel import Effects, Material, Simulation, hertz_contact_time, max_dt, recommended_dt
 
 
-@pytest.fixture(scope="module")
-def glass():
-    # soft 1 mm grains (LIGGGHTS-like scene), gamma = 0 -> Hertz mode
-    return Material(radius=1e-3, density=2500.0, youngs_modulus=5e7, poisson=0.25,
-                    surface_energy=0.0, name="soft glass")
-
 
 def _pair(m, v, eff, frac=1.0, b=0.0):
     r = m.radius

@@ -19,17 +19,6 @@ ELASTIC = Effects.hertz(restitution=None, sliding=False)
 WALL_Z = 0.0
 
 
-@pytest.fixture(scope="module")
-def glass():
-    # the soft 1 mm grains of test_jkr_hertz.py
-    return Material(radius=1e-3, density=2500.0, youngs_modulus=5e7, poisson=0.25,
-                    surface_energy=0.0, name="soft glass")
-
-
-@pytest.fixture(scope="module")
-def steel():
-    return Material(radius=1e-3, density=7800.0, youngs_modulus=2e8, poisson=0.3,
-                    surface_energy=0.0, name="stiff wall")
 
 
 def _e_star(m, w):
