@@ -216,7 +216,7 @@ def run_liggghts(spec: PileSpec, plan: Any, x: np.ndarray, directory: Path,
                  timeout: float | None = None) -> PileRun:
     """Run the pile on LIGGGHTS (1 rank) in ``directory``; KE from the thermo lines."""
     from .engines.liggghts import logparse
-    from .engines.liggghts.engine import LiggghtsEngine
+    from .engines.liggghts.engine import run_deck
     from .engines.liggghts.profile import LiggghtsProfile
     from .engines.liggghts.render import FINAL_FILE
     from .post.dump_text import DumpReader
@@ -225,12 +225,7 @@ def run_liggghts(spec: PileSpec, plan: Any, x: np.ndarray, directory: Path,
     deck, data = liggghts_deck(spec, plan, x)
     (directory / DECK_FILE).write_text(deck)
     (directory / DATA_FILE).write_text(data)
-    profile = LiggghtsProfile()
-    out = profile.run(directory, DECK_FILE, timeout=timeout)
-    screen = out.screen.read_text(errors="replace")
-    log = out.log.read_text(errors="replace") if out.log.exists() else ""
-    LiggghtsEngine._raise_on_failure(out.returncode, out.crashed, screen, log,
-                                     out.stderr.read_text(errors="replace"), deck)
+    out, screen, log = run_deck(LiggghtsProfile(), directory, DECK_FILE, deck, timeout=timeout)
     th = logparse.parse_thermo(log or screen)
     rows = np.array(th.rows)
     col = {c: k for k, c in enumerate(th.columns)}

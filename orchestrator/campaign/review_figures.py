@@ -116,18 +116,27 @@ def drag_curves(table: pd.DataFrame) -> Any:
     fig, (ax,) = _figure()
     vmax, rho_s = 0.0, None
     for _, row in rows.iterrows():
-        path = Path(row["run_dir"]) / "penetration.json"
-        if not path.exists():
+        series = _fit_samples(row)
+        if series is None:
             continue
-        d = json.loads(path.read_text())
-        sel = np.array(d["in_fit"], bool)
-        v, f = np.array(d["speed_m_s"])[sel], np.array(d["drag_N"])[sel]
+        v, f = series
         ax.plot(v, f, ".", ms=2, label=f"{_label(row)}: C_D = {row.get('metric.drag_coefficient', float('nan')):.2g}")
         vmax = max(vmax, float(v.max()) if len(v) else 0.0)
         rho_s = row["metric.bulk_density_kg_m3"] * row["metric.cross_section_m2"]
     if rho_s:
         _drag_axes(ax, rho_s, vmax, "penetration drag (review Fig. 4)")
     return fig
+
+
+def _fit_samples(row: pd.Series) -> tuple[np.ndarray, np.ndarray] | None:
+    """Speed (m/s) and drag (N) inside a penetration case's fit window (``penetration.json``),
+    or None when the case wrote none."""
+    path = Path(row["run_dir"]) / "penetration.json"
+    if not path.exists():
+        return None
+    d = json.loads(path.read_text())
+    sel = np.array(d["in_fit"], bool)
+    return np.array(d["speed_m_s"])[sel], np.array(d["drag_N"])[sel]
 
 
 def _drag_axes(ax: Any, rho_s: float, vmax: float, title: str) -> None:
@@ -151,7 +160,7 @@ def drag_ensembles(table: pd.DataFrame) -> pd.DataFrame:
     """Pooled drag fits of the penetration cases, one row per group of cases that differ only
     in a realisation column (``projectile.aim``, ``seed``); see
     :func:`orchestrator.post.penetration.pooled_drag_fit`."""
-    from ..post.penetration import fit_drag, pooled_drag_fit
+    from ..post.penetration import MIN_FIT_SAMPLES, pooled_drag_fit
 
     rows = _finished(table, "metric.cross_section_m2")
     if rows.empty:
@@ -164,21 +173,18 @@ def drag_ensembles(table: pd.DataFrame) -> pd.DataFrame:
     for key, grp in keyed.groupby("_key", sort=False):
         series, realisations = [], []
         for _, row in grp.iterrows():
-            path = Path(row["run_dir"]) / "penetration.json"
-            if path.exists():
-                d = json.loads(path.read_text())
-                sel = np.array(d["in_fit"], bool)
-                series.append((np.array(d["speed_m_s"])[sel], np.array(d["drag_N"])[sel]))
+            samples = _fit_samples(row)
+            if samples is not None and len(samples[0]) >= MIN_FIT_SAMPLES:
+                series.append(samples)
                 realisations.append(str([row[c] for c in real]))
         first = grp.iloc[0]
         rho_t, area = float(first["metric.bulk_density_kg_m3"]), float(first["metric.cross_section_m2"])
         fit = pooled_drag_fit(series, rho_t, area)
         label = ", ".join(f"{c.removeprefix('param.').split('.')[-1]} = {first[c]}" for c in params)
+        single = fit.pop("runs_drag_coefficient_no_linear", [])
         out.append({"group": label or "all", **{c.removeprefix("param."): first[c] for c in params},
                     **fit, "bulk_density_kg_m3": rho_t, "cross_section_m2": area,
-                    "_series": series, "_single_no_linear": dict(zip(
-                        realisations, (fit_drag(v, f, rho_t, area, linear=False)[0]
-                                       if len(v) >= 10 else np.nan for v, f in series)))})
+                    "_series": series, "_single_no_linear": dict(zip(realisations, single))})
     return _paired_with_first(pd.DataFrame(out))
 
 

@@ -27,6 +27,8 @@ from .track import read_track
 FIT_MIN_SPEED_FRACTION = 0.1
 CONTACT_FORCE_FRACTION = 0.01
 BOOTSTRAP_SAMPLES = 300
+#: Fewest samples in a fit window for the fit to be made.
+MIN_FIT_SAMPLES = 10
 
 
 def drag_series(track: dict[str, np.ndarray], mass: float, gravity: np.ndarray
@@ -109,7 +111,7 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
                            "rebound_height_m": rebound, "rebounded": bool(rebound > p.radius),
                            "fit_from_depth_m": fit_depth,
                            "speed_at_fit_depth_m_s": _speed_at_depth(depth, speed, first, fit_depth)}
-    if sel.sum() < 10:
+    if sel.sum() < MIN_FIT_SAMPLES:
         out["fit"] = None
         return out
     coef = fit_drag(speed[sel], drag[sel], rho_t, area)
@@ -183,11 +185,13 @@ def pooled_drag_fit(series: list[tuple[np.ndarray, np.ndarray]], rho_t: float,
         ``runs``, ``samples``; ``drag_coefficient``, ``linear_coefficient_N_s_per_m`` (b, N s/m),
         ``constant_force_N`` (c, N) of the pooled fit; their ``*_err`` (standard errors, NaN
         below 2 runs) and ``drag_coefficient_ci95`` (half-width of the 95 % interval); the same
-        with suffix ``_no_linear`` for the fit with b = 0.
+        with suffix ``_no_linear`` for the fit with b = 0, and its single-run C_D in run order
+        (``runs_drag_coefficient_no_linear``, runs with fewer than ``MIN_FIT_SAMPLES`` left out).
     """
     from scipy.stats import t as student_t
 
-    runs = [(np.asarray(v, float), np.asarray(f, float)) for v, f in series if len(v) >= 10]
+    runs = [(np.asarray(v, float), np.asarray(f, float)) for v, f in series
+            if len(v) >= MIN_FIT_SAMPLES]
     out: dict[str, Any] = {"runs": len(runs), "samples": int(sum(len(v) for v, _ in runs))}
     if not runs:
         return out
@@ -197,8 +201,10 @@ def pooled_drag_fit(series: list[tuple[np.ndarray, np.ndarray]], rho_t: float,
     for linear, suffix in ((True, ""), (False, "_no_linear")):
         coef = fit_drag(v_all, f_all, rho_t, area, linear)
         err, ci = np.full(3, np.nan), math.nan
+        single = np.array([fit_drag(v, f, rho_t, area, linear) for v, f in runs])
+        if not linear:
+            out["runs_drag_coefficient_no_linear"] = single[:, 0].tolist()
         if n >= 2:
-            single = np.array([fit_drag(v, f, rho_t, area, linear) for v, f in runs])
             err = np.std(single, axis=0, ddof=1) / math.sqrt(n)
             ci = float(student_t.ppf(0.975, n - 1) * err[0])
         out.update({f"drag_coefficient{suffix}": float(coef[0]),

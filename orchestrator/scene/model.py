@@ -143,6 +143,18 @@ class Container(_Strict):
         """Edge lengths (Lx, Ly, Lz), m."""
         return tuple(b - a for a, b in zip(self.lo, self.hi))  # type: ignore[return-value]
 
+    @property
+    def periodic(self) -> tuple[bool, bool, bool]:
+        """Periodic axes: x and y without side walls; z never (floor, or an open top)."""
+        return ("x" not in self.walls, "y" not in self.walls, False)
+
+    @property
+    def boundary(self) -> str:
+        """LAMMPS ``boundary`` flags: ``p`` periodic, ``f`` walled, ``fm`` an open top."""
+        px, py, _ = self.periodic
+        return " ".join(["p" if px else "f", "p" if py else "f",
+                         "f" if "ceiling" in self.walls else "fm"])
+
 
 class PairContact(_Strict):
     """Contact parameters for one pair of materials, overriding the scene-wide ones."""

@@ -3,14 +3,14 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from ...errors import InputRejectedError, OutputUnreadableError, RunFailedError
 from ...plan import Plan
 from ...scene.model import BedScene, DropScene, HornScene, ImpactScene, PairScene, ProjectileScene
 from ..base import Execution, ProgressCallback
 from . import logparse
-from .profile import LiggghtsProfile, signal_name
+from .profile import LiggghtsProfile, ProcessOutcome, signal_name
 from .render import FINAL_FILE, TRAJECTORY_FILE, guard, render_deck
 
 DECK_FILE = "in.deck"
@@ -51,6 +51,24 @@ def first_nonfinite(directory: Path, final_only: bool = False) -> str | None:
         except (ValueError, OSError):
             continue
     return None
+
+
+def run_deck(profile: LiggghtsProfile, directory: Path, deck_name: str, deck_text: str, *,
+             timeout: float | None = None, on_output: Callable[[str], None] | None = None
+             ) -> tuple[ProcessOutcome, str, str]:
+    """Run ``deck_name`` in ``directory`` and raise the engine errors on any failure.
+
+    Returns
+    -------
+    (outcome, screen, log)
+        The profile's process outcome and the texts of the screen and ``log.lammps``.
+    """
+    outcome = profile.run(directory, deck_name, timeout=timeout, on_output=on_output)
+    screen = outcome.screen.read_text(errors="replace")
+    log = outcome.log.read_text(errors="replace") if outcome.log.exists() else ""
+    LiggghtsEngine._raise_on_failure(outcome.returncode, outcome.crashed, screen, log,
+                                     outcome.stderr.read_text(errors="replace"), deck_text)
+    return outcome, screen, log
 
 
 class LiggghtsEngine:
@@ -113,13 +131,9 @@ class LiggghtsEngine:
             if progress is not None and step is not None:
                 progress(step, total)
 
-        outcome = self.profile.run(directory, DECK_FILE, timeout=timeout, on_output=on_output)
-        screen = outcome.screen.read_text(errors="replace")
-        log = outcome.log.read_text(errors="replace") if outcome.log.exists() else ""
-        stderr = outcome.stderr.read_text(errors="replace")
         try:
-            self._raise_on_failure(outcome.returncode, outcome.crashed, screen, log, stderr,
-                                   deck_text)
+            outcome, screen, _ = run_deck(self.profile, directory, DECK_FILE, deck_text,
+                                          timeout=timeout, on_output=on_output)
         except RunFailedError as err:
             bad = first_nonfinite(directory)
             if bad is None:

@@ -65,8 +65,7 @@ def _check_stiffness_switch(plan: Plan, bed: BedScene, x: np.ndarray, r: np.ndar
     grain = plan.type_of(bed.grains.material).material
     wall = plan.type_of(c.wall_material or bed.grains.material).material
     stored = stored_elastic_energy(
-        x, r, grain.youngs_modulus * s_old, grain.poisson_ratio, c.lo, c.hi,
-        ["x" not in c.walls, "y" not in c.walls, False], c.walls,
+        x, r, grain.youngs_modulus * s_old, grain.poisson_ratio, c.lo, c.hi, c.periodic, c.walls,
         wall.youngs_modulus * s_old, wall.poisson_ratio)
     bound = switch_energy_bound(stored, s_old, s_new)
     if bound > SWITCH_ENERGY_FRACTION * impact_energy:
@@ -122,8 +121,7 @@ def impact_context(plan: Plan, case_id: str, common: dict[str, Any]) -> tuple[di
     min_steps = max(1, math.ceil(cr.min_time / dt))
     max_checks = max(1, math.ceil((cr.max_time - cr.min_time) / (cr.check_every * dt)))
     common.update({
-        "boundary": " ".join(["f" if "x" in c.walls else "p", "f" if "y" in c.walls else "p",
-                              "f" if "ceiling" in c.walls else "fm"]),
+        "boundary": c.boundary,
         "walls": _walls(bed, plan.type_of(c.wall_material or bed.grains.material).index),
         "data_file": DATA_FILE,
         "bed_name": bed.name,

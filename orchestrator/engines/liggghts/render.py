@@ -252,8 +252,7 @@ def bed_context(plan: Plan, case_id: str) -> dict[str, Any]:
     c = s.container
     wall_name = c.wall_material or s.grains.material
     ctx["walls"] = _walls(s, plan.type_of(wall_name).index)
-    ctx["boundary"] = " ".join(["f" if "x" in c.walls else "p", "f" if "y" in c.walls else "p",
-                                "f" if "ceiling" in c.walls else "fm"])
+    ctx["boundary"] = c.boundary
     grain = plan.type_of(s.grains.material)
     seeds = distinct_primes(s.seed, len(s.grains.radii) + 2)
     ctx.update({
