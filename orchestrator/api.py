@@ -1,10 +1,9 @@
 """The Python API: ``run(scene) -> Result`` and ``render(scene)``; the CLI calls these."""
 from __future__ import annotations
 
-import datetime as _dt
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -12,14 +11,13 @@ from . import __version__
 from .engines.base import Engine, get_engine
 from .errors import OrchestratorError
 from .plan import Plan, make_plan
-from .rundir import (FINISHED, RESULT_FILE, SCENE_FILE, CaseLock, atomic_write_json,
-                     atomic_write_text, case_dir, case_id, clear_case, read_result)
+from .rundir import (DEFAULT_ROOT, FINISHED, RESULT_FILE, SCENE_FILE, CaseLock,
+                     atomic_write_json, atomic_write_text, case_dir, case_id, clear_case,
+                     read_result)
+from .rundir import utc_now as _now
 from .scene.loader import dump_scene_toml, load_scene
 from .scene.model import SceneModel
 from .scene.validate import scene_to_dict
-
-DEFAULT_ROOT = Path("runs")
-
 
 @dataclass
 class Result:
@@ -70,10 +68,9 @@ class Result:
         return Path(self.run_dir)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain data for ``result.json``."""
+        """Plain data for ``result.json`` (the fields of :data:`RESULT_FIELDS`)."""
         d = asdict(self)
-        d.pop("reused")
-        return d
+        return {name: d[name] for name in RESULT_FIELDS}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], reused: bool = False) -> "Result":
@@ -82,8 +79,9 @@ class Result:
         return cls(**{k: v for k, v in data.items() if k in known}, reused=reused)
 
 
-def _now() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+#: The fields of ``result.json``: every field of :class:`Result` but ``reused`` (which says how
+#: this process came by the result, not what the case produced).
+RESULT_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(Result) if f.name != "reused")
 
 
 def case_id_of(sc: SceneModel, plan: Plan) -> str:

@@ -8,6 +8,7 @@ cleanly next time; a finished case is not re-run unless forced.
 """
 from __future__ import annotations
 
+import datetime as _dt
 import fcntl
 import hashlib
 import json
@@ -19,12 +20,20 @@ from typing import Any
 
 from .errors import CaseBusyError
 
+#: Root of the run directories when none is given (relative to the working directory).
+DEFAULT_ROOT = Path("runs")
 #: Bump when the meaning of a resolved scene changes, so old case ids are not reused.
 CASE_SCHEMA = 1
 RESULT_FILE = "result.json"
 SCENE_FILE = "scene.toml"
 LOCK_FILE = ".lock"
 FINISHED = "finished"
+
+
+def utc_now() -> str:
+    """The current UTC time, ISO 8601 to the second (``2026-01-31T12:00:00+00:00``): the time
+    stamps of ``result.json``, campaign logs, tables and reports."""
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
 
 def case_id(scene_data: dict[str, Any], engine: str) -> str:

@@ -51,7 +51,8 @@ def run_cmd(file: str, workers: int, np_: int, scheduler: str | None, out: str |
             progress: bool | None, busy_timeout: float | None) -> None:
     """Run every case of FILE (cases that finished before are reused)."""
     from .folder import campaign_folder
-    from .runner import DEFAULT_ROOT, run_campaign
+    from ..rundir import DEFAULT_ROOT
+    from .runner import run_campaign
     from .spec import load_campaign
 
     try:

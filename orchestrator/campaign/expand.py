@@ -27,7 +27,8 @@ from ..scene.loader import apply_override
 from ..scene.validate import scene_to_dict, validate_scene
 from .errors import CampaignError
 from .placeholders import PlaceholderError, get_path, placeholder_fields, substitute
-from .spec import Campaign, RandomSpec, Step
+from .model import CampaignDefinition as Campaign
+from .model import RandomSpec, Step
 
 ResultLookup = Callable[["Case"], "dict[str, Any] | None"]
 """Returns the ``result.json`` data of a finished case, or ``None``."""

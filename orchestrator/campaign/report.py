@@ -1,8 +1,9 @@
 """Campaign reports: figures from the results table (PNG, Agg) and a markdown summary.
 
-Figures are pluggable.  A figure function takes the results DataFrame (and keyword options from
-the campaign's ``report.figures`` entry) and returns a matplotlib ``Figure``, a dict
-``{suffix: Figure}`` for several, or ``None`` when it has nothing to draw::
+Figures are pluggable (the registry is :mod:`.figures`, re-exported here).  A figure function
+takes the results DataFrame (and keyword options from the campaign's ``report.figures`` entry)
+and returns a matplotlib ``Figure``, a dict ``{suffix: Figure}`` for several, or ``None`` when it
+has nothing to draw::
 
     from orchestrator.campaign.report import register_figure
 
@@ -18,68 +19,27 @@ A campaign lists figures by name, optionally with options::
                x = "contact.restitution", by = "pair.speed"}]
 
 A name ``"package.module:function"`` imports the function on use, so figures living with the
-scene that needs them work without being registered here; modules in :data:`PLUGIN_MODULES`
-are imported (when present) before names are looked up.
+scene that needs them work without being registered here.  This module's generic figures and
+those of :mod:`.review_figures` are listed in :data:`.figures.BUNDLED`.
 """
 from __future__ import annotations
 
-import datetime as _dt
-import importlib
 import math
 import os
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from ..rundir import atomic_write_text
+from ..rundir import atomic_write_text, utc_now
 from .errors import CampaignError
+from .figures import (PLUGIN_MODULES, FigureFunction, get_figure, known_figures,  # noqa: F401
+                      register_figure)
 from .table import FIXED
 
-FigureFunction = Callable[..., Any]
-_REGISTRY: dict[str, FigureFunction] = {}
-#: Modules that register figures when imported (missing ones are skipped).
-PLUGIN_MODULES: list[str] = ["orchestrator.campaign.review_figures"]
 FIGURES_DIR = "figures"
 REPORT_FILE = "report.md"
-
-
-def register_figure(name: str) -> Callable[[FigureFunction], FigureFunction]:
-    """Decorator: register a figure function under ``name``."""
-    def deco(fn: FigureFunction) -> FigureFunction:
-        _REGISTRY[name] = fn
-        return fn
-    return deco
-
-
-def _import_plugins() -> None:
-    for mod in PLUGIN_MODULES:
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError:
-            continue
-
-
-def known_figures() -> list[str]:
-    """Names of the registered figures."""
-    _import_plugins()
-    return sorted(_REGISTRY)
-
-
-def get_figure(name: str) -> FigureFunction:
-    """The figure function called ``name`` (or ``module:function``)."""
-    if ":" in name:
-        mod, _, attr = name.partition(":")
-        try:
-            return getattr(importlib.import_module(mod), attr)
-        except (ImportError, AttributeError) as err:
-            raise CampaignError([("report.figures", name, f"cannot import: {err}")]) from err
-    _import_plugins()
-    if name not in _REGISTRY:
-        raise CampaignError([("report.figures", name,
-                              f"unknown figure; known: {', '.join(known_figures())}")])
-    return _REGISTRY[name]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -131,7 +91,6 @@ def _finished(table: pd.DataFrame) -> pd.DataFrame:
 # ---------------------------------------------------------------------------------------------
 # generic figures
 
-@register_figure("metric_vs_param")
 def metric_vs_param(table: pd.DataFrame, *, metric: str | list[str] | None = None,
                     x: str | None = None, by: str | None = None,
                     step: str | None = None) -> dict[str, Any] | None:
@@ -211,7 +170,6 @@ def summary_columns(table: pd.DataFrame, max_metrics: int = 6) -> list[str]:
     return ["step", "case_id", "status"] + params + metrics[:max_metrics]
 
 
-@register_figure("case_table")
 def case_table(table: pd.DataFrame, *, columns: list[str] | None = None,
                max_rows: int = 60) -> Any:
     """A table of all cases (step, case id, status, parameters, a few metrics) as a figure."""
@@ -307,8 +265,7 @@ def summary_markdown(name: str, description: str, table: pd.DataFrame, figures: 
         lines += ["## Figures", ""]
         lines += [f"![{p.stem}]({p.relative_to(folder)})" for p in figures]
         lines.append("")
-    stamp = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-    lines += [f"_written {stamp} from `results.h5`_", ""]
+    lines += [f"_written {utc_now()} from `results.h5`_", ""]
     return "\n".join(lines)
 
 
@@ -318,7 +275,7 @@ def campaign_report(source: Any, out: str | os.PathLike[str] | None = None) -> P
     ``source`` is a campaign folder or a definition (found under ``out``, default ``runs``).
     """
     from .folder import campaign_folder, is_campaign_folder, read_spec
-    from .runner import DEFAULT_ROOT
+    from ..rundir import DEFAULT_ROOT
     from .spec import load_campaign
     from .table import read_table
 

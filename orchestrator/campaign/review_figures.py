@@ -1,4 +1,4 @@
-"""The review's figures drawn from campaign tables (registered with the campaign report).
+"""The review's figures drawn from campaign tables (listed in :data:`.figures.BUNDLED`).
 
 * ``ejecta_curves`` (Fig. 2): V(>v)/R_c^3 against v/sqrt(g R_c) for every impact case (from each
   case's ``crater.json``), one line per (e, mu), with Housen & Holsapple (2011) for sand.
@@ -23,7 +23,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .report import register_figure
 
 
 def _finished(table: pd.DataFrame, scene_kind_metric: str) -> pd.DataFrame:
@@ -61,7 +60,6 @@ def _figure(ncols: int = 1):
     return fig, [fig.add_subplot(1, ncols, k + 1) for k in range(ncols)]
 
 
-@register_figure("ejecta_curves")
 def ejecta_curves(table: pd.DataFrame) -> Any:
     """Fig. 2: cumulative ejecta volume against launch speed, normalised by the crater."""
     from ..physics.ejecta import hh2011_ejecta_curve
@@ -107,7 +105,6 @@ def ejecta_curves(table: pd.DataFrame) -> Any:
     return fig
 
 
-@register_figure("drag_curves")
 def drag_curves(table: pd.DataFrame) -> Any:
     """Fig. 4: drag force against speed for every penetration case."""
     rows = _finished(table, "metric.cross_section_m2")
@@ -207,7 +204,6 @@ def _paired_with_first(groups: pd.DataFrame) -> pd.DataFrame:
                          paired_runs=counts)
 
 
-@register_figure("drag_ensemble")
 def drag_ensemble(table: pd.DataFrame) -> Any:
     """Fig. 4 from ensembles: per (e, mu) group, the drag of all its runs binned by speed
     (mean and standard error per bin) and the pooled fit with its standard error over runs."""
@@ -243,7 +239,6 @@ def drag_ensemble(table: pd.DataFrame) -> Any:
     return fig
 
 
-@register_figure("horn_recovery")
 def horn_recovery(table: pd.DataFrame, *, x: str = "contact.pairs[0].restitution",
                   by: str = "contact.pairs[0].friction") -> Any:
     """Fig. 5: recovered mass fraction against the wall restitution, per wall friction."""
@@ -265,7 +260,6 @@ def horn_recovery(table: pd.DataFrame, *, x: str = "contact.pairs[0].restitution
     return fig
 
 
-@register_figure("dust_remnant")
 def dust_remnant(table: pd.DataFrame, *, x: str = "aggregates.speed") -> Any:
     """Largest remnant against collision speed, with 20 sqrt(E_break/m) marked (PHYSICS.md §3)."""
     import jkr_kernel

@@ -9,7 +9,6 @@ that failed or was interrupted.
 """
 from __future__ import annotations
 
-import datetime as _dt
 import os
 import time
 from pathlib import Path
@@ -27,13 +26,8 @@ from .folder import (SPEC_FILE, CampaignLock, campaign_folder, close_log, open_l
 from .placeholders import PlaceholderError
 from .spec import Campaign, load_campaign
 from .table import build_table, case_row, write_table
-from ..rundir import FINISHED, atomic_write_json
-
-DEFAULT_ROOT = Path("runs")
-
-
-def _now() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+from ..rundir import DEFAULT_ROOT, FINISHED, atomic_write_json
+from ..rundir import utc_now as _now
 
 
 def _ok(outcome: dict[str, Any]) -> bool:

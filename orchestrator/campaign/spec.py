@@ -11,192 +11,33 @@ from __future__ import annotations
 import copy
 import re
 import tomllib
-from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import ValidationError
 
+from ..api import RESULT_FIELDS
 from ..errors import SceneError
+from ..problems import dotted_path, validation_problems
 from ..scene.loader import preset_names, scene_data
 from ..scene.model import SceneModel
 from ..scene.validate import scene_to_dict
 from .errors import CampaignError
-from .placeholders import step_references
+from .figures import known_figures
+from .model import (CampaignDefinition, CampaignSpec, Distribution, RandomSpec,  # noqa: F401
+                    ReportSpec, Step, StepSpec, Variations)
+from .placeholders import placeholder_fields
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 SINGLE_STEP = "main"
-#: What a placeholder may read from an earlier case (the fields of ``result.json``).
-RESULT_FIELDS = ("status", "scene", "case_id", "run_dir", "engine", "engine_version",
-                 "orchestrator_version", "wall_time_s", "dt_s", "dt_over_tau", "steps", "np",
-                 "metrics", "warnings", "timestep", "notes", "error", "started_at",
-                 "finished_at", "info")
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True)
-
-
-class Distribution(_Strict):
-    """One randomly sampled field: exactly one of ``uniform``, ``loguniform``, ``choice``."""
-
-    uniform: list[float] | None = Field(default=None, min_length=2, max_length=2)
-    loguniform: list[float] | None = Field(default=None, min_length=2, max_length=2)
-    choice: list[Any] | None = Field(default=None, min_length=1)
-
-    @model_validator(mode="after")
-    def _exactly_one(self) -> "Distribution":
-        given = [k for k in ("uniform", "loguniform", "choice") if getattr(self, k) is not None]
-        if len(given) != 1:
-            raise ValueError("give exactly one of uniform = [lo, hi], loguniform = [lo, hi], "
-                             f"choice = [...] (got {given or 'none'})")
-        for kind in ("uniform", "loguniform"):
-            bounds = getattr(self, kind)
-            if bounds is not None and not bounds[0] < bounds[1]:
-                raise ValueError(f"{kind} bounds must satisfy lo < hi, got {bounds}")
-        if self.loguniform is not None and self.loguniform[0] <= 0:
-            raise ValueError(f"loguniform bounds must be positive, got {self.loguniform}")
-        return self
-
-
-class RandomSpec(_Strict):
-    """Seeded random samples: ``samples`` draws of every field in ``fields``."""
-
-    samples: int = Field(gt=0)
-    seed: int = Field(ge=0)
-    fields: dict[str, Distribution] = Field(min_length=1)
-
-
-class _Variations(_Strict):
-    scene: str | dict[str, Any] | None = None
-    engine: str | None = None
-    timeout: float | None = Field(default=None, gt=0, description="wall-clock limit per case, s")
-    set: dict[str, Any] = Field(default_factory=dict)
-    grid: dict[str, list[Any]] = Field(default_factory=dict)
-    zip: list[dict[str, list[Any]]] = Field(default_factory=list)
-    random: RandomSpec | None = None
-
-    @field_validator("grid")
-    @classmethod
-    def _nonempty_grid(cls, v: dict[str, list[Any]]) -> dict[str, list[Any]]:
-        empty = [k for k, vals in v.items() if not vals]
-        if empty:
-            raise ValueError(f"grid lists must not be empty: {empty}")
-        return v
-
-    @field_validator("zip")
-    @classmethod
-    def _equal_lengths(cls, v: list[dict[str, list[Any]]]) -> list[dict[str, list[Any]]]:
-        for i, group in enumerate(v):
-            lengths = {k: len(vals) for k, vals in group.items()}
-            if len(set(lengths.values())) > 1:
-                raise ValueError(f"zip group {i}: lists must have the same length, got {lengths}")
-            if any(n == 0 for n in lengths.values()) or not group:
-                raise ValueError(f"zip group {i}: lists must not be empty")
-        return v
-
-
-class StepSpec(_Variations):
-    """One step of a multi-step campaign."""
-
-    name: str
-    scene: str | dict[str, Any]  # type: ignore[assignment]
-
-
-class ReportSpec(_Strict):
-    """Figures drawn by ``campaign report``: names (or ``{name = ..., option = ...}`` tables)."""
-
-    figures: list[str | dict[str, Any]] = Field(default_factory=lambda: ["metric_vs_param",
-                                                                         "case_table"])
-
-
-class CampaignSpec(_Variations):
-    """The whole file: a single-step campaign (``scene`` and variations) or ``[[steps]]``."""
-
-    name: str
-    description: str = ""
-    steps: list[StepSpec] | None = None
-    report: ReportSpec = Field(default_factory=ReportSpec)
-
-
-@dataclass
-class Step:
-    """One step: a base scene (raw data) and the variations over its fields.
-
-    Attributes
-    ----------
-    scene : dict
-        The base scene as plain data (not yet validated: it may hold placeholders).
-    set : dict
-        Fixed overrides, ``dotted field -> value``, applied to every case.
-    grid, zips, random
-        The variations: Cartesian product of ``grid`` lists, each ``zips`` group varied
-        together, and ``random.samples`` seeded draws; the step's cases are the product of
-        the three blocks.
-    """
-
-    name: str
-    scene: dict[str, Any]
-    scene_source: str
-    set: dict[str, Any] = field(default_factory=dict)
-    grid: dict[str, list[Any]] = field(default_factory=dict)
-    zips: list[dict[str, list[Any]]] = field(default_factory=list)
-    random: RandomSpec | None = None
-    engine: str | None = None
-    timeout: float | None = None
-
-    @property
-    def depends_on(self) -> list[str]:
-        """Names of the earlier steps this step's placeholders refer to."""
-        return sorted(step_references([self.scene, self.set, self.grid, self.zips]))
-
-    @property
-    def varied(self) -> list[str]:
-        """The varied fields (grid, zip, random), in definition order."""
-        out = list(self.grid)
-        for group in self.zips:
-            out += list(group)
-        if self.random is not None:
-            out += list(self.random.fields)
-        return out
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain data (the base scene inline), loadable again with :func:`load_campaign`."""
-        d: dict[str, Any] = {"name": self.name, "scene": copy.deepcopy(self.scene),
-                             "set": copy.deepcopy(self.set), "grid": copy.deepcopy(self.grid),
-                             "zip": copy.deepcopy(self.zips)}
-        if self.random is not None:
-            d["random"] = self.random.model_dump()
-            d["random"]["fields"] = {k: v.model_dump(exclude_none=True)
-                                     for k, v in self.random.fields.items()}
-        if self.engine is not None:
-            d["engine"] = self.engine
-        if self.timeout is not None:
-            d["timeout"] = self.timeout
-        return d
-
-
-@dataclass
-class Campaign:
+class Campaign(CampaignDefinition):
     """A loaded campaign: its name, steps in run order and report figures.
 
     Use :meth:`expand` for its cases, :func:`orchestrator.campaign.run_campaign` to run it.
     """
-
-    name: str
-    steps: list[Step]
-    description: str = ""
-    figures: list[str | dict[str, Any]] = field(default_factory=list)
-    source: str = "<dict>"
-
-    def step(self, name: str) -> Step:
-        """The step called ``name``."""
-        for s in self.steps:
-            if s.name == name:
-                return s
-        raise KeyError(f"campaign '{self.name}' has no step '{name}' "
-                       f"(steps: {', '.join(s.name for s in self.steps)})")
 
     def expand(self, root: str | Path | None = None, np: int = 1) -> list[Any]:
         """The campaign's cases, duplicates collapsed (see :func:`.expand.expand_campaign`).
@@ -207,12 +48,6 @@ class Campaign:
         from .expand import expand_campaign
 
         return expand_campaign(self, root, np)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain data with every base scene inline (what ``campaign.json`` holds)."""
-        return {"name": self.name, "description": self.description,
-                "steps": [s.to_dict() for s in self.steps],
-                "report": {"figures": copy.deepcopy(self.figures)}, "source": self.source}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -325,33 +160,10 @@ def _is_type_tag(part: Any) -> bool:
                                       {"str", "int", "float", "bool", "list", "dict"})
 
 
-def _dotted(loc: tuple[Any, ...]) -> str:
-    out = ""
-    for p in loc:
-        if _is_type_tag(p):
-            continue
-        if isinstance(p, int):
-            out += f"[{p}]"
-        else:
-            text = f'"{p}"' if "." in str(p) else str(p)
-            out += ("." if out else "") + text
-    return out or "<campaign>"
-
-
 def _problems(err: ValidationError) -> list[tuple[str, object, str]]:
-    seen, out = set(), []
-    for e in err.errors(include_url=False):
-        field_ = _dotted(tuple(e["loc"]))
-        reason = e["msg"]
-        if e["type"] == "extra_forbidden":
-            reason = "unknown key (misspelt, or not part of this section)"
-        value = "<missing>" if e["type"] == "missing" else e.get("input")
-        if isinstance(value, dict):
-            value = "{...}"
-        if (field_, reason) not in seen:
-            seen.add((field_, reason))
-            out.append((field_, value, reason))
-    return out
+    return validation_problems(
+        err, lambda loc: dotted_path(loc, skip=_is_type_tag, quote_dots=True, empty="<campaign>"),
+        unknown_key="unknown key (misspelt, or not part of this section)", unique=True)
 
 
 def _load_base_scene(scene: str | dict[str, Any], base_dir: Path, where: str,
@@ -374,7 +186,7 @@ def _load_base_scene(scene: str | dict[str, Any], base_dir: Path, where: str,
 
 
 def _steps(spec: CampaignSpec, base_dir: Path, label: str) -> list[Step]:
-    blocks: list[tuple[str, _Variations, str]]
+    blocks: list[tuple[str, Variations, str]]
     if spec.steps is None:
         blocks = [(SINGLE_STEP, spec, "scene")]
     else:
@@ -425,8 +237,6 @@ def _check_steps(steps: list[Step], label: str) -> None:
 
 
 def _check_references(step: Step, where: str) -> list[tuple[str, object, str]]:
-    from .placeholders import placeholder_fields
-
     probs = []
     for path, refs in placeholder_fields([step.scene, step.set, step.grid, step.zips]).items():
         for ref in refs:
@@ -443,8 +253,6 @@ def _check_references(step: Step, where: str) -> list[tuple[str, object, str]]:
 
 
 def _check_figures(figures: list[str | dict[str, Any]], label: str) -> None:
-    from .report import known_figures
-
     known = known_figures()
     probs = []
     for i, entry in enumerate(figures):

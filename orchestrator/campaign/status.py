@@ -13,10 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..rundir import FINISHED, case_dir, read_result
+from ..rundir import DEFAULT_ROOT, FINISHED, case_dir, read_result
 from .expand import Case, expand_campaign
 from .folder import campaign_folder, is_campaign_folder, read_cases, read_spec, run_root_of
-from .runner import DEFAULT_ROOT
 from .spec import Campaign, load_campaign
 
 STATES = ("done", "running", "failed", "pending", "skipped")

@@ -18,7 +18,6 @@ Both files are replaced atomically, so a reader sees a whole table while the cam
 """
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import math
 import os
@@ -29,7 +28,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..rundir import atomic_write_text
+from ..rundir import atomic_write_text, utc_now
 
 HEAD = ["campaign", "step", "key", "case_id", "scene"]
 TAIL = ["status", "error", "error_line", "log_tail", "wall_time_s", "case_time_s", "dt_s",
@@ -122,7 +121,7 @@ def write_hdf5(df: pd.DataFrame, path: Path, campaign: str) -> None:
             grp.attrs["columns"] = json.dumps(list(df.columns))
             grp.attrs["campaign"] = campaign
             grp.attrs["rows"] = len(df)
-            grp.attrs["written_at"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+            grp.attrs["written_at"] = utc_now()
             for col in df.columns:
                 kind = _kind(df[col])
                 vals = df[col].tolist()

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from ..collision_times import approach_time
+from ..collision_times import drop_wall_contact_time as wall_tau
 from ..errors import ImpossibleCombinationError, RunFailedError
 from ..physics.jkr import grain_radius, kernel_material
 from ..plan import Plan
@@ -72,17 +74,6 @@ def kernel_effects(plan: Plan):
                                     sliding=s.has("friction"))
 
 
-def wall_tau(plan: Plan) -> float:
-    """Hertz contact time of a drop scene's grain on its (flat, rigid) wall, s."""
-    from ..physics.contact_time import wall_hertz_contact_time
-
-    d = plan.scene.drop
-    g, w = plan.type_of(d.material), plan.type_of(d.wall)
-    return wall_hertz_contact_time(d.radius, g.material.density, g.youngs_modulus,
-                                   g.material.poisson_ratio, w.youngs_modulus,
-                                   w.material.poisson_ratio, d.speed)
-
-
 def _wall_material(plan: Plan):
     d = plan.scene.drop
     w = plan.type_of(d.wall)
@@ -106,7 +97,7 @@ def pair_state(plan: Plan, speed: float) -> dict[str, Any]:
     x2 = contact * (1.0 + p.gap)
     x = np.array([[0.0, 0.0, 0.0], [x2, p.impact_parameter, 0.0]])
     v = np.array([[0.0, 0.0, 0.0], [-speed, 0.0, 0.0]])
-    approach = (x2 - math.sqrt(max(contact**2 - p.impact_parameter**2, 0.0))) / speed
+    approach = approach_time(x2, contact, p.impact_parameter, speed)
     contact_time = p.duration_contact_times * plan.timestep.tau_hertz
     if s.has("adhesion"):  # sticking collisions ring; give them time to show it
         contact_time = max(contact_time, 50.0 * plan.timestep.tau)

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..post.metrics import contact_pairs
+from ..geometry.contacts import contact_pairs, minimum_image
 from .contact_time import effective_modulus
 
 
@@ -73,9 +73,7 @@ def stored_elastic_energy(positions: np.ndarray, radii: np.ndarray, youngs: floa
     pairs = contact_pairs(p, r, 0.0, (lo_a, hi_a), per)
     if pairs.size:
         i, j = pairs[:, 0], pairs[:, 1]
-        delta = p[i] - p[j]
-        length = hi_a - lo_a
-        delta -= np.where(per, np.round(delta / length) * length, 0.0)
+        delta = minimum_image(p[i] - p[j], hi_a - lo_a, per)
         overlap = r[i] + r[j] - np.sqrt(np.einsum("ij,ij->i", delta, delta))
         total += float(hertz_energy(effective_modulus(youngs, poisson, youngs, poisson),
                                     r[i] * r[j] / (r[i] + r[j]), overlap).sum())

@@ -16,8 +16,8 @@ Conventions and tolerances
   rules, split at every t where the disk touches an edge line or passes a
   corner and mapped with a cosine substitution that smooths the
   (t - t*)**1.5 behaviour there.
-* Contacts (:func:`contact_pairs`): grains i, j touch when
-  ``|x_i - x_j| <= (r_i + r_j) + contact_tolerance * (r_i + r_j) / 2``, i.e.
+* Contacts (:func:`contact_pairs`, from :mod:`orchestrator.geometry.contacts`): grains i,
+  j touch when ``|x_i - x_j| <= (r_i + r_j) + contact_tolerance * (r_i + r_j) / 2``, i.e.
   the gap is at most ``contact_tolerance`` times the pair's mean radius
   (default 1e-3).  Walls are not grains: wall contacts are not counted, which
   is why :func:`mean_coordination` takes a mask (see :func:`interior_mask`).
@@ -35,6 +35,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 
 import numpy as np
+
+from ..geometry.contacts import as_positions, as_radii, contact_pairs, coordination_numbers
 
 __all__ = [
     "bed_height",
@@ -59,24 +61,6 @@ _WU = 0.5 * _GL_W
 _S = 0.5 * (1.0 - np.cos(np.pi * _U))
 _DS = 0.5 * np.pi * np.sin(np.pi * _U) * _WU
 _CHUNK = 2048
-
-
-def _as_positions(positions) -> np.ndarray:
-    p = np.asarray(positions, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"positions must have shape (N, 3), got {p.shape}")
-    return p
-
-
-def _as_radii(radii, n: int) -> np.ndarray:
-    r = np.asarray(radii, dtype=np.float64)
-    if r.ndim == 0:
-        r = np.full(n, float(r))
-    if r.shape != (n,):
-        raise ValueError(f"radii must have shape ({n},), got {r.shape}")
-    if np.any(r < 0):
-        raise ValueError("radii must be non-negative")
-    return r
 
 
 # ----------------------------------------------------------------------------- volumes
@@ -174,8 +158,8 @@ def sphere_box_volumes(positions, radii, lo, hi) -> np.ndarray:
         Volumes (m**3): 4/3 pi r**3 inside, 0 outside, the exact intersection
         for spheres cut by faces, edges or corners (relative error < 1e-10).
     """
-    c = _as_positions(positions)
-    r = _as_radii(radii, len(c))
+    c = as_positions(positions)
+    r = as_radii(radii, len(c))
     lo = np.asarray(lo, dtype=np.float64).reshape(3)
     hi = np.asarray(hi, dtype=np.float64).reshape(3)
     if np.any(hi < lo):
@@ -248,8 +232,8 @@ def solid_fraction_profile(positions, radii, z_edges, area: float) -> np.ndarray
         Solid fraction per slab: sphere-slab volumes (cap formula, exact)
         over ``area * thickness``.  Laterally, each grain counts whole.
     """
-    p = _as_positions(positions)
-    r = _as_radii(radii, len(p))
+    p = as_positions(positions)
+    r = as_radii(radii, len(p))
     edges = np.asarray(z_edges, dtype=np.float64)
     k = edges.size - 1
     dz = (edges[-1] - edges[0]) / k
@@ -268,104 +252,6 @@ def solid_fraction_profile(positions, radii, z_edges, area: float) -> np.ndarray
         v = _cap_below(edges[ss + 1] - zc[ok], r[ok]) - _cap_below(edges[ss] - zc[ok], r[ok])
         vol += np.bincount(ss, weights=v, minlength=k)
     return vol / (area * dz)
-
-
-# ----------------------------------------------------------------------------- contacts
-
-
-def _box_geometry(box, periodic) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    if box is None:
-        return None
-    if hasattr(box, "lo") and hasattr(box, "hi"):
-        lo, hi = np.asarray(box.lo, float), np.asarray(box.hi, float)
-        if periodic is None and getattr(box, "boundary", None) is not None:
-            periodic = box.periodic
-        if getattr(box, "tilt", None) is not None and np.any(np.asarray(box.tilt) != 0):
-            raise ValueError("periodic contacts in a triclinic box are not supported")
-    else:
-        lo, hi = (np.asarray(v, dtype=np.float64).reshape(3) for v in box)
-    per = np.array([True] * 3 if periodic is None else list(periodic), dtype=bool).reshape(3)
-    return lo, hi, per
-
-
-def contact_pairs(positions, radii, contact_tolerance: float = 1e-3, box=None,
-                  periodic: Sequence[bool] | None = None) -> np.ndarray:
-    """Pairs of grains in contact.
-
-    Parameters
-    ----------
-    positions : array_like, shape (N, 3)
-        Grain centres (m).
-    radii : array_like, shape (N,)
-        Grain radii (m).
-    contact_tolerance : float
-        Largest gap counted as contact, relative to the pair's mean radius:
-        ``d_ij <= (r_i + r_j) * (1 + contact_tolerance / 2)``.
-    box : Box or (lo, hi), optional
-        Needed for periodic images.
-    periodic : sequence of 3 bool, optional
-        Periodic axes (default: from ``box.boundary`` 'pp' flags if ``box`` is a
-        :class:`~orchestrator.post.frame.Box`, else all three when a box is given).
-
-    Returns
-    -------
-    ndarray of int64, shape (M, 2)
-        Index pairs ``i < j`` (minimum image across periodic axes).
-    """
-    from scipy.spatial import cKDTree
-
-    p = _as_positions(positions)
-    r = _as_radii(radii, len(p))
-    if len(p) < 2:
-        return np.empty((0, 2), dtype=np.int64)
-    factor = 1.0 + 0.5 * float(contact_tolerance)
-    cutoff = 2.0 * float(r.max()) * factor
-    geom = _box_geometry(box, periodic)
-    if geom is not None and geom[2].any():
-        lo, hi, per = geom
-        length = hi - lo
-        if np.any(length[per] <= 2 * cutoff):
-            raise ValueError("periodic box is too small for the contact cutoff")
-        q = p - lo
-        q[:, per] = np.mod(q[:, per], length[per])
-        # non-periodic axes: pad the torus so that no image comes within the cutoff
-        span = q.max(axis=0) - np.minimum(q.min(axis=0), 0.0)
-        q[:, ~per] -= np.minimum(q.min(axis=0), 0.0)[~per]
-        boxsize = np.where(per, length, span + 4.0 * cutoff + 1.0)
-        q = np.minimum(q, np.nextafter(boxsize, 0))
-        tree = cKDTree(q, boxsize=boxsize)
-        pairs = tree.query_pairs(cutoff, output_type="ndarray")
-        delta = q[pairs[:, 0]] - q[pairs[:, 1]]
-        delta -= np.where(per, np.round(delta / boxsize) * boxsize, 0.0)
-    else:
-        tree = cKDTree(p)
-        pairs = tree.query_pairs(cutoff, output_type="ndarray")
-        delta = p[pairs[:, 0]] - p[pairs[:, 1]]
-    if pairs.size == 0:
-        return np.empty((0, 2), dtype=np.int64)
-    dist = np.sqrt(np.einsum("ij,ij->i", delta, delta))
-    touch = dist <= (r[pairs[:, 0]] + r[pairs[:, 1]]) * factor
-    out = np.sort(pairs[touch].astype(np.int64), axis=1)
-    return out[np.lexsort((out[:, 1], out[:, 0]))]
-
-
-def coordination_numbers(positions, radii, contact_tolerance: float = 1e-3, box=None,
-                         periodic: Sequence[bool] | None = None) -> np.ndarray:
-    """Number of grain-grain contacts of every grain.
-
-    Parameters
-    ----------
-    positions, radii, contact_tolerance, box, periodic
-        See :func:`contact_pairs`.
-
-    Returns
-    -------
-    ndarray of int64, shape (N,)
-        Contacts per grain (walls not counted).
-    """
-    p = _as_positions(positions)
-    pairs = contact_pairs(p, radii, contact_tolerance, box, periodic)
-    return np.bincount(pairs.ravel(), minlength=len(p)).astype(np.int64)
 
 
 def interior_mask(positions, radii, lo, hi, margin: float | None = None) -> np.ndarray:
@@ -389,8 +275,8 @@ def interior_mask(positions, radii, lo, hi, margin: float | None = None) -> np.n
     -------
     ndarray of bool, shape (N,)
     """
-    p = _as_positions(positions)
-    r = _as_radii(radii, len(p))
+    p = as_positions(positions)
+    r = as_radii(radii, len(p))
     if margin is None:
         margin = 4.0 * float(r.max()) if r.size else 0.0
     lo = np.asarray(lo, dtype=np.float64).reshape(3)
@@ -457,8 +343,8 @@ def surface_height_map(positions, radii, lo_xy, hi_xy, cell_size: float
     x_edges : ndarray, shape (nx + 1,)
     y_edges : ndarray, shape (ny + 1,)
     """
-    p = _as_positions(positions)
-    r = _as_radii(radii, len(p))
+    p = as_positions(positions)
+    r = as_radii(radii, len(p))
     lo = np.asarray(lo_xy, dtype=np.float64).reshape(2)
     hi = np.asarray(hi_xy, dtype=np.float64).reshape(2)
     if cell_size <= 0 or np.any(hi <= lo):
@@ -516,8 +402,8 @@ def bed_height(positions, radii, *, method: str = "solid_fraction", lo_xy=None, 
     float
         Height (m); NaN for no grains.
     """
-    p = _as_positions(positions)
-    r = _as_radii(radii, len(p))
+    p = as_positions(positions)
+    r = as_radii(radii, len(p))
     if lo_xy is None:
         lo_xy = (p[:, :2] - r[:, None]).min(axis=0) if len(p) else np.zeros(2)
     if hi_xy is None:
@@ -590,7 +476,7 @@ def kinetic_energy(velocities, masses, omegas=None, inertias=None) -> dict[str, 
         ``translational`` = sum 1/2 m |v|**2, ``rotational`` = sum 1/2 I |w|**2
         (0 without omegas) and ``total``, all in J.
     """
-    v = _as_positions(velocities)
+    v = as_positions(velocities)
     m = np.asarray(masses, dtype=np.float64)
     if m.ndim == 0:
         m = np.full(len(v), float(m))
@@ -601,7 +487,7 @@ def kinetic_energy(velocities, masses, omegas=None, inertias=None) -> dict[str, 
     if omegas is not None:
         if inertias is None:
             raise ValueError("rotational energy needs inertias (e.g. sphere_inertias(masses, radii))")
-        w = _as_positions(omegas)
+        w = as_positions(omegas)
         inertia = np.asarray(inertias, dtype=np.float64)
         rot = 0.5 * float(np.sum(inertia * np.einsum("ij,ij->i", w, w)))
     return {"translational": trans, "rotational": rot, "total": trans + rot}

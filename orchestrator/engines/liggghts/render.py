@@ -17,6 +17,7 @@ import jinja2
 import numpy as np
 
 from ... import __version__
+from ...collision_times import approach_time, drop_wall_contact_time
 from ...errors import ImpossibleCombinationError
 from ...plan import Plan
 from ...scene.model import (KERNEL_EFFECTS, AggregateScene, BedScene, DropScene, HornScene,
@@ -301,7 +302,7 @@ def pair_context(plan: Plan, case_id: str) -> dict[str, Any]:
     x2 = contact * (1.0 + p.gap)
     half = 4.0 * max(contact, x2)
     t1, t2 = plan.type_of(p.material), plan.type_of(p.material2)
-    approach = (x2 - math.sqrt(max(contact**2 - p.impact_parameter**2, 0.0))) / p.speed
+    approach = approach_time(x2, contact, p.impact_parameter, p.speed)
     duration = approach + p.duration_contact_times * plan.timestep.tau_hertz
     steps = math.ceil(duration / plan.timestep.dt)
     ctx.update({
@@ -326,12 +327,8 @@ def drop_context(plan: Plan, case_id: str) -> dict[str, Any]:
     z0 = d.radius * (1.0 + d.gap)
     half = 4.0 * d.radius
     g = plan.type_of(d.material)
-    from ...physics.contact_time import wall_hertz_contact_time
-
     w = plan.type_of(d.wall)
-    tau_w = wall_hertz_contact_time(d.radius, g.material.density, g.youngs_modulus,
-                                    g.material.poisson_ratio, w.youngs_modulus,
-                                    w.material.poisson_ratio, d.speed)
+    tau_w = drop_wall_contact_time(plan)
     steps = math.ceil((d.gap * d.radius / d.speed + d.duration_contact_times * tau_w) / plan.timestep.dt)
     ctx.update({
         "box": {"lo": [-half, -half, 0.0], "hi": [half, half, z0 + half]},
