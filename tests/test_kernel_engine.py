@@ -113,10 +113,15 @@ def test_crosscheck_pile_agrees_between_kernel_and_liggghts(tmp_path):
     """The smallest pile (300 grains, floor + 4 frictional steel walls, 0.4 s of settling):
     both engines from the same initial grains; porosity, coordination and the kinetic-energy
     decay agree within the stated tolerances (~2x the seed-to-seed spread, see
-    orchestrator/crosscheck.py and the README's cross-check section)."""
+    orchestrator/crosscheck/__init__.py and the README's cross-check section)."""
     from orchestrator.crosscheck import format_rows, run_crosscheck
     rows = run_crosscheck(tmp_path, ["pile-300"])
     print(format_rows(rows))
     assert {r.observable for r in rows} >= {"porosity", "mean_coordination", "t_ke_1e-3_s"}
     assert all(r.ok for r in rows), format_rows(rows)
-    assert (tmp_path / "crosscheck-piles" / "crosscheck-pile-300-s1" / "liggghts" / "final.dump").exists()
+    # each engine's run has its case directory <out>/<scene>/<case id>/ with result.json
+    from orchestrator.rundir import read_result
+    runs = {read_result(d)["engine"]: d for d in (tmp_path / "crosscheck-pile-300-s1").iterdir()}
+    assert set(runs) == {"liggghts", "jkr"}
+    for d in runs.values():
+        assert read_result(d)["status"] == "finished" and (d / "final.dump").exists()

@@ -197,6 +197,12 @@ class Gravity(_Strict):
             raise ValueError("gravity.direction must not be the zero vector")
         return v
 
+    @property
+    def vector(self) -> list[float]:
+        """The acceleration g = magnitude x direction / |direction|, m/s^2 (x, y, z)."""
+        norm = math.sqrt(math.fsum(c * c for c in self.direction))
+        return [self.magnitude * c / norm for c in self.direction]
+
 
 class TimeControl(_Strict):
     """How the time step is chosen.

@@ -1,35 +1,30 @@
-"""The cross-check's small settled pile (issue 7): the same grains settle on both engines.
+"""The cross-check's small settled pile: the same grains settle on both engines.
 
 N identical quartz-like grains (softened, E_sim = softening x E) start at rest on a jittered
 simple-cubic lattice in a box with a floor and four side walls (steel, softened by the same
-factor) and settle under gravity for a fixed time. Both engines get the same initial positions,
-the same dt, the same grain-grain and grain-wall e and mu (no rolling resistance, no cohesion):
-
-* LIGGGHTS reads the grains from a LAMMPS data file (``datafile.data_file_text``) in a deck
-  (``templates/pile.deck.j2``) built from the shared deck context of a ``bed`` plan, so the
-  materials, the contact model (``hertz`` + ``tangential history``), walls, gravity and dt are
-  rendered by the same code as every other deck;
-* the JKR kernel runs in Hertz mode (LIGGGHTS' damping form) with its plane walls
-  (``jkr_kernel.walls``: the same contact law, Coulomb wall friction).
+factor) and settle under gravity for a fixed time.  Both engines get the same initial positions,
+the same dt, the same grain-grain and grain-wall e and mu (no rolling resistance, no cohesion).
+The pile is a ``bed`` scene (:func:`pile_scene`: materials, contact parameters, walls, gravity
+and dt) plus the lattice positions; :func:`pile_inputs` builds both, and
+:mod:`.pile_run` runs them on the two engines.
 
 Compared (settling is chaotic: the engines cannot agree grain by grain, only statistically):
-the bulk porosity and mean coordination number of the bed analysis (``post.bed.bed_metrics``:
-exact sphere-box porosity in a window two diameters from walls, floor and surface; contacts by
-cKDTree), the wall-free coordination of all grains, and the kinetic-energy decay (the time KE
-falls below 1e-3 and 1e-4 of its peak, interpolated in log KE between samples).
+the bulk porosity and mean coordination number (exact sphere-box porosity in a window
+``window_margin`` diameters from the walls, the floor and the surface; contacts by cKDTree), the
+wall-free coordination of all grains, and the kinetic-energy decay (the time KE falls below 1e-3
+and 1e-4 of its peak, interpolated in log KE between samples).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-#: Files of a LIGGGHTS pile run.
-DATA_FILE = "pile.data"
-DECK_FILE = "in.deck"
+from ..plan import Plan, make_plan
+from ..post import metrics
+from ..scene import load_scene
 
 
 @dataclass(frozen=True)
@@ -160,12 +155,20 @@ def pile_scene(spec: PileSpec) -> dict[str, Any]:
     }
 
 
-def pile_plan(spec: PileSpec):
-    """The plan of :func:`pile_scene` (types, softened moduli, dt)."""
-    from .plan import make_plan
-    from .scene import load_scene
+@dataclass
+class PileInputs:
+    """What both engines start from: the pile's scene data (a ``bed``), its plan (atom types,
+    softened moduli, dt) and the initial grain centres (N, 3) [m]."""
 
-    return make_plan(load_scene(pile_scene(spec)), "liggghts")
+    scene: dict[str, Any]
+    plan: Plan
+    positions: np.ndarray
+
+
+def pile_inputs(spec: PileSpec) -> PileInputs:
+    """The pile's scene, plan and initial positions (the one place they are built)."""
+    scene = pile_scene(spec)
+    return PileInputs(scene, make_plan(load_scene(scene), "liggghts"), initial_positions(spec))
 
 
 @dataclass
@@ -186,100 +189,6 @@ def steps_of(spec: PileSpec, dt: float) -> int:
     return spec.sample_every * math.ceil(n / spec.sample_every)
 
 
-# ----------------------------------------------------------------------------- LIGGGHTS
-def liggghts_deck(spec: PileSpec, plan: Any, x: np.ndarray) -> tuple[str, str]:
-    """(deck text, data file text) of the pile on LIGGGHTS."""
-    from .engines.liggghts.datafile import data_file_text
-    from .engines.liggghts.render import _common_context, _walls, environment
-
-    s = plan.scene
-    grain = plan.type_of(spec.material)
-    n = len(x)
-    steps = steps_of(spec, plan.timestep.dt)
-    ctx = _common_context(plan, s.name)
-    ctx.update({
-        "boundary": "f f fm", "processors": None,    # one rank
-        "walls": _walls(s, plan.type_of(spec.wall_material).index),
-        "data_file": DATA_FILE, "count": n, "grain_material": spec.material,
-        "steps": steps, "max_steps": steps,
-        "check_every": max(1, min(s.output.thermo_every, steps // 20)),
-    })
-    deck = environment().get_template("pile.deck.j2").render(**ctx)
-    zeros = np.zeros((n, 3))
-    data = data_file_text(np.arange(1, n + 1), np.full(n, grain.index), np.full(n, spec.radius),
-                          np.full(n, grain.material.density), x, zeros, zeros, len(plan.types),
-                          spec.box_lo, spec.box_hi)
-    return deck, data
-
-
-def run_liggghts(spec: PileSpec, plan: Any, x: np.ndarray, directory: Path,
-                 timeout: float | None = None) -> PileRun:
-    """Run the pile on LIGGGHTS (1 rank) in ``directory``; KE from the thermo lines."""
-    from .engines.liggghts import logparse
-    from .engines.liggghts.engine import run_deck
-    from .engines.liggghts.profile import LiggghtsProfile
-    from .engines.liggghts.render import FINAL_FILE
-    from .post.dump_text import DumpReader
-
-    directory.mkdir(parents=True, exist_ok=True)
-    deck, data = liggghts_deck(spec, plan, x)
-    (directory / DECK_FILE).write_text(deck)
-    (directory / DATA_FILE).write_text(data)
-    out, screen, log = run_deck(LiggghtsProfile(), directory, DECK_FILE, deck, timeout=timeout)
-    th = logparse.parse_thermo(log or screen)
-    rows = np.array(th.rows)
-    col = {c: k for k, c in enumerate(th.columns)}
-    t = rows[:, col["Step"]] * plan.timestep.dt
-    ke = rows[:, col["ke_trans"]] + rows[:, col["ke_rot"]]
-    with DumpReader(directory / FINAL_FILE, sort_by_id=True) as reader:
-        fr = reader[-1]
-    return PileRun("liggghts", fr.positions, t, ke, out.wall_time_s)
-
-
-# ----------------------------------------------------------------------------- kernel
-def kernel_simulation(spec: PileSpec, plan: Any, x: np.ndarray):
-    """The pile as a :class:`jkr_kernel.Simulation` (Hertz mode, plane walls)."""
-    import jkr_kernel
-    from jkr_kernel.walls import box_walls
-
-    from .physics.jkr import kernel_material
-
-    grain, wall = plan.type_of(spec.material), plan.type_of(spec.wall_material)
-    mat = kernel_material(grain.material, spec.radius, grain.youngs_modulus, adhesive=False)
-    wmat = kernel_material(wall.material, spec.radius, wall.youngs_modulus, adhesive=False)
-    eff = jkr_kernel.Effects.hertz(restitution=spec.restitution, friction=spec.friction)
-    g = plan.scene.gravity
-    return jkr_kernel.Simulation(
-        x, None, None, mat, eff, dt=plan.timestep.dt, gravity=[0.0, 0.0, -g.magnitude],
-        walls=box_walls(spec.box_lo, spec.box_hi, spec.walls), wall_material=wmat,
-        wall_restitution=spec.wall_restitution, wall_friction=spec.wall_friction,
-        v_ref=plan.timestep.speed, energy_check_every=spec.sample_every,
-        skin=plan.max_radius * plan.scene.numerics.skin_fraction,   # LIGGGHTS' neighbor skin
-        ids=np.arange(1, len(x) + 1))
-
-
-def run_kernel(spec: PileSpec, plan: Any, x: np.ndarray) -> PileRun:
-    """Run the pile on the JKR kernel; KE sampled every ``sample_every`` steps."""
-    import time
-
-    sim = kernel_simulation(spec, plan, x)
-    t, ke = [0.0], [sim.energies()["kinetic"]]
-
-    def sample(s: Any) -> bool:
-        t.append(s.time)
-        ke.append(s.energies()["kinetic"])
-        return True
-
-    t0 = time.perf_counter()
-    sim.run(steps_of(spec, plan.timestep.dt), callback_every=spec.sample_every, callback=sample)
-    wall = time.perf_counter() - t0
-    e = sim.energies()
-    run = PileRun("jkr", sim.state()["positions"], np.array(t), np.array(ke), wall)
-    run.metrics["energy_closure"] = abs(e["total"] - sim.history[0]["total"]) / e["scale"]
-    return run
-
-
-# ----------------------------------------------------------------------------- analysis
 def decay_time(t: np.ndarray, ke: np.ndarray, fraction: float) -> float:
     """First time after the KE peak at which KE < fraction x peak [s], interpolated in
     log KE between samples (NaN if it never does)."""
@@ -297,8 +206,6 @@ def pile_window(spec: PileSpec, positions: np.ndarray) -> tuple[np.ndarray, np.n
     """The porosity window (lo, hi) [m], ``window_margin`` diameters inside the side walls, the
     floor and the free surface (``metrics.bed_height``: where the smoothed solid-fraction
     profile falls to half its bulk value), and the pile height [m]."""
-    from .post import metrics
-
     r = np.full(len(positions), spec.radius)
     top = float(metrics.bed_height(positions, r, lo_xy=spec.box_lo[:2], hi_xy=spec.box_hi[:2]))
     margin = spec.window_margin * 2.0 * spec.radius
@@ -312,8 +219,6 @@ def pile_metrics(spec: PileSpec, run: PileRun) -> dict[str, Any]:
     """Porosity (exact sphere-box volumes in :func:`pile_window`), coordination (grains with
     centres in the window, and all grains; contacts by cKDTree, gaps <= 1e-3 r count) and the
     KE decay of a settled pile."""
-    from .post import metrics
-
     r = np.full(len(run.positions), spec.radius)
     lo, hi, height = pile_window(spec, run.positions)
     z = metrics.coordination_numbers(run.positions, r)
@@ -333,37 +238,6 @@ def pile_metrics(spec: PileSpec, run: PileRun) -> dict[str, Any]:
     }
     out.update(run.metrics)
     return out
-
-
-def run_pile(spec: PileSpec, out: str | Path, engines: tuple[str, ...] = ("liggghts", "jkr"),
-             timeout: float | None = None) -> dict[str, dict[str, Any]]:
-    """Run one seed of the pile on the engines; metrics per engine. LIGGGHTS' files go to
-    ``out/<scene name>/liggghts``."""
-    plan = pile_plan(spec)
-    x = initial_positions(spec)
-    res: dict[str, dict[str, Any]] = {}
-    for engine in engines:
-        if engine == "liggghts":
-            run = run_liggghts(spec, plan, x, Path(out) / plan.scene.name / "liggghts", timeout)
-        elif engine == "jkr":
-            run = run_kernel(spec, plan, x)
-            _write_final(Path(out) / plan.scene.name / "jkr", run.positions, spec.radius)
-        else:
-            raise ValueError(f"engine = {engine!r}: 'liggghts' or 'jkr'")
-        m = pile_metrics(spec, run)
-        m["dt_s"] = plan.timestep.dt
-        m["steps"] = steps_of(spec, plan.timestep.dt)
-        res[engine] = m
-    return res
-
-
-def _write_final(directory: Path, x: np.ndarray, r: float) -> None:
-    """The kernel's final grains as a full-precision dump (as the kernel engine writes it)."""
-    from .engines.kernel import FINAL_FILE, _dump_text
-
-    directory.mkdir(parents=True, exist_ok=True)
-    zeros = np.zeros_like(x)
-    (directory / FINAL_FILE).write_text(_dump_text(x, zeros, zeros, np.zeros(len(x), int), r))
 
 
 def seeds_of(spec: PileSpec, seeds: list[int]) -> list[PileSpec]:
