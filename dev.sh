@@ -10,7 +10,12 @@ SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 
 ensure_system() {
+    # arguments: extra Debian packages, each checked by the command of the same name
     local need=()
+    local extra
+    for extra in "$@"; do
+        command -v "$extra" >/dev/null 2>&1 || need+=("$extra")
+    done
     command -v liggghts >/dev/null 2>&1 || need+=(liggghts)
     command -v mpirun >/dev/null 2>&1 || need+=(openmpi-bin)
     if ! command -v python3 >/dev/null 2>&1; then need+=(python3 python3-venv python3-dev); fi
@@ -43,7 +48,8 @@ case "${1:-}" in
         ;;
     test)
         shift
-        ensure_system; ensure_venv
+        # chromium: the report tests look at report.html in a real (headless) browser
+        ensure_system chromium; ensure_venv
         exec .venv/bin/python -m pytest "$@"
         ;;
     *)

@@ -20,19 +20,6 @@ from .errors import (CaseBusyError, EngineError, InputRejectedError, Orchestrato
                      ProgramNotFoundError, SceneError)
 
 DEMO_CAMPAIGN = "demo"
-#: The headline metric(s) of each scene kind, printed after the demo.
-DEMO_METRICS = ("porosity", "mean_coordination", "crater_radius_m", "crater_depth_m",
-                "ejecta_slope", "drag_coefficient", "rebounded", "recovered_mass_fraction",
-                "outcome", "largest_remnant_mass_fraction", "restitution_normal",
-                "contact_time_over_tau")
-
-
-def _present(value: object) -> bool:
-    return value is not None and not (isinstance(value, float) and value != value) and value != ""
-
-
-def _short(value: object) -> str:
-    return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
 def _fail(err: Exception, code: int) -> None:
@@ -150,20 +137,35 @@ def demo(out: str | None, workers: int) -> None:
     """The README's main job: one tiny case of every scene (bed, impact, penetration, horn,
     dust aggregates, a Hertz pair on both engines), then the campaign report."""
     from .campaign import campaign_report, run_campaign
+    from .report.html import REPORT_HTML
 
-    table = run_campaign(DEMO_CAMPAIGN, out, workers=workers, progress=sys.stderr.isatty())
+    table = run_campaign(DEMO_CAMPAIGN, out, workers=workers, progress=sys.stderr.isatty(),
+                         on_case=_print_case_line)
     report = campaign_report(DEMO_CAMPAIGN, out)
-    cols = [c for c in ("step", "scene", "engine", "status", "wall_time_s") if c in table.columns]
-    click.echo(table[cols].to_string(index=False))
-    click.echo("")
-    for _, row in table.iterrows():
-        shown = [f"{k} = {_short(row[f'metric.{k}'])}" for k in DEMO_METRICS
-                 if f"metric.{k}" in row.index and _present(row[f"metric.{k}"])]
-        click.echo(f"  {row['step']:<12} {row['engine']:<9} " + ", ".join(shown))
-    click.echo(f"report: {report}")
     failed = table[table["status"] != "finished"] if "status" in table.columns else table.iloc[0:0]
+    for row in failed.itertuples(index=False):
+        click.secho(f"  {row.step:<12} {row.status}: {row.error}", fg="red")
+    click.echo(f"report: {report.parent / REPORT_HTML}")
     if len(failed):
         sys.exit(1)
+
+
+def _print_case_line(case: object, outcome: dict) -> None:
+    """One line per finished case: step, scene, engine, wall time, headline metric."""
+    from .report.headline import first_headline
+
+    res = outcome.get("result") or {}
+    kind = (getattr(case, "scene", None) or {}).get("kind", "")
+    step = getattr(case, "step", "?")
+    if outcome.get("error"):
+        err = outcome["error"]
+        click.secho(f"{step:<12} {res.get('scene', ''):<20} failed: {err.get('type')}: "
+                    f"{err.get('message')}", fg="red")
+        return
+    wall = res.get("wall_time_s")
+    how = "reused" if outcome.get("reused") else (f"{wall:7.1f} s" if wall is not None else "")
+    click.echo(f"{step:<12} {res.get('scene', ''):<20} {res.get('engine', ''):<9} {how:>9}  "
+               f"{first_headline(kind, res.get('metrics') or {})}")
 
 
 @cli.command()

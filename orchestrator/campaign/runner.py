@@ -13,7 +13,7 @@ import datetime as _dt
 import os
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import pandas as pd
 
@@ -73,7 +73,8 @@ class CampaignRun:
     """The state of one run of a campaign (use :func:`run_campaign`)."""
 
     def __init__(self, campaign: Campaign, nodes: list[Case], root: Path, folder: Path, np: int,
-                 busy_timeout: float | None, progress: bool):
+                 busy_timeout: float | None, progress: bool,
+                 on_case: Callable[[Case, dict[str, Any]], None] | None = None):
         self.campaign = campaign
         self.order = [c.key for c in nodes]
         self.nodes = {c.key: c for c in nodes}
@@ -92,6 +93,8 @@ class CampaignRun:
         self.ready = [c.key for c in nodes if not c.upstream]
         self.log = open_log(folder, campaign.name)
         self.bar = _Progress(progress, len(nodes), campaign.name)  # duplicates shrink it
+        #: Called with (case, outcome) as each case ends (the demo prints a line per case).
+        self.on_case = on_case
         self.table_seconds = 0.0
 
     # -- scheduling -------------------------------------------------------------------------
@@ -148,6 +151,8 @@ class CampaignRun:
         ok = _ok(outcome)
         self._log_case(task["key"], cid, outcome, ok)
         self.bar.done(ok, outcome.get("reused", False))
+        if self.on_case is not None:
+            self.on_case(self.nodes[task["key"]], outcome)
         for key in [self.primary[cid]] + self.waiting.pop(cid, []):
             self._node_done(key, outcome)
         self.write()
@@ -244,7 +249,8 @@ class CampaignRun:
 def run_campaign(campaign: "str | Path | dict[str, Any] | Campaign",
                  out: str | os.PathLike[str] | None = None, *, workers: int = 1, np: int = 1,
                  scheduler: Any = None, progress: bool = True,
-                 busy_timeout: float | None = None) -> pd.DataFrame:
+                 busy_timeout: float | None = None,
+                 on_case: Callable[[Case, dict[str, Any]], None] | None = None) -> pd.DataFrame:
     """Run every case of a campaign; return the results table.
 
     Parameters
@@ -265,6 +271,9 @@ def run_campaign(campaign: "str | Path | dict[str, Any] | Campaign",
     busy_timeout
         Seconds a case waits while another process runs the same case (None: as long as it
         takes; the other process then finished it and it is reused).
+    on_case
+        Called in this process as each case ends, with the :class:`Case` and its outcome
+        (``outcome["result"]`` is the case's ``result.json`` data).
 
     Returns
     -------
@@ -293,7 +302,7 @@ def run_campaign(campaign: "str | Path | dict[str, Any] | Campaign",
         root = Path(out if out is not None else DEFAULT_ROOT).resolve()
         folder = campaign_folder(root, camp.name)
         with CampaignLock(folder):
-            return _run(camp, nodes, root, folder, executor, np, busy_timeout, progress)
+            return _run(camp, nodes, root, folder, executor, np, busy_timeout, progress, on_case)
     except BaseException:
         if hasattr(executor, "interrupt"):  # Ctrl-C / SIGTERM: stop the workers' cases too
             executor.interrupt()
@@ -314,9 +323,10 @@ def _engines(camp: Campaign, np: int) -> tuple[tuple[str, int], ...]:
 
 
 def _run(camp: Campaign, nodes: list[Case], root: Path, folder: Path, executor: Executor,
-         np: int, busy_timeout: float | None, progress: bool) -> pd.DataFrame:
+         np: int, busy_timeout: float | None, progress: bool,
+         on_case: Callable[[Case, dict[str, Any]], None] | None = None) -> pd.DataFrame:
     atomic_write_json(folder / SPEC_FILE, camp.to_dict())
-    state = CampaignRun(camp, nodes, root, folder, np, busy_timeout, progress)
+    state = CampaignRun(camp, nodes, root, folder, np, busy_timeout, progress, on_case)
     t0 = time.perf_counter()
     try:
         state.log.info("start: %d cases in %d step(s) on %s, root %s, pid %d", len(nodes),
