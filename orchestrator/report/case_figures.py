@@ -170,6 +170,10 @@ def pair_figure(case: Path) -> Any | None:
     return fig
 
 
+#: Grains drawn at most in a picture of a dust collision (every k-th along the view beyond).
+MAX_DRAWN_GRAINS = 40_000
+
+
 def dust_figure(case: Path) -> Any | None:
     """The final state of an aggregate collision, grains coloured by the aggregate they came
     from (ids 1..N_a: the first aggregate)."""
@@ -184,18 +188,35 @@ def dust_figure(case: Path) -> Any | None:
     if sizes is not None:
         n_first = sizes[0]
     first = ids <= ids.min() + n_first - 1
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Circle, Patch
+
     centre = np.median(pos, axis=0)
+    radius = np.asarray(f["radius"], dtype=float) if "radius" in f.names else \
+        np.full(len(ids), 1e-7)
+    colours = np.where(first, "tab:blue", "tab:red")
     fig = _figure(8.0, 3.8)
     for i, (a, b, name) in enumerate(((0, 2, "x-z"), (0, 1, "x-y"))):
         ax = fig.add_subplot(1, 2, i + 1)
-        for mask, colour, label in ((first, "C0", "aggregate 1"), (~first, "C3", "aggregate 2")):
-            ax.scatter(1e6 * (pos[mask, a] - centre[a]), 1e6 * (pos[mask, b] - centre[b]), s=2,
-                       c=colour, label=label, alpha=0.7, linewidths=0)
+        x, y = 1e6 * (pos[:, a] - centre[a]), 1e6 * (pos[:, b] - centre[b])
+        # grains drawn to scale (projected discs), back to front along the viewing axis
+        depth = pos[:, 3 - a - b]
+        order = np.argsort(depth)
+        if order.size > MAX_DRAWN_GRAINS:  # a fixed, even subsample keeps big cases quick
+            order = order[:: int(np.ceil(order.size / MAX_DRAWN_GRAINS))]
+        discs = [Circle((x[k], y[k]), 1e6 * radius[k]) for k in order]
+        ax.add_collection(PatchCollection(discs, facecolor=colours[order], edgecolor="0.2",
+                                          lw=0.2, alpha=0.85))
+        pad = 2e6 * radius.max()
+        ax.set_xlim(x.min() - pad, x.max() + pad)
+        ax.set_ylim(y.min() - pad, y.max() + pad)
+        if i == 0:
+            ax.legend(handles=[Patch(color="tab:blue", label="aggregate 1"),
+                               Patch(color="tab:red", label="aggregate 2")], fontsize="small",
+                      loc="best", framealpha=0.6)
         ax.set_aspect("equal")
         ax.set_xlabel(f"{name[0]} (um)")
         ax.set_ylabel(f"{name[-1]} (um)")
-        if i == 0:
-            ax.legend(fontsize="small", markerscale=4)
     fig.suptitle("final state: remnant and fragments by origin", fontsize="small")
     return fig
 
