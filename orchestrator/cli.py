@@ -137,7 +137,7 @@ def demo(out: str | None, workers: int) -> None:
     """The README's main job: one tiny case of every scene (bed, impact, penetration, horn,
     dust aggregates, a Hertz pair on both engines), then the campaign report."""
     from .campaign import campaign_report, run_campaign
-    from .report.html import REPORT_HTML
+    from .campaign.pages.html import REPORT_HTML
 
     table = run_campaign(DEMO_CAMPAIGN, out, workers=workers, progress=sys.stderr.isatty(),
                          on_case=_print_case_line)
@@ -152,7 +152,7 @@ def demo(out: str | None, workers: int) -> None:
 
 def _print_case_line(case: object, outcome: dict) -> None:
     """One line per finished case: step, scene, engine, wall time, headline metric."""
-    from .report.headline import first_headline
+    from .campaign.pages.headline import first_headline
 
     res = outcome.get("result") or {}
     kind = (getattr(case, "scene", None) or {}).get("kind", "")

@@ -271,7 +271,7 @@ def summary_markdown(name: str, description: str, table: pd.DataFrame, figures: 
 
 def campaign_report(source: Any, out: str | os.PathLike[str] | None = None) -> Path:
     """Draw the campaign's figures and write ``report.md`` and ``report.html`` (the
-    self-contained page, :mod:`orchestrator.report`) into its folder; returns the markdown's path.
+    self-contained page, :mod:`orchestrator.campaign.pages`) into its folder; returns the markdown's path.
 
     ``source`` is a campaign folder or a definition (found under ``out``, default ``runs``).
     """
@@ -293,6 +293,6 @@ def campaign_report(source: Any, out: str | os.PathLike[str] | None = None) -> P
     figures = draw_figures(table, camp.figures, folder / FIGURES_DIR)
     path = folder / REPORT_FILE
     atomic_write_text(path, summary_markdown(camp.name, camp.description, table, figures, folder))
-    from ..report.html import write_html_report  # the page reads the case directories too
+    from .pages.html import write_html_report  # the page reads the case directories too
     write_html_report(folder, camp.name, camp.description, table, figures)
     return path

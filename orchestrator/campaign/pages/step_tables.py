@@ -7,7 +7,7 @@ from typing import Any
 
 import pandas as pd
 
-from ..campaign.table import FIXED
+from ..table import FIXED
 from .headline import round_to_uncertainty
 
 #: Suffixes of the uncertainty column of a metric (``metric.x_err`` belongs to ``metric.x``).

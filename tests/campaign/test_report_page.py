@@ -14,11 +14,11 @@ import pytest
 
 from conftest import PAIR, needs_liggghts
 from orchestrator.campaign.table import build_table
-from orchestrator.report.browser import chromium, image_states, screenshot
-from orchestrator.report.case_figures import slab_solid_fraction
-from orchestrator.report.headline import headline_rows, round_to_uncertainty
-from orchestrator.report.html import CaseView, missing_headlines
-from orchestrator.report.step_tables import step_table, step_tables
+from orchestrator.campaign.pages.browser import chromium, image_states, screenshot
+from orchestrator.campaign.pages.case_figures import slab_solid_fraction
+from orchestrator.campaign.pages.headline import headline_rows, round_to_uncertainty
+from orchestrator.campaign.pages.html import CaseView, missing_headlines
+from orchestrator.campaign.pages.step_tables import step_table, step_tables
 
 
 @pytest.mark.parametrize("value, err, text", [

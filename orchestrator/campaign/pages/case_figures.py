@@ -26,7 +26,7 @@ ANALYSIS_FIGURES: dict[str, tuple[tuple[str, str], ...]] = {
 
 def _final_frame(case: Path, names: tuple[str, ...]) -> Any | None:
     """The last frame of the first dump found among ``names`` (None if there is none)."""
-    from ..post.dump_text import DumpReader
+    from ...post.dump_text import DumpReader
 
     for name in names:
         path = case / name
@@ -115,7 +115,7 @@ def _pair_series(case: Path) -> dict[str, np.ndarray] | None:
     (central differences between dumped frames, so it is smoothed over the dump interval);
     for a drop the second body is the wall at z = 0 and the overlap is r - z.
     """
-    from ..post.dump_text import DumpReader
+    from ...post.dump_text import DumpReader
 
     path, dt = case / "trajectory.dump", _time_step(case)
     final = _final_frame(case, ("final.dump",))

@@ -213,7 +213,7 @@ def report_html(name: str, description: str, table: pd.DataFrame,
 def write_html_report(folder: str | os.PathLike[str], name: str, description: str,
                       table: pd.DataFrame, campaign_figures: list[Path]) -> Path:
     """Write ``report.html`` into the campaign folder (atomically); returns its path."""
-    from ..rundir import atomic_write_text
+    from ...rundir import atomic_write_text
 
     path = Path(folder) / REPORT_HTML
     atomic_write_text(path, report_html(name, description, table, campaign_figures))
