@@ -25,6 +25,8 @@ from typing import Sequence
 
 import numpy as np
 
+from . import ballistic as _bal
+
 
 def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:
     if isinstance(seed, np.random.Generator):
@@ -37,6 +39,23 @@ def _check_radius(radius: float) -> float:
     if not (math.isfinite(r) and r > 0):
         raise ValueError(f"radius = {radius!r}: must be > 0 m")
     return r
+
+
+def _check_count(n: int) -> int:
+    if isinstance(n, bool) or int(n) != n:
+        raise ValueError(f"n = {n!r}: must be a whole number of grains")
+    if int(n) < 1:
+        raise ValueError(f"n = {n!r}: at least one grain")
+    return int(n)
+
+
+def _check_positions(x: np.ndarray, name: str) -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 1:
+        raise ValueError(f"{name}: shape {arr.shape}, need (N >= 1, 3) grain centres in m")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name}: positions must be finite (m)")
+    return arr
 
 
 def random_unit_vector(rng: np.random.Generator) -> np.ndarray:
@@ -68,68 +87,90 @@ def _frame(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return e1, e2
 
 
-def _first_contact(fixed: np.ndarray, moving: np.ndarray, u: np.ndarray, b: np.ndarray,
-                   two_r: float) -> float | None:
-    """Travel s of ``moving`` (shifted by the in-plane offset b, coming from -inf along u) to
-    its first touch with ``fixed``; None on a miss."""
-    d = fixed[:, None, :] - (moving[None, :, :] + b)          # (k, l, 3)
-    along = d @ u
-    perp2 = np.einsum("klc,klc->kl", d, d) - along * along
-    hit = perp2 <= two_r * two_r
-    if not hit.any():
-        return None
-    s = along[hit] - np.sqrt(np.maximum(two_r * two_r - perp2[hit], 0.0))
-    return float(s.min())
+# version of each generator's output for a given seed; the aggregate cache keys on it, so bump
+# it whenever a change alters the positions a seed gives. BPCA 2: shots drawn in batches and a
+# launch disk from an extent bound (1: one shot at a time, exact extent); BCCA 2: cell-grid
+# contact search (the same aggregates as 1 to round-off)
+GENERATOR_VERSION: dict[str, int] = {"BPCA": 2, "BCCA": 2}
+
+# grid cell edge of the BPCA search / contact distance 2 r (the search is exact for any edge:
+# the aggregate does not depend on it). bpca(128000): 1.31 s at 1, 0.37 s at 2, 0.41 s at 3
+_BPCA_CELL = 2.0
+# shots drawn per batch from the generator (a constant, so that bpca(m, seed) is the first m
+# grains of bpca(n, seed) for every m <= n)
+_SHOTS = 8192
 
 
-def _first_contact_grain(fixed: np.ndarray, u: np.ndarray, e1: np.ndarray, e2: np.ndarray,
-                         b1: float, b2: float, two_r: float) -> float | None:
-    # projected coordinates keep full precision (no large start distance)
-    q1 = fixed @ e1 - b1
-    q2 = fixed @ e2 - b2
-    perp2 = q1 * q1 + q2 * q2
-    hit = perp2 <= two_r * two_r
-    if not hit.any():
-        return None
-    a = fixed[hit] @ u
-    return float((a - np.sqrt(two_r * two_r - perp2[hit])).min())
+def _bpca_grid(x: np.ndarray, k: int, h: float) -> tuple[np.ndarray, ...]:
+    """Dense grid (head, next, stamp, lo, dims) around x[:k], padded by a quarter of the extent
+    plus 4 cells per side so that it is rebuilt O(log N) times while the aggregate grows."""
+    lo_b = x[:k].min(axis=0)
+    hi_b = x[:k].max(axis=0)
+    pad = 0.25 * float((hi_b - lo_b).max()) + 4.0 * h
+    lo = lo_b - pad
+    dims = (np.floor((hi_b - lo_b + 2.0 * pad) / h) + 1).astype(np.int64)
+    cells = int(np.prod(dims))
+    head = np.full(cells, -1, np.int32)
+    nxt = np.full(x.shape[0], -1, np.int32)
+    stamp = np.full(cells, -1, np.int32)
+    if not _bal.grid_fill(x, k, head, nxt, lo, dims, h):
+        raise RuntimeError("BPCA grid does not cover the aggregate")  # cannot happen: padded
+    return head, nxt, stamp, lo, dims
 
 
 def bpca(n: int, radius: float, seed: int | np.random.Generator | None = None) -> np.ndarray:
     """Ballistic particle-cluster aggregate of ``n`` grains of radius ``radius`` [m].
+
+    Each grain comes along a uniformly random direction, with an offset uniform on a disk
+    about the centre of mass that covers the aggregate's cross-section, and sticks at its
+    first contact; shots that miss are drawn again. Shots are drawn from ``seed`` in batches
+    of a fixed size, so the same seed gives the same aggregate and ``bpca(m, seed)`` is the
+    first m grains of ``bpca(n, seed)`` (before centring). The search uses a cell grid of the
+    aggregate (:func:`jkr_kernel.ballistic.bpca_grow`): O(N log N) time, O(N) memory.
 
     Returns
     -------
     (n, 3) array of grain centres [m], centre of mass at the origin; row k is the k-th grain
     added, so ``x[:m]`` is the aggregate at size m.
     """
-    n = int(n)
-    if n < 1:
-        raise ValueError(f"n = {n}: at least one grain")
+    n = _check_count(n)
     r = _check_radius(radius)
     rng = _rng(seed)
     two_r = 2.0 * r
+    h = _BPCA_CELL * two_r
     x = np.zeros((n, 3))
     csum = np.zeros(3)
-    rext = 0.0
-    for k in range(1, n):
-        cur = x[:k]
-        c = csum / k
-        rel = cur - c
-        while True:
-            u = random_unit_vector(rng)
-            e1, e2 = _frame(u)
-            rho = (rext + two_r) * math.sqrt(rng.random())
-            ang = 2.0 * math.pi * rng.random()
-            b1, b2 = rho * math.cos(ang), rho * math.sin(ang)
-            s = _first_contact_grain(rel, u, e1, e2, b1, b2, two_r)
-            if s is not None:
-                break
-        p = c + b1 * e1 + b2 * e2 + s * u
-        x[k] = p
-        csum += p
-        rext = max(rext, float(np.linalg.norm(x[:k + 1] - csum / (k + 1), axis=1).max()))
+    cref = np.zeros(3)
+    fstate = np.zeros(1)
+    istate = np.zeros(1, np.int64)
+    k = 1
+    head, nxt, stamp, lo, dims = _bpca_grid(x, k, h)
+    while k < n:
+        normals = rng.normal(size=(_SHOTS, 3))
+        uniforms = rng.random((_SHOTS, 2))
+        j = 0
+        while k < n and j < _SHOTS:
+            k, j, status = _bal.bpca_grow(x, k, csum, cref, fstate, istate, head, nxt, stamp,
+                                          lo, dims, h, normals, uniforms, j, two_r)
+            if status == 2:
+                head, nxt, stamp, lo, dims = _bpca_grid(x, k, h)
     return x - x.mean(axis=0)
+
+
+def _bcca_shot(a: np.ndarray, b: np.ndarray, rng: np.random.Generator,
+               two_r: float) -> np.ndarray:
+    """Merge two centred clusters: b is shot at a until they touch; the merged cluster."""
+    ra = float(np.linalg.norm(a, axis=1).max())
+    rb = float(np.linalg.norm(b, axis=1).max())
+    while True:
+        u = random_unit_vector(rng)
+        e1, e2 = _frame(u)
+        rho = (ra + rb + two_r) * math.sqrt(rng.random())
+        ang = 2.0 * math.pi * rng.random()
+        off = rho * (math.cos(ang) * e1 + math.sin(ang) * e2)
+        s, hit = _bal.first_contact_projected(a, b + off, u, e1, e2, two_r, False)
+        if hit:
+            return np.vstack([a, b + off + s * u])
 
 
 @dataclass
@@ -162,18 +203,7 @@ def bcca(n: int, radius: float, seed: int | np.random.Generator | None = None,
         for a, b in zip(clusters[0::2], clusters[1::2]):
             a = a - a.mean(axis=0)
             b = (b - b.mean(axis=0)) @ random_rotation(rng).T
-            ra = float(np.linalg.norm(a, axis=1).max())
-            rb = float(np.linalg.norm(b, axis=1).max())
-            while True:
-                u = random_unit_vector(rng)
-                e1, e2 = _frame(u)
-                rho = (ra + rb + two_r) * math.sqrt(rng.random())
-                ang = 2.0 * math.pi * rng.random()
-                off = rho * (math.cos(ang) * e1 + math.sin(ang) * e2)
-                s = _first_contact(a, b, u, off, two_r)
-                if s is not None:
-                    break
-            m = np.vstack([a, b + off + s * u])
+            m = _bcca_shot(a, b, rng, two_r)
             merged.append(m - m.mean(axis=0))
         clusters = merged
         sizes.append(clusters[0].shape[0])
@@ -285,24 +315,30 @@ def collision_setup(agg_a: np.ndarray, agg_b: np.ndarray, radius: float, v_rel: 
                     gap: float | None = None, rotate: bool = True) -> CollisionSetup:
     """Place two aggregates for a collision along x.
 
-    Each aggregate is centred on its centre of mass and (if ``rotate``) given a random
-    orientation from ``seed``. Aggregate b is placed at +x so that the closest grains are
+    Placement rule: each aggregate is centred on its centre of mass and (if ``rotate``) given a
+    random orientation from ``seed``. Aggregate b is placed at +x so that the closest grains are
     ``gap`` apart (default r/2) along the line of motion, offset by ``impact_parameter`` [m] in
-    y; the velocities are +v_rel m_b/M (a) and -v_rel m_a/M (b), so the centre of mass is at
+    y: b starts beyond a's extent along x (no pair closer than 2 r + gap) and is moved back
+    along -x to its first contact at distance 2 r + gap (pairs closer than that across the line
+    of motion; if there are none it stays where it started). The search is the cell grid of
+    :func:`jkr_kernel.ballistic.first_contact_projected`: O(N) time and memory. The
+    velocities are +v_rel m_b/M (a) and -v_rel m_a/M (b) [m/s], so the centre of mass is at
     rest.
     """
     r = _check_radius(radius)
     if not (math.isfinite(v_rel) and v_rel >= 0):
         raise ValueError(f"v_rel = {v_rel!r}: must be >= 0 m/s")
     rng = _rng(seed)
-    a = np.asarray(agg_a, float)
-    b = np.asarray(agg_b, float)
+    a = _check_positions(agg_a, "agg_a")
+    b = _check_positions(agg_b, "agg_b")
     a = a - a.mean(axis=0)
     b = b - b.mean(axis=0)
     if rotate:
         a = a @ random_rotation(rng).T
         b = b @ random_rotation(rng).T
     gap = 0.5 * r if gap is None else float(gap)
+    if not (math.isfinite(gap) and gap >= 0):
+        raise ValueError(f"gap = {gap!r}: must be a finite distance >= 0 m")
     b = b + np.array([0.0, float(impact_parameter), 0.0])
     # smallest x shift of b such that no pair is closer than 2 r + gap
     from scipy.spatial import cKDTree
@@ -314,17 +350,13 @@ def collision_setup(agg_a: np.ndarray, agg_b: np.ndarray, radius: float, v_rel: 
         if not tree.query_ball_point(bb, 2.0 * r + gap, return_length=True).any():
             break
         shift += r
-    # move b back as far as allowed along -x (first contact along the line of motion)
-    ty = a[:, 1:][:, None, :] - bb[:, 1:][None, :, :]
-    p2 = (ty**2).sum(axis=2)
-    reach = (2.0 * r + gap) ** 2
-    hit = p2 < reach
-    if hit.any():
-        dxs = bb[:, 0][None, :] - a[:, 0][:, None]
-        room = dxs - np.sqrt(np.maximum(reach - p2, 0.0))
-        back = float(room[hit].min())
-        if back > 0:
-            bb[:, 0] -= back
+    # move b back along -x to its first contact with a at distance 2 r + gap: the ballistic
+    # first contact along u = -x, pairs closer than 2 r + gap across the line of motion
+    u = np.array([-1.0, 0.0, 0.0])
+    e1, e2 = _frame(u)
+    back, hit = _bal.first_contact_projected(a, bb, u, e1, e2, 2.0 * r + gap, True)
+    if hit and back > 0:
+        bb[:, 0] -= back
     x = np.vstack([a, bb])
     na, nb = len(a), len(b)
     m_tot = na + nb
