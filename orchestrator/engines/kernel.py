@@ -155,8 +155,8 @@ def initial_state(plan: Plan) -> dict[str, Any]:
         return pair_state(plan, s.pair.speed)
     a = s.aggregates
     rng = np.random.default_rng(s.seed)
-    build = agg.bpca if a.structure == "BPCA" else agg.bcca
-    parts = [np.asarray(build(n, r, rng)) for n in a.sizes]
+    from jkr_kernel.aggregate_cache import cached_aggregate  # under $JKR_AGGREGATE_CACHE_ROOT
+    parts = [cached_aggregate(a.structure, n, r, seed=(s.seed, k)) for k, n in enumerate(a.sizes)]
     rc = [math.sqrt(5.0 / 3.0) * agg.radius_of_gyration(xx) if len(xx) > 1 else r for xx in parts]
     b = a.impact_parameter * (rc[0] + rc[1])
     setup = agg.collision_setup(parts[0], parts[1], r, a.speed, impact_parameter=b, seed=rng)
