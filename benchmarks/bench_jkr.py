@@ -4,6 +4,7 @@
     python benchmarks/bench_jkr.py --scaling        # + cost vs N (1e4, 1e5) and bytes per grain
     python benchmarks/bench_jkr.py --scaling --large   # + N = 1e6
     python benchmarks/bench_jkr.py --n-agg 1000 --steps 300 --no-lammps
+    python benchmarks/bench_jkr.py --n-agg 256000 --setup-only   # generation and set-up only
 
 Measured in one run: the kernel on 1 and 2 threads (numba.set_num_threads) and, when the
 ``lammps`` module imports (pip ``lammps`` + ``mpich``; libmpi.so.12 is preloaded from the venv's
@@ -12,7 +13,9 @@ pair_style granular with jkr + damping viscoelastic + tangential mindlin + rolli
 twisting marshall, fix nve/sphere, same dt, skin and neighbour checks every step), serial.
 The models differ in detail (LAMMPS' tangential/rolling/twisting laws are not Wada's pointer
 springs), so the comparison is one of cost per atom-step for a comparable contact model, not of
-results. The machine load (os.getloadavg) is printed before and after: other jobs on the same
+results. Before the timings the set-up is measured: generating the two aggregates (fresh, not
+from the cache), placing them (``collision_setup``), and the peak resident memory of each stage
+(sampled every 5 ms) per grain of the collision. The machine load (os.getloadavg) is printed before and after: other jobs on the same
 cores distort the numbers, most of all the 2-thread ones.
 """
 from __future__ import annotations
@@ -22,6 +25,7 @@ import ctypes
 import json
 import os
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -34,6 +38,7 @@ import numba  # noqa: E402
 
 from jkr_kernel import Effects, Material, Simulation  # noqa: E402
 from jkr_kernel import aggregates as A  # noqa: E402
+from jkr_kernel.aggregate_cache import cached_aggregate  # noqa: E402
 
 DATA = Path(__file__).resolve().parent / "_data"
 
@@ -43,23 +48,69 @@ def load() -> tuple[float, float, float]:
 
 
 def aggregates(n: int, radius: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Two BPCA aggregates (cached under benchmarks/_data, which git ignores)."""
-    DATA.mkdir(exist_ok=True)
-    out = []
-    for s in (seed, seed + 1):
-        f = DATA / f"bpca_{n}_{s}.npy"
-        if f.exists():
-            out.append(np.load(f) * radius / 1e-7)
-        else:
-            x = A.bpca(n, 1e-7, seed=s)
-            np.save(f, x)
-            out.append(x * radius / 1e-7)
-    return out[0], out[1]
+    """Two BPCA aggregates (seeds ``seed``, ``seed + 1``), from the aggregate cache under
+    benchmarks/_data (which git ignores)."""
+    return (cached_aggregate("BPCA", n, radius, seed=seed, root=DATA),
+            cached_aggregate("BPCA", n, radius, seed=seed + 1, root=DATA))
 
 
 def scene(n_agg: int, v: float, seed: int, m: Material) -> A.CollisionSetup:
     a, b = aggregates(n_agg, m.radius, seed)
     return A.collision_setup(a, b, m.radius, v, seed=seed + 2, gap=0.05 * m.radius)
+
+
+class PeakRSS:
+    """Peak resident set size [bytes] of this process while the ``with`` block runs (a thread
+    samples it every ``every`` s; the process-wide ru_maxrss cannot be reset between stages)."""
+
+    def __init__(self, every: float = 0.005):
+        self.every = every
+        self.start = self.peak = rss()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._sample, daemon=True)
+
+    def _sample(self) -> None:
+        while not self._stop.wait(self.every):
+            self.peak = max(self.peak, rss())
+
+    def __enter__(self) -> "PeakRSS":
+        self.start = self.peak = rss()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.peak = max(self.peak, rss())
+
+
+def setup_point(n_agg: int, v: float, seed: int, m: Material) -> tuple[dict, A.CollisionSetup]:
+    """Time and peak memory of generating two BPCA aggregates (fresh) and placing them."""
+    A.collision_setup(A.bpca(50, m.radius, 0), A.bpca(50, m.radius, 1), m.radius, v)  # compile
+    with PeakRSS() as gen:
+        t0 = time.perf_counter()
+        a = A.bpca(n_agg, m.radius, seed=seed)
+        b = A.bpca(n_agg, m.radius, seed=seed + 1)
+        t_gen = time.perf_counter() - t0
+    with PeakRSS() as put:
+        t0 = time.perf_counter()
+        c = A.collision_setup(a, b, m.radius, v, seed=seed + 2, gap=0.05 * m.radius)
+        t_put = time.perf_counter() - t0
+    n = 2 * n_agg
+    row = {"n": n, "generation_s": t_gen, "setup_s": t_put,
+           "generation_peak_bytes_per_grain": (gen.peak - gen.start) / n,
+           "setup_peak_bytes_per_grain": (put.peak - put.start) / n,
+           "process_peak_rss_mib": max(gen.peak, put.peak) / 2**20}
+    return row, c
+
+
+def print_setup(row: dict) -> None:
+    print("| N | generation s (2 x bpca) | collision_setup s | generation peak B/grain "
+          "| set-up peak B/grain | process peak RSS MiB |")
+    print("|---|---|---|---|---|---|")
+    print(f"| {row['n']} | {row['generation_s']:.2f} | {row['setup_s']:.2f} "
+          f"| {row['generation_peak_bytes_per_grain']:.0f} | {row['setup_peak_bytes_per_grain']:.0f} "
+          f"| {row['process_peak_rss_mib']:.0f} |", flush=True)
 
 
 def tiled(c: A.CollisionSetup, copies: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
@@ -159,6 +210,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scaling", action="store_true", help="cost vs N (1e4, 1e5) and memory")
     ap.add_argument("--large", action="store_true", help="with --scaling: also N = 1e6")
     ap.add_argument("--scaling-threads", type=int, default=1, help="threads for --scaling (1)")
+    ap.add_argument("--setup-only", action="store_true",
+                    help="measure aggregate generation and collision set-up only, then stop")
     ap.add_argument("--json", type=Path, default=None, help="write the results here")
     args = ap.parse_args(argv)
 
@@ -171,6 +224,16 @@ def main(argv: list[str] | None = None) -> int:
           f"m/s, dt = {args.dt_frac} t_c = {dt:.3e} s")
     print(f"# cpus {os.cpu_count()}, numba threads {numba.config.NUMBA_NUM_THREADS}, "
           f"load average {res['load_start']}")
+    print(f"\n# set-up: two BPCA aggregates of {args.n_agg} (generated fresh), placed with "
+          "collision_setup")
+    res["setup"], _ = setup_point(args.n_agg, args.v, args.seed, m)
+    print_setup(res["setup"])
+    if args.setup_only:
+        res["load_end"] = load()
+        print(f"\n# load average at the end {res['load_end']}")
+        if args.json:
+            args.json.write_text(json.dumps(res, indent=2, default=float))
+        return 0
     c = scene(args.n_agg, args.v, args.seed, m)
     x, v = c.positions, c.velocities
     n = x.shape[0]
