@@ -4,7 +4,9 @@ Generators are ballistic hit-and-stick: a grain (BPCA) or a cluster of the same 
 comes from infinity along a random direction with a random offset and sticks where it first
 touches, so every new contact is at distance 2 r exactly (to round-off: the contact position
 is the root of |d - s u|^2 = 4 r^2, about 1e-15 relative). Randomness comes from a
-``numpy.random.Generator`` (or an int seed), so results are reproducible.
+``numpy.random.Generator`` (or an int seed), so results are reproducible. The first contact
+of a shot is found on cell grids (:mod:`jkr_kernel.ballistic`), exactly as testing every pair
+would find it: O(N log N) time and O(N) memory for N grains.
 
 Definitions (state them with every number):
 
@@ -79,12 +81,18 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
     ])
 
 
+def _cross(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    # scalar cross product (np.cross costs ~100 us per call, most of a small BCCA merge)
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
 def _frame(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    a = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(u, a)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(u, e1)
-    return e1, e2
+    """Unit vectors e1, e2 with (e1, e2, u) orthonormal: e1 = u x a / |u x a|, e2 = u x e1."""
+    a = (1.0, 0.0, 0.0) if abs(u[0]) < 0.9 else (0.0, 1.0, 0.0)
+    c = _cross(u, a)
+    nrm = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
+    e1 = (c[0] / nrm, c[1] / nrm, c[2] / nrm)
+    return np.array(e1), np.array(_cross(u, e1))
 
 
 # version of each generator's output for a given seed; the aggregate cache keys on it, so bump
