@@ -216,3 +216,19 @@ def test_aggregate_cache_generates_what_the_generator_gives(tmp_path, monkeypatc
         C.cached_aggregate("BCCA", 32, R, seed=np.random.default_rng(1), root=tmp_path)
     with pytest.raises(ValueError, match="structure"):
         C.cached_aggregate("DLA", 32, R, seed=1, root=tmp_path)
+
+
+def test_collision_setup_memory_is_linear():
+    # 2 x 20,000 grains: the dense placement needed N_a x N_b arrays (~16 GB); the grid needs
+    # ~110 bytes per grain (measured at 2 x 256,000), here < 10 MB; 200 MB leaves room for the
+    # allocator's rounding and the interpreter
+    import resource
+
+    a, b = A.bpca(20_000, R, seed=1), A.bpca(20_000, R, seed=2)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    c = A.collision_setup(a, b, R, 20.0, seed=3, gap=0.05 * R)
+    grown = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - before
+    assert grown < 200e6
+    d, _ = cKDTree(c.positions[c.labels == 0]).query(c.positions[c.labels == 1])
+    # closest pair 2r + gap apart (1e-15 relative measured)
+    assert d.min() == pytest.approx(2.05 * R, rel=1e-9, abs=1e-20)
