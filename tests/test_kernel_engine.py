@@ -65,7 +65,8 @@ def test_slow_ice_pair_sticks_fast_one_bounces(tmp_path):
 def test_aggregate_collision_reports_fragments_and_structure(tmp_path):
     res = api.run(AGGREGATES, tmp_path)
     m = res.metrics
-    assert m["outcome"] in ("stuck", "bounced", "fragmented")
+    from orchestrator.post.dust_outcome import Outcome
+    assert m["outcome"] in {o.value for o in Outcome}
     assert 0 < m["largest_remnant_mass_fraction"] <= 1
     assert sum(k * v for k, v in m["fragment_size_distribution"].items()) == 80
     assert m["largest_coordination_number"] > 0

@@ -208,7 +208,10 @@ def summary_columns(table: pd.DataFrame, max_metrics: int = 6) -> list[str]:
     """Columns for a compact view: step, case id, status, varied parameters, a few metrics."""
     params = varying(table, param_columns(table)) or param_columns(table)
     metrics = [c for c in numeric_metrics(table) if table[c].astype(float).nunique() > 1]
-    return ["step", "case_id", "status"] + params + metrics[:max_metrics]
+    # class labels (a dust collision's ``outcome``) first: text metrics that vary
+    labels = [c for c in table.columns if c.startswith("metric.") and c not in metrics
+              and all(isinstance(v, str) for v in table[c].dropna()) and table[c].nunique() > 1]
+    return ["step", "case_id", "status"] + params + labels + metrics[:max_metrics]
 
 
 @register_figure("case_table")

@@ -9,8 +9,9 @@
   error from the scatter of the single-run fits.
 * ``horn_recovery`` (Fig. 5): recovered mass fraction against the wall restitution, one line per
   wall friction.
-* ``dust_remnant``: largest remnant mass fraction against collision speed, with the speed
-  20 sqrt(E_break / m) of PHYSICS.md §3 marked.
+* ``dust_remnant``: largest remnant over the larger original aggregate against collision
+  speed, each case marked by its outcome class, with the growth boundary and the speed
+  20 sqrt(E_break / m) of the review's eq. 12 marked (docs/physics.md).
 Each returns a matplotlib Figure, or None when the table holds no case it can draw.
 """
 from __future__ import annotations
@@ -265,33 +266,86 @@ def horn_recovery(table: pd.DataFrame, *, x: str = "contact.pairs[0].restitution
     return fig
 
 
-@register_figure("dust_remnant")
-def dust_remnant(table: pd.DataFrame, *, x: str = "aggregates.speed") -> Any:
-    """Largest remnant against collision speed, with 20 sqrt(E_break/m) marked (PHYSICS.md §3)."""
+#: Marker and colour of each dust outcome class (``metric.outcome``) in ``dust_remnant``.
+_OUTCOME_STYLE = {
+    "missed": ("x", "0.6"), "hit_and_stick": ("o", "tab:green"),
+    "sticking_with_restructuring": ("s", "tab:olive"), "bouncing": ("D", "tab:purple"),
+    "fragmentation_with_growth": ("^", "tab:blue"),
+    "fragmentation_without_growth": ("v", "tab:red"),
+}
+
+
+def _u_crit(run_dir: str) -> tuple[float, Any]:
+    """20 sqrt(E_break / m) of the case's grains (eq. 12 with eq. 10's E_break), m/s, and the
+    case's aggregate set-up."""
     import jkr_kernel
 
     from ..scene import load_scene
     from ..scene.validate import resolve_material
 
-    rows = _finished(table, "metric.largest_remnant_mass_fraction")
-    x = _col(rows, x)
-    if rows.empty or x is None:
-        return None
-    fig, (ax,) = _figure()
-    rows = rows.sort_values(x)
-    ax.plot(rows[x], rows["metric.largest_remnant_mass_fraction"], "o-", label="DEM (JKR kernel)")
-    scene = load_scene(Path(rows.iloc[0]["run_dir"]) / "scene.toml")
+    scene = load_scene(Path(run_dir) / "scene.toml")
     a = scene.aggregates
     mat = resolve_material(scene, a.material)
     km = jkr_kernel.Material(radius=a.radius, density=mat.density, youngs_modulus=mat.youngs_modulus,
                              poisson=mat.poisson_ratio, surface_energy=mat.surface_energy)
     e_break = 1.54 * km.f_c * km.delta_c  # eq. 10
-    u_crit = 20.0 * math.sqrt(e_break / km.mass)
+    return 20.0 * math.sqrt(e_break / km.mass), a
+
+
+def _known_false(value: Any) -> bool:
+    """True for a table cell that says False (bool, or 0.0 from a bool column with gaps)."""
+    return value is not None and bool(pd.notna(value)) and not bool(value)
+
+
+def _dust_series(ax: Any, grp: pd.DataFrame, x: str, label: str | None) -> None:
+    """One size group: the largest remnant as a line, each case's class as its marker (open
+    when not converged in time), the second remnant as small grey dots."""
+    grp = grp.sort_values(x)
+    y = grp["metric.largest_remnant_over_larger_aggregate"]
+    ax.plot(grp[x], y, "-", color="0.4", lw=0.8, label=label)
+    if "metric.second_remnant_over_larger_aggregate" in grp.columns:
+        ax.plot(grp[x], grp["metric.second_remnant_over_larger_aggregate"], ".", color="0.6",
+                ms=4)
+    classes = grp["metric.outcome"] if "metric.outcome" in grp.columns else \
+        pd.Series(["?"] * len(grp), index=grp.index)
+    conv = grp["metric.converged"] if "metric.converged" in grp.columns else \
+        pd.Series([None] * len(grp), index=grp.index)
+    for xi, yi, cls, ok in zip(grp[x], y, classes, conv):
+        marker, colour = _OUTCOME_STYLE.get(str(cls), ("*", "k"))
+        ax.plot([xi], [yi], marker, ms=8, color=colour,
+                mfc="none" if _known_false(ok) else colour)
+
+
+@register_figure("dust_remnant")
+def dust_remnant(table: pd.DataFrame, *, x: str = "aggregates.speed") -> Any:
+    """Largest remnant over the larger original aggregate against collision speed, each case
+    marked by its outcome class (orchestrator.post.dust_outcome), one line per aggregate size;
+    the growth boundary (largest = larger original) and 20 sqrt(E_break/m) (eq. 12) marked."""
+    rows = _finished(table, "metric.largest_remnant_over_larger_aggregate")
+    x = _col(rows, x)
+    if rows.empty or x is None:
+        return None
+    fig, (ax,) = _figure()
+    sizes = _col(rows, "aggregates.sizes")
+    groups = rows.groupby(sizes) if sizes is not None and rows[sizes].nunique() > 1 else \
+        [(None, rows)]
+    for key, grp in groups:
+        _dust_series(ax, grp, x, f"sizes {key}" if key is not None else "DEM (JKR kernel)")
+    u_crit, a = _u_crit(rows.iloc[0]["run_dir"])
     ax.axvline(u_crit, color="k", ls="--", lw=0.8, label=f"20 sqrt(E_break/m) = {u_crit:.3g} m/s")
-    ax.axhline(0.5, color="0.6", lw=0.5)
+    ax.axhline(1.0, color="0.5", lw=0.6, ls=":", label="growth boundary")
+    seen = set(rows["metric.outcome"].astype(str)) if "metric.outcome" in rows.columns else set()
+    for cls, (marker, colour) in _OUTCOME_STYLE.items():
+        if cls in seen:
+            ax.plot([], [], marker, color=colour, ls="none", label=cls.replace("_", " "))
+    if "metric.converged" in rows.columns and any(map(_known_false, rows["metric.converged"])):
+        ax.plot([], [], "o", color="k", mfc="none", ls="none", label="not converged in time")
     ax.set_xscale("log")
+    ax.set_ylim(bottom=0)
     ax.set_xlabel("collision speed (m/s)")
-    ax.set_ylabel("largest remnant / total mass")
-    ax.set_title(f"{a.structure} {a.sizes[0]}+{a.sizes[1]} {a.material} grains")
-    ax.legend(fontsize=7)
+    ax.set_ylabel("largest remnant / larger original aggregate")
+    title = f"{a.structure} {a.material} grains" if sizes is not None and len(groups) > 1 else \
+        f"{a.structure} {a.sizes[0]}+{a.sizes[1]} {a.material} grains"
+    ax.set_title(title)
+    ax.legend(fontsize=6)
     return fig

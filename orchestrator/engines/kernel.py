@@ -267,8 +267,8 @@ class KernelEngine:
         metrics = record.metrics(sim)
         info = {"threads": numba.get_num_threads(), "counters": sim.counters,
                 "atom_steps_per_s": len(st["positions"]) * total / wall if wall > 0 else None}
-        return Execution(wall_time_s=wall, steps=int(sim.step), metrics=metrics, warnings=[],
-                         info=info)
+        return Execution(wall_time_s=wall, steps=int(sim.step), metrics=metrics,
+                         warnings=metrics.pop("warnings", []), info=info)
 
 
 def _box(x: np.ndarray, r: float) -> np.ndarray:
@@ -308,10 +308,15 @@ class _Recorder:
         self.vel: list[np.ndarray] = []
         self.omega: list[np.ndarray] = []
         self.pair = isinstance(plan.scene, (PairScene, DropScene))
+        from ..post.dust_outcome import RemnantHistory
+        self.remnants = None if self.pair else RemnantHistory(st["labels"], st["steps"],
+                                                              plan.timestep.dt)
 
     def sample(self, sim: Any) -> None:
         state = sim.state()
         step = int(state["step"])
+        if self.remnants is not None:
+            self.remnants.sample(state)
         if self.pair:
             self.steps.append(step)
             self.pos.append(state["positions"])
@@ -341,7 +346,7 @@ class _Recorder:
         from ..post.dust import aggregate_metrics
 
         return aggregate_metrics(state, self.st["labels"], self.r, self.plan, sim.energies(),
-                                 self.dir, self.energy_rows)
+                                 self.dir, self.energy_rows, self.remnants)
 
     def _write_energies(self) -> None:
         import pandas as pd

@@ -1,11 +1,11 @@
-"""Dust-aggregate collision analysis: fragments, the largest remnant, sticking or bouncing,
+"""Dust-aggregate collision analysis: fragments, the outcome class, the largest remnants,
 structure (filling factor, coordination) and the energy channels over time.
 
-Fragments are the connected components of the final contact graph.  The collision *stuck*
-when the largest fragment holds grains of both aggregates, *bounced* when the two largest
-fragments are the two (nearly whole) aggregates, and *fragmented* otherwise.  Filling factor:
-phi = N r^3 / R_c^3 with R_c = sqrt(5/3) R_g (PHYSICS.md §3; the alternative with R_g itself
-is (5/3)^(3/2) ~ 2.15 times larger and is reported as ``filling_factor_rg``).
+Fragments are the connected components of the final contact graph; the outcome classes and
+their thresholds are defined in :mod:`.dust_outcome`.  Filling factor: phi = N r^3 / R_c^3 with
+R_c = sqrt(5/3) R_g (the common definition, e.g. Wada et al. 2008, ApJ 677, 1296; the
+alternative with R_g itself is (5/3)^(3/2) ~ 2.15 times larger and is reported as
+``filling_factor_rg``).
 """
 from __future__ import annotations
 
@@ -14,20 +14,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
-#: A fragment holding at least this fraction of an aggregate's grains counts as that aggregate.
-WHOLE = 0.9
+from .dust_outcome import (GROWTH, Classification, RemnantHistory, classify_state,
+                           contact_indices, convergence, detachment_warning, fragments)
 
-
-def fragments(n: int, contact_index: np.ndarray) -> np.ndarray:
-    """Fragment label of every grain from the contact pairs (P, 2) of 0-based indices."""
-    if len(contact_index) == 0:
-        return np.arange(n)
-    i, j = contact_index[:, 0], contact_index[:, 1]
-    g = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
-    return connected_components(g, directed=False)[1]
+__all__ = ["aggregate_metrics", "fragments", "outcome_metrics", "structure"]
 
 
 def structure(x: np.ndarray, r: float, n_contacts: int) -> dict[str, float]:
@@ -40,44 +31,97 @@ def structure(x: np.ndarray, r: float, n_contacts: int) -> dict[str, float]:
             "coordination_number": 2.0 * n_contacts / n}
 
 
+def outcome_metrics(cls: Classification, n: int) -> dict[str, Any]:
+    """The class and the remnant numbers of a collision of ``n`` grains in all, as metrics."""
+    rem = cls.remnants
+    return {"outcome": cls.outcome.value, "net_growth": cls.outcome in GROWTH,
+            "largest_remnant_over_larger_aggregate": rem.largest,
+            "second_remnant_over_larger_aggregate": rem.second,
+            "largest_remnant_mass_fraction": rem.largest_grains / n,
+            "fragments": rem.fragments, "restructuring_rg_change": cls.restructuring}
+
+
+#: The largest remnant sampled during the run (step, time_s, largest, second, fragments).
+REMNANT_FILE = "remnant.csv"
+
+
+def _history_metrics(history: RemnantHistory, final: Classification,
+                     directory: Path) -> tuple[dict[str, Any], list[str]]:
+    check = None
+    if history.check is not None:
+        c = history.check
+        check = classify_state(history.labels, history.start, c["positions"], c["velocities"],
+                               c["frag"])
+    report, warnings = convergence(final, check, None if check is None else history.check["step"],
+                                   history.total_steps)
+    report["first_contact_step"] = history.first_contact_step
+    report["grains_detached_before_contact"] = history.detached_before_contact
+    warnings += detachment_warning(history)
+    if history.rows:
+        import pandas as pd
+
+        pd.DataFrame(history.rows).to_csv(directory / REMNANT_FILE, index=False)
+    return report, warnings
+
+
 def aggregate_metrics(state: dict[str, Any], labels: np.ndarray, r: float, plan: Any,
                       energies: dict[str, float], directory: Path,
-                      energy_rows: list[dict[str, float]]) -> dict[str, Any]:
-    """Metrics of an aggregate collision (see module docstring); writes ``energy.png``."""
+                      energy_rows: list[dict[str, float]],
+                      history: RemnantHistory) -> dict[str, Any]:
+    """Metrics of an aggregate collision; writes ``energy.png``.
+
+    Parameters
+    ----------
+    state : dict
+        The final kernel state (``positions`` m, ``velocities`` m/s, ``contacts`` ids).
+    labels : ndarray of int, shape (N,)
+        Original aggregate of each grain (0 or 1).
+    r : float
+        Grain radius, m.
+    plan : Plan
+        The case's plan (unused here; kept for the engine's call).
+    energies : dict
+        Final energy bookkeeping, J.
+    directory : Path
+        The case directory (``energy.png`` and :data:`REMNANT_FILE` go there).
+    energy_rows : list of dict
+        Energies over time (for the figure).
+    history : RemnantHistory
+        The remnant sampled during the run (start state, state at two thirds of the run).
+
+    Returns
+    -------
+    dict
+        Outcome class and remnants (:func:`outcome_metrics`), the convergence report under
+        ``convergence``, its warnings under ``warnings`` (the engine moves them to the case's
+        warnings), the largest remnant's structure, fragment sizes, energies.
+    """
     x, v = state["positions"], state["velocities"]
     n = len(x)
-    idx = (np.asarray(state["contacts"], dtype=np.int64) - 1).reshape(-1, 2)
+    idx = contact_indices(state)
     frag = fragments(n, idx)
+    if history.start is None:
+        history.sample(state)
+    final = classify_state(np.asarray(labels), history.start, x, v, frag)
     sizes = np.bincount(frag)
-    order = np.argsort(-sizes)
+    order = np.argsort(-sizes, kind="stable")
     big = frag == order[0]
-    n_a = int((labels == 0).sum())
-    both = bool((labels[big] == 0).any() and (labels[big] == 1).any())
-    outcome = "stuck" if both else "fragmented"
-    if not both and len(order) > 1:
-        second = frag == order[1]
-        la, lb = labels[big], labels[second]
-        whole = lambda sel, lab: (labels[sel] == lab).sum() >= WHOLE * (labels == lab).sum()  # noqa: E731
-        if (whole(big, la[0]) and whole(second, lb[0]) and la[0] != lb[0]):
-            outcome = "bounced"
     rel = None
     if len(order) > 1:
-        v1 = v[frag == order[0]].mean(axis=0)
-        v2 = v[frag == order[1]].mean(axis=0)
-        rel = float(np.linalg.norm(v1 - v2))
+        rel = float(np.linalg.norm(v[big].mean(axis=0) - v[frag == order[1]].mean(axis=0)))
     in_big = np.isin(idx, np.flatnonzero(big)).all(axis=1) if len(idx) else np.zeros(0, bool)
     st = structure(x[big], r, int(in_big.sum()))
+    conv, warnings = _history_metrics(history, final, directory)
     counts = np.bincount(sizes)
-    dist = {int(k): int(c) for k, c in enumerate(counts) if c}
     out = {
-        "outcome": outcome, "stuck": outcome == "stuck",
-        "largest_remnant_mass_fraction": float(sizes[order[0]] / n),
-        "largest_remnant_over_larger_aggregate": float(sizes[order[0]] / max(n_a, n - n_a)),
-        "fragments": int(len(sizes)),
-        "fragment_size_distribution": dist,
+        **outcome_metrics(final, n),
+        "converged": conv.get("converged"),
+        "fragment_size_distribution": {int(k): int(c) for k, c in enumerate(counts) if c},
         "final_relative_speed_m_s": rel,
         **{f"largest_{k}": val for k, val in st.items()},
+        "convergence": conv,
         "energy": {k: float(val) for k, val in energies.items()},
+        "warnings": warnings,
     }
     _plot_energy(directory, energy_rows)
     return out

@@ -1,0 +1,337 @@
+"""Outcome classes of a collision of two dust aggregates, and their convergence in time.
+
+The remnants are the connected components (fragments) of the contact graph.  With ``N_a``,
+``N_b`` the grains of the two original aggregates and ``N_big = max(N_a, N_b)``, every case
+reports the largest and second remnants over ``N_big`` and the number of fragments, and one
+class, tested in this order (thresholds are the module constants below):
+
+``missed``
+    the aggregates never touched: neither changed its momentum (relative change at most
+    :data:`TOUCH_MOMENTUM`; internal forces cancel exactly, any contact between the two
+    transfers momentum).
+``hit_and_stick``
+    merged (the largest remnant holds all but at most :data:`MERGED_LOSS` of *each* original
+    aggregate's grains) and neither aggregate restructured: the radius of gyration of each
+    aggregate's grains changed by at most :data:`RESTRUCTURE_TOL` (relative).
+``sticking_with_restructuring``
+    merged, with an aggregate's radius of gyration changed by more than
+    :data:`RESTRUCTURE_TOL` (compression or stretching).
+``bouncing``
+    the two largest remnants are nearly the two originals: each holds at least
+    :data:`BOUNCE_WHOLE` of one aggregate's grains (a different one each), and at least
+    :data:`BOUNCE_WHOLE` of its own grains come from that aggregate.
+``fragmentation_with_growth``
+    otherwise, when the largest remnant is larger than the larger original aggregate
+    (largest / N_big > 1): erosion or fragmentation with net growth, the criterion of the
+    critical growth speed u_crit (Wada et al. 2013, A&A 559, A62).
+``fragmentation_without_growth``
+    otherwise (largest / N_big <= 1).
+
+Convergence in time: the largest remnant is sampled during the run; the sample at two thirds
+of the run and the final one are reported, and a case whose largest remnant (over ``N_big``)
+changed between them by more than :data:`CONVERGENCE_TOL`, or whose class changed, gets a
+warning.  The class names follow the review's sequence (sticking without deformation,
+compression, bouncing, fragmentation) and Güttler et al. (2010, A&A 513, A56).
+"""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+#: Merged: the largest remnant may miss at most this fraction of each aggregate's grains.
+MERGED_LOSS = 0.01
+#: Hit-and-stick: largest relative change of an aggregate's radius of gyration.
+RESTRUCTURE_TOL = 0.02
+#: Bouncing: a remnant is "nearly" an original when it holds this fraction of the aggregate's
+#: grains and this fraction of its own grains come from that aggregate.
+BOUNCE_WHOLE = 0.9
+#: Never touched: largest relative change of an aggregate's momentum.
+TOUCH_MOMENTUM = 1e-6
+#: Converged: largest allowed change of largest remnant / N_big between 2/3 and the end.
+CONVERGENCE_TOL = 0.02
+#: Where, as a fraction of the run, the earlier convergence sample is taken.
+CHECK_AT = 2.0 / 3.0
+
+
+class Outcome(str, enum.Enum):
+    """The outcome classes (module docstring); the value is what ``result.json`` holds."""
+
+    MISSED = "missed"
+    HIT_AND_STICK = "hit_and_stick"
+    STICKING_RESTRUCTURED = "sticking_with_restructuring"
+    BOUNCING = "bouncing"
+    FRAGMENTATION_GROWTH = "fragmentation_with_growth"
+    FRAGMENTATION = "fragmentation_without_growth"
+
+
+#: Classes in which the two aggregates end as one body (what ``stuck = true`` means).
+STUCK = (Outcome.HIT_AND_STICK, Outcome.STICKING_RESTRUCTURED)
+#: Classes with net growth of the larger aggregate (largest / N_big > 1).
+GROWTH = (Outcome.HIT_AND_STICK, Outcome.STICKING_RESTRUCTURED, Outcome.FRAGMENTATION_GROWTH)
+
+
+@dataclass(frozen=True)
+class Remnants:
+    """The two largest fragments and the fragment count.
+
+    Attributes
+    ----------
+    largest, second : float
+        Grains of the largest / second fragment over the larger original aggregate's grains
+        (dimensionless; ``second`` is 0 when there is one fragment).
+    fragments : int
+        Number of fragments (single grains included).
+    largest_grains, second_grains : int
+        Grains in the two largest fragments.
+    """
+
+    largest: float
+    second: float
+    fragments: int
+    largest_grains: int
+    second_grains: int
+
+
+@dataclass(frozen=True)
+class Classification:
+    """A collision's class with the quantities it was decided on.
+
+    Attributes
+    ----------
+    outcome : Outcome
+        The class.
+    remnants : Remnants
+        Largest and second remnants over the larger original aggregate, fragment count.
+    restructuring : float or None
+        Largest relative change of an original aggregate's radius of gyration (its grains in
+        the largest remnant against the same grains at the start); None unless merged.
+    touched : bool
+        Whether the aggregates exchanged momentum (ever touched).
+    """
+
+    outcome: Outcome
+    remnants: Remnants
+    restructuring: float | None
+    touched: bool
+
+
+def fragments(n: int, contact_index: np.ndarray) -> np.ndarray:
+    """Fragment label of each of ``n`` grains from the contact pairs (P, 2), 0-based indices."""
+    idx = np.asarray(contact_index, dtype=np.int64).reshape(-1, 2)
+    if len(idx) == 0:
+        return np.arange(n)
+    g = coo_matrix((np.ones(len(idx)), (idx[:, 0], idx[:, 1])), shape=(n, n))
+    return connected_components(g, directed=False)[1]
+
+
+def _order(frag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    sizes = np.bincount(frag)
+    return sizes, np.argsort(-sizes, kind="stable")
+
+
+def remnants(frag: np.ndarray, labels: np.ndarray) -> Remnants:
+    """Largest and second fragments over the larger original aggregate, and the count.
+
+    Parameters
+    ----------
+    frag : ndarray of int, shape (N,)
+        Fragment label of each grain (:func:`fragments`).
+    labels : ndarray of int, shape (N,)
+        Original aggregate of each grain (0 or 1).
+    """
+    sizes, order = _order(frag)
+    n_big = int(max((labels == 0).sum(), (labels == 1).sum()))
+    first = int(sizes[order[0]])
+    second = int(sizes[order[1]]) if len(order) > 1 else 0
+    return Remnants(first / n_big, second / n_big, int(len(sizes)), first, second)
+
+
+def touched(labels: np.ndarray, v0: np.ndarray, v: np.ndarray) -> bool:
+    """Whether aggregate 0 exchanged momentum with aggregate 1 (equal-mass grains), i.e.
+    whether its summed velocity changed by more than :data:`TOUCH_MOMENTUM` of its start
+    value (or of the relative one, when it starts at rest)."""
+    a = labels == 0
+    p0, p = v0[a].sum(axis=0), v[a].sum(axis=0)
+    scale = max(float(np.linalg.norm(p0)),
+                float(np.linalg.norm(v0[~a].sum(axis=0))), 1e-300)
+    return bool(np.linalg.norm(p - p0) > TOUCH_MOMENTUM * scale)
+
+
+def _rg(x: np.ndarray) -> float:
+    return float(np.sqrt(((x - x.mean(axis=0)) ** 2).sum(axis=1).mean())) if len(x) > 1 else 0.0
+
+
+def restructuring(labels: np.ndarray, keep: np.ndarray, x0: np.ndarray, x: np.ndarray) -> float:
+    """Largest relative change of an aggregate's radius of gyration, over its grains in
+    ``keep`` (boolean mask), final positions ``x`` against start ``x0`` (m); 0 for
+    aggregates of one grain (nothing to restructure)."""
+    worst = 0.0
+    for lab in (0, 1):
+        sel = keep & (labels == lab)
+        before = _rg(x0[sel])
+        if before > 0:
+            worst = max(worst, abs(_rg(x[sel]) / before - 1.0))
+    return worst
+
+
+def _merged(labels: np.ndarray, big: np.ndarray) -> bool:
+    return all((big & (labels == lab)).sum() >= (1.0 - MERGED_LOSS) * (labels == lab).sum()
+               for lab in (0, 1))
+
+
+def _nearly(labels: np.ndarray, sel: np.ndarray, lab: int) -> bool:
+    own = int((sel & (labels == lab)).sum())
+    return own >= BOUNCE_WHOLE * (labels == lab).sum() and own >= BOUNCE_WHOLE * sel.sum()
+
+
+def _bounced(labels: np.ndarray, frag: np.ndarray, order: np.ndarray) -> bool:
+    if len(order) < 2:
+        return False
+    one, two = frag == order[0], frag == order[1]
+    return any(_nearly(labels, one, a) and _nearly(labels, two, 1 - a) for a in (0, 1))
+
+
+def classify(labels: np.ndarray, frag: np.ndarray, x0: np.ndarray, x: np.ndarray,
+             v0: np.ndarray, v: np.ndarray) -> Classification:
+    """The class of a collision (module docstring) from its start and end states.
+
+    Parameters
+    ----------
+    labels : ndarray of int, shape (N,)
+        Original aggregate of each grain (0 or 1).
+    frag : ndarray of int, shape (N,)
+        Fragment label of each grain at the end (:func:`fragments`).
+    x0, x : ndarray, shape (N, 3)
+        Positions at the start and at the end, m.
+    v0, v : ndarray, shape (N, 3)
+        Velocities at the start and at the end, m/s (identical grains).
+    """
+    labels = np.asarray(labels)
+    if set(np.unique(labels).tolist()) - {0, 1} or len(labels) != len(frag):
+        raise ValueError(f"labels = {np.unique(labels).tolist()} for {len(labels)} grains and "
+                         f"{len(frag)} fragment labels: need 0/1 labels, one per grain")
+    rem = remnants(frag, labels)
+    contact = touched(labels, v0, v)
+    sizes, order = _order(frag)
+    big = frag == order[0]
+    if not contact:
+        return Classification(Outcome.MISSED, rem, None, False)
+    if _merged(labels, big):
+        change = restructuring(labels, big, x0, x)
+        cls = Outcome.HIT_AND_STICK if change <= RESTRUCTURE_TOL else Outcome.STICKING_RESTRUCTURED
+        return Classification(cls, rem, change, True)
+    if _bounced(labels, frag, order):
+        return Classification(Outcome.BOUNCING, rem, None, True)
+    cls = Outcome.FRAGMENTATION_GROWTH if rem.largest > 1.0 else Outcome.FRAGMENTATION
+    return Classification(cls, rem, None, True)
+
+
+def contact_indices(state: dict[str, Any]) -> np.ndarray:
+    """Contact pairs (P, 2) as 0-based indices from a kernel state (ids 1..N in order)."""
+    return (np.asarray(state["contacts"], dtype=np.int64) - 1).reshape(-1, 2)
+
+
+class RemnantHistory:
+    """Samples the largest remnant during a run; keeps the start state and the state at
+    :data:`CHECK_AT` of the run for the convergence check.
+
+    Parameters
+    ----------
+    labels : ndarray of int, shape (N,)
+        Original aggregate of each grain.
+    total_steps : int
+        Steps of the whole run.
+    dt : float
+        Time step, s.
+    """
+
+    def __init__(self, labels: np.ndarray, total_steps: int, dt: float):
+        self.labels = np.asarray(labels)
+        self.total_steps = int(total_steps)
+        self.dt = float(dt)
+        self.rows: list[dict[str, float]] = []
+        self.start: dict[str, np.ndarray] | None = None
+        self.check: dict[str, Any] | None = None
+        #: Step of the first sample with a contact between the two aggregates (None: none yet).
+        self.first_contact_step: int | None = None
+        #: Most grains found outside their own aggregate's largest fragment before that sample.
+        self.detached_before_contact = 0
+
+    def sample(self, state: dict[str, Any]) -> None:
+        """Record one state (``positions``, ``velocities``, ``contacts`` as ids, ``step``)."""
+        step = int(state["step"])
+        frag = fragments(len(self.labels), contact_indices(state))
+        rem = remnants(frag, self.labels)
+        self.rows.append({"step": step, "time_s": step * self.dt, "largest": rem.largest,
+                          "second": rem.second, "fragments": rem.fragments})
+        if self.start is None:
+            self.start = {"positions": state["positions"], "velocities": state["velocities"]}
+        if self.first_contact_step is None:
+            idx = contact_indices(state)
+            if (self.labels[idx[:, 0]] != self.labels[idx[:, 1]]).any():
+                self.first_contact_step = step
+            else:
+                self.detached_before_contact = max(self.detached_before_contact,
+                                                   _detached(frag, self.labels))
+        if self.check is None and step >= CHECK_AT * self.total_steps:
+            self.check = {"positions": state["positions"], "velocities": state["velocities"],
+                          "frag": frag, "step": step}
+
+
+def _detached(frag: np.ndarray, labels: np.ndarray) -> int:
+    """Grains outside their own aggregate's largest fragment (aggregates apart)."""
+    out = 0
+    for lab in (0, 1):
+        own = frag[labels == lab]
+        out += len(own) - int(np.bincount(own).max()) if len(own) else 0
+    return out
+
+
+def detachment_warning(history: RemnantHistory) -> list[str]:
+    """A warning when grains left an aggregate before the two touched (the set-up, not the
+    collision, broke them off), empty otherwise."""
+    n = history.detached_before_contact
+    if n == 0:
+        return []
+    return [f"dust outcome: {n} grains ({n / len(history.labels):.1%} of all) left their "
+            f"aggregate before the aggregates touched (the initial bonds relaxing, not the "
+            f"collision); the remnants include that loss"]
+
+
+def classify_state(labels: np.ndarray, start: dict[str, np.ndarray], x: np.ndarray,
+                   v: np.ndarray, frag: np.ndarray) -> Classification:
+    """:func:`classify` with the start state as a dict (``positions``, ``velocities``)."""
+    return classify(labels, frag, start["positions"], x, start["velocities"], v)
+
+
+def convergence(final: Classification, check: Classification | None, check_step: int | None,
+                total_steps: int) -> tuple[dict[str, Any], list[str]]:
+    """The convergence report (remnant at :data:`CHECK_AT` of the run and at the end) and
+    its warnings (none when converged within :data:`CONVERGENCE_TOL`)."""
+    if check is None:
+        return {"checked": False}, [
+            "dust outcome: no state sampled at two thirds of the run; convergence in time "
+            "not checked"]
+    change = final.remnants.largest - check.remnants.largest
+    out = {"checked": True, "check_fraction_of_run": check_step / total_steps,
+           "largest_remnant_at_check": check.remnants.largest,
+           "largest_remnant_at_end": final.remnants.largest,
+           "outcome_at_check": check.outcome.value, "change": change,
+           "tolerance": CONVERGENCE_TOL,
+           "converged": abs(change) <= CONVERGENCE_TOL and check.outcome == final.outcome}
+    warnings = []
+    if abs(change) > CONVERGENCE_TOL:
+        warnings.append(f"dust outcome not converged in time: largest remnant / larger "
+                        f"aggregate {check.remnants.largest:.4g} at {out['check_fraction_of_run']:.2f}"
+                        f" of the run, {final.remnants.largest:.4g} at the end (change {change:+.3g},"
+                        f" tolerance {CONVERGENCE_TOL}); run longer (aggregates.duration_crossings)")
+    if check.outcome != final.outcome:
+        warnings.append(f"dust outcome changed late in the run: {check.outcome.value} at "
+                        f"{out['check_fraction_of_run']:.2f} of the run, {final.outcome.value} "
+                        f"at the end; run longer (aggregates.duration_crossings)")
+    return out, warnings

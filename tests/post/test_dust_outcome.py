@@ -1,0 +1,206 @@
+"""Outcome classes of dust-aggregate collisions: constructed end states with known classes, the
+convergence check, and kernel runs (two grains that stick or bounce, aggregates that never
+touch, a shattered pair, and the measured BPCA cases)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from orchestrator.post.dust_outcome import (BOUNCE_WHOLE, CONVERGENCE_TOL, MERGED_LOSS,
+                                            RESTRUCTURE_TOL, Outcome, RemnantHistory, classify,
+                                            convergence, fragments)
+
+R = 1e-7  # grain radius, m
+
+
+def _chain(n: int, x0: float = 0.0) -> np.ndarray:
+    """n touching grains along y starting at x = x0, m."""
+    return np.column_stack([np.full(n, x0), 2 * R * np.arange(n), np.zeros(n)])
+
+
+def _bonds(first: int, n: int) -> list[tuple[int, int]]:
+    return [(i, i + 1) for i in range(first, first + n - 1)]
+
+
+def _case(n_a: int, n_b: int, contacts: list[tuple[int, int]], v_end: np.ndarray | None = None,
+          x_end: np.ndarray | None = None):
+    """Two chains approaching along x at 1 m/s; the end state has ``contacts``."""
+    labels = np.repeat([0, 1], [n_a, n_b])
+    x0 = np.vstack([_chain(n_a), _chain(n_b, 10 * R)])
+    v0 = np.where(labels[:, None] == 0, [[0.5, 0, 0]], [[-0.5, 0, 0]])
+    v = v0 if v_end is None else v_end
+    x = x0 if x_end is None else x_end
+    frag = fragments(len(labels), np.array(contacts, dtype=np.int64).reshape(-1, 2))
+    return classify(labels, frag, x0, x, v0, v)
+
+
+def test_aggregates_that_never_touch_are_missed():
+    c = _case(5, 5, _bonds(0, 5) + _bonds(5, 5))
+    assert c.outcome is Outcome.MISSED and not c.touched
+    assert (c.remnants.largest, c.remnants.second, c.remnants.fragments) == (1.0, 1.0, 2)
+
+
+def test_two_grains_that_stick_hit_and_stick():
+    c = _case(1, 1, [(0, 1)], v_end=np.zeros((2, 3)))
+    assert c.outcome is Outcome.HIT_AND_STICK
+    assert (c.remnants.largest, c.remnants.second, c.remnants.fragments) == (2.0, 0.0, 1)
+    assert c.restructuring == 0.0  # single grains have no structure to change
+
+
+def test_two_grains_that_bounce():
+    v0 = np.array([[0.5, 0, 0], [-0.5, 0, 0]])
+    c = _case(1, 1, [], v_end=-0.3 * v0)
+    assert c.outcome is Outcome.BOUNCING
+    assert (c.remnants.largest, c.remnants.second, c.remnants.fragments) == (1.0, 1.0, 2)
+
+
+def test_a_shattered_pair_fragments_without_growth():
+    v_end = np.random.default_rng(1).normal(size=(20, 3))
+    c = _case(10, 10, [], v_end=v_end)
+    assert c.outcome is Outcome.FRAGMENTATION
+    assert (c.remnants.largest, c.remnants.fragments) == (0.1, 20)
+
+
+def test_remnant_larger_than_the_larger_aggregate_is_growth():
+    # 6 grains of a and 6 of b joined (12 > 10), everything else single
+    contacts = _bonds(0, 6) + _bonds(10, 6) + [(5, 10)]
+    c = _case(10, 10, contacts, v_end=np.zeros((20, 3)))
+    assert c.outcome is Outcome.FRAGMENTATION_GROWTH and c.remnants.largest == 1.2
+    # exactly as large as the larger aggregate (10 of 20 + 10): no growth
+    c = _case(20, 10, _bonds(0, 5) + _bonds(20, 5) + [(4, 20)], v_end=np.zeros((30, 3)))
+    assert c.outcome is Outcome.FRAGMENTATION and c.remnants.largest == 0.5
+
+
+def test_merged_aggregates_restructured_beyond_the_tolerance():
+    n = 10
+    contacts = _bonds(0, n) + _bonds(n, n) + [(0, n)]
+    x0 = np.vstack([_chain(n), _chain(n, 10 * R)])
+    for squeeze, expected in ((1.0 - 0.5 * RESTRUCTURE_TOL, Outcome.HIT_AND_STICK),
+                              (1.0 - 2.0 * RESTRUCTURE_TOL, Outcome.STICKING_RESTRUCTURED)):
+        x = x0.copy()
+        x[:n] = x0[:n].mean(axis=0) + squeeze * (x0[:n] - x0[:n].mean(axis=0))
+        c = _case(n, n, contacts, v_end=np.zeros((2 * n, 3)), x_end=x)
+        assert c.outcome is expected
+        assert c.restructuring == pytest.approx(1.0 - squeeze, rel=1e-9, abs=1e-12)  # exact geometry
+
+
+def test_merged_allows_the_stated_loss_only():
+    n = 200
+    lost = int(MERGED_LOSS * n)  # grains of a that may leave a merged remnant
+    keep = n - lost
+    contacts = _bonds(0, keep) + _bonds(n, n) + [(0, n)]
+    assert _case(n, n, contacts, v_end=np.zeros((2 * n, 3))).outcome is Outcome.HIT_AND_STICK
+    contacts = _bonds(0, keep - 1) + _bonds(n, n) + [(0, n)]
+    c = _case(n, n, contacts, v_end=np.zeros((2 * n, 3)))
+    assert c.outcome is Outcome.FRAGMENTATION_GROWTH
+
+
+def test_bouncing_tolerates_a_small_mass_transfer_only():
+    n = 10
+    moved = n - int(BOUNCE_WHOLE * n)  # grains of a that may end on b's remnant
+    v_end = np.zeros((2 * n, 3))
+    contacts = _bonds(0, n - moved) + _bonds(n, n) + [(n - 1, n)]
+    assert _case(n, n, contacts, v_end=v_end).outcome is Outcome.BOUNCING
+    # one grain more moved: b's remnant (12 grains) is no longer "nearly" b, and it grew
+    contacts = _bonds(0, n - moved - 1) + _bonds(n, n) + [(n - 2, n), (n - 1, n)]
+    assert _case(n, n, contacts, v_end=v_end).outcome is Outcome.FRAGMENTATION_GROWTH
+
+
+def test_bad_labels_are_refused_with_the_values():
+    with pytest.raises(ValueError, match=r"labels = \[0, 2\]"):
+        classify(np.array([0, 2]), np.array([0, 1]), np.zeros((2, 3)), np.zeros((2, 3)),
+                 np.zeros((2, 3)), np.zeros((2, 3)))
+
+
+def test_convergence_flags_a_remnant_that_still_changes():
+    growth = _case(10, 10, _bonds(0, 6) + _bonds(10, 6) + [(5, 10)], v_end=np.zeros((20, 3)))
+    more = _case(10, 10, _bonds(0, 7) + _bonds(10, 6) + [(6, 10)], v_end=np.zeros((20, 3)))
+    report, warnings = convergence(growth, growth, 200, 300)
+    assert report["converged"] and warnings == [] and report["change"] == 0.0
+    report, warnings = convergence(more, growth, 200, 300)
+    assert more.remnants.largest - growth.remnants.largest > CONVERGENCE_TOL
+    assert not report["converged"] and len(warnings) == 1 and "not converged" in warnings[0]
+    shattered = _case(10, 10, [], v_end=np.ones((20, 3)))
+    report, warnings = convergence(more, shattered, 200, 300)
+    assert any("changed late" in w for w in warnings)
+    report, warnings = convergence(more, None, None, 300)
+    assert not report["checked"] and "not checked" in warnings[0]
+
+
+# -------------------------------------------------------------------------------- kernel runs
+
+def _scene(sizes: list[int], speed: float, crossings: float = 2.0) -> dict:
+    return {"name": "dust-outcome", "kind": "aggregate", "seed": 7,
+            "effects": ["adhesion", "sliding", "rolling", "twisting"],
+            "aggregates": {"material": "ice", "radius": R, "structure": "BPCA", "sizes": sizes,
+                           "speed": speed, "duration_crossings": crossings},
+            "contact": {"model": "jkr"}, "output": {"dump_every": 10**9}}
+
+
+@pytest.mark.parametrize("speed, expected, largest, second", [
+    (3.0, Outcome.HIT_AND_STICK, 2.0, 0.0),   # below the 5.95 m/s of 0.9355 F_c delta_c
+    (20.0, Outcome.BOUNCING, 1.0, 1.0),
+])
+def test_two_ice_grains_on_the_kernel(tmp_path, speed, expected, largest, second):
+    from orchestrator import api
+
+    m = api.run(_scene([1, 1], speed), tmp_path).metrics
+    assert m["outcome"] == expected.value
+    assert (m["largest_remnant_over_larger_aggregate"], m["second_remnant_over_larger_aggregate"]) \
+        == (largest, second)
+    assert "stuck" not in m and m["convergence"]["converged"]
+
+
+def test_aggregates_moving_apart_never_touch_on_the_kernel():
+    """Two BPCA aggregates set up for a collision, then sent apart: missed, although their
+    relaxing bonds shed grains (momentum is exchanged only between the aggregates)."""
+    import jkr_kernel
+    from jkr_kernel import aggregates as agg
+
+    mat = jkr_kernel.Material.ice()
+    rng = np.random.default_rng(3)
+    setup = agg.collision_setup(agg.bpca(30, R, rng), agg.bpca(30, R, rng), R, 5.0, seed=rng)
+    v0 = -setup.velocities
+    sim = jkr_kernel.Simulation(setup.positions, v0, setup.omegas, mat,
+                                jkr_kernel.Effects(rolling=True, sliding=True, twisting=True),
+                                ids=np.arange(1, 61))
+    hist = RemnantHistory(setup.labels, 3000, sim.dt)
+    hist.sample(sim.state())
+    sim.run(3000, callback_every=100, callback=lambda s: hist.sample(s.state()) or True)
+    st = sim.state()
+    frag = fragments(60, np.asarray(st["contacts"]) - 1)
+    c = classify(setup.labels, frag, setup.positions, st["positions"], v0, st["velocities"])
+    assert c.outcome is Outcome.MISSED and hist.first_contact_step is None
+
+
+def test_shattered_bpca_pair_on_the_kernel(tmp_path):
+    from orchestrator import api
+
+    m = api.run(_scene([20, 20], 300.0), tmp_path).metrics
+    assert m["outcome"] == Outcome.FRAGMENTATION.value
+    assert m["largest_remnant_over_larger_aggregate"] <= 0.2 and m["fragments"] >= 30
+
+
+def test_bpca_500_at_100_m_s_fragments_without_growth(tmp_path):
+    """The new user's case: both aggregates shattered (measured: largest 0.054 of one
+    aggregate, 711 fragments; 0.044 at two thirds of the run)."""
+    from orchestrator import api
+
+    res = api.run(_scene([500, 500], 100.0), tmp_path)
+    m = res.metrics
+    assert m["outcome"] == Outcome.FRAGMENTATION.value and not m["net_growth"]
+    assert m["largest_remnant_over_larger_aggregate"] < 0.1 and m["fragments"] > 500
+    assert m["convergence"]["converged"]
+    assert (res.path / "remnant.csv").exists()
+
+
+def test_bpca_300_at_60_m_s_fragments_with_growth(tmp_path):
+    """A small stand-in for 4000 + 4000 at 100 m/s (fragmentation with growth, recorded in
+    docs/physics.md): measured largest 1.317 of one aggregate, converged over 4 crossings."""
+    from orchestrator import api
+
+    res = api.run(_scene([300, 300], 60.0, crossings=4.0), tmp_path)
+    m = res.metrics
+    assert m["outcome"] == Outcome.FRAGMENTATION_GROWTH.value and m["net_growth"]
+    assert 1.0 < m["largest_remnant_over_larger_aggregate"] < 2.0
+    assert m["convergence"]["converged"] and res.warnings == []
