@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .dust_outcome import (GROWTH, Classification, RemnantHistory, classify_state,
+from .dust_outcome import (Classification, RemnantHistory, classify_state,
                            contact_indices, convergence, detachment_warning, fragments)
 
 __all__ = ["aggregate_metrics", "fragments", "outcome_metrics", "structure"]
@@ -34,7 +34,7 @@ def structure(x: np.ndarray, r: float, n_contacts: int) -> dict[str, float]:
 def outcome_metrics(cls: Classification, n: int) -> dict[str, Any]:
     """The class and the remnant numbers of a collision of ``n`` grains in all, as metrics."""
     rem = cls.remnants
-    return {"outcome": cls.outcome.value, "net_growth": cls.outcome in GROWTH,
+    return {"outcome": cls.outcome.value, "net_growth": rem.largest > 1.0,
             "largest_remnant_over_larger_aggregate": rem.largest,
             "second_remnant_over_larger_aggregate": rem.second,
             "largest_remnant_mass_fraction": rem.largest_grains / n,

@@ -30,7 +30,8 @@ class, tested in this order (thresholds are the module constants below):
 Convergence in time: the largest remnant is sampled during the run; the sample at two thirds
 of the run and the final one are reported, and a case whose largest remnant (over ``N_big``)
 changed between them by more than :data:`CONVERGENCE_TOL`, or whose class changed, gets a
-warning.  The class names follow the review's sequence (sticking without deformation,
+warning.  Grains that leave their aggregate before the two first touch (relaxing initial
+bonds, not the collision) are counted and warned about.  The class names follow the review's sequence (sticking without deformation,
 compression, bouncing, fragmentation) and Güttler et al. (2010, A&A 513, A56).
 """
 from __future__ import annotations
@@ -68,11 +69,6 @@ class Outcome(str, enum.Enum):
     FRAGMENTATION_GROWTH = "fragmentation_with_growth"
     FRAGMENTATION = "fragmentation_without_growth"
 
-
-#: Classes in which the two aggregates end as one body (what ``stuck = true`` means).
-STUCK = (Outcome.HIT_AND_STICK, Outcome.STICKING_RESTRUCTURED)
-#: Classes with net growth of the larger aggregate (largest / N_big > 1).
-GROWTH = (Outcome.HIT_AND_STICK, Outcome.STICKING_RESTRUCTURED, Outcome.FRAGMENTATION_GROWTH)
 
 
 @dataclass(frozen=True)
