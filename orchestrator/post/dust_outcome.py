@@ -31,8 +31,9 @@ Convergence in time: the largest remnant is sampled during the run; the sample a
 of the run and the final one are reported, and a case whose largest remnant (over ``N_big``)
 changed between them by more than :data:`CONVERGENCE_TOL`, or whose class changed, gets a
 warning.  Grains that leave their aggregate before the two first touch (relaxing initial
-bonds, not the collision) are counted and warned about.  The class names follow the review's sequence (sticking without deformation,
-compression, bouncing, fragmentation) and Güttler et al. (2010, A&A 513, A56).
+bonds, not the collision) are counted and warned about.  The class names follow the review's
+sequence (sticking without deformation, compression, bouncing, fragmentation) and Güttler et
+al. (2010, A&A 513, A56); the thresholds and their reasons are in docs/physics.md, section 4.
 """
 from __future__ import annotations
 
@@ -321,13 +322,15 @@ def convergence(final: Classification, check: Classification | None, check_step:
            "tolerance": CONVERGENCE_TOL,
            "converged": abs(change) <= CONVERGENCE_TOL and check.outcome == final.outcome}
     warnings = []
+    when = f"{out['check_fraction_of_run']:.2f} of the run"
     if abs(change) > CONVERGENCE_TOL:
         warnings.append(f"dust outcome not converged in time: largest remnant / larger "
-                        f"aggregate {check.remnants.largest:.4g} at {out['check_fraction_of_run']:.2f}"
-                        f" of the run, {final.remnants.largest:.4g} at the end (change {change:+.3g},"
-                        f" tolerance {CONVERGENCE_TOL}); run longer (aggregates.duration_crossings)")
+                        f"aggregate {check.remnants.largest:.4g} at {when}, "
+                        f"{final.remnants.largest:.4g} at the end (change {change:+.3g}, "
+                        f"tolerance {CONVERGENCE_TOL}); run longer "
+                        f"(aggregates.duration_crossings)")
     if check.outcome != final.outcome:
         warnings.append(f"dust outcome changed late in the run: {check.outcome.value} at "
-                        f"{out['check_fraction_of_run']:.2f} of the run, {final.outcome.value} "
-                        f"at the end; run longer (aggregates.duration_crossings)")
+                        f"{when}, {final.outcome.value} at the end; run longer "
+                        f"(aggregates.duration_crossings)")
     return out, warnings

@@ -204,3 +204,24 @@ def test_bpca_300_at_60_m_s_fragments_with_growth(tmp_path):
     assert m["outcome"] == Outcome.FRAGMENTATION_GROWTH.value and m["net_growth"]
     assert 1.0 < m["largest_remnant_over_larger_aggregate"] < 2.0
     assert m["convergence"]["converged"] and res.warnings == []
+
+
+def test_history_counts_grains_shed_before_contact_and_keeps_the_check_state():
+    from orchestrator.post.dust_outcome import detachment_warning
+
+    labels = np.repeat([0, 1], [4, 4])
+    x, v = np.zeros((8, 3)), np.zeros((8, 3))
+    hist = RemnantHistory(labels, 300, 1e-12)
+
+    def state(step, pairs):  # contacts as 1-based ids, as the kernel gives them
+        return {"step": step, "positions": x, "velocities": v,
+                "contacts": np.array(pairs, dtype=np.int64).reshape(-1, 2) + 1}
+
+    hist.sample(state(0, _bonds(0, 4) + _bonds(4, 4)))
+    hist.sample(state(100, _bonds(0, 3) + _bonds(4, 4)))      # grain 3 left aggregate a
+    hist.sample(state(200, _bonds(0, 3) + _bonds(4, 4) + [(2, 4)]))  # the aggregates touch
+    hist.sample(state(250, [(0, 4)]))                           # shattering after contact
+    assert hist.first_contact_step == 200 and hist.detached_before_contact == 1
+    assert hist.check is not None and hist.check["step"] == 200  # first sample >= 2/3 of 300
+    assert [r["fragments"] for r in hist.rows] == [2, 3, 2, 7]
+    assert "1 grains" in detachment_warning(hist)[0]
