@@ -230,6 +230,7 @@ def case_table(table: pd.DataFrame, *, columns: list[str] | None = None,
                    colLabels=[c.removeprefix("metric.") for c in cols], loc="upper center")
     tab.auto_set_font_size(False)
     tab.set_fontsize(7)
+    tab.auto_set_column_width(list(range(len(cols))))  # long metric names and class labels
     if len(table) > max_rows:
         ax.set_title(f"first {max_rows} of {len(table)} cases", fontsize=8)
     return fig

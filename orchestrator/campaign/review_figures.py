@@ -305,7 +305,8 @@ def _dust_series(ax: Any, grp: pd.DataFrame, x: str, label: str | None) -> None:
     ax.plot(grp[x], y, "-", color="0.4", lw=0.8, label=label)
     if "metric.second_remnant_over_larger_aggregate" in grp.columns:
         ax.plot(grp[x], grp["metric.second_remnant_over_larger_aggregate"], ".", color="0.6",
-                ms=4)
+                ms=4, label="second remnant" if label is not None and "sizes" not in label
+                else None)
     classes = grp["metric.outcome"] if "metric.outcome" in grp.columns else \
         pd.Series(["?"] * len(grp), index=grp.index)
     conv = grp["metric.converged"] if "metric.converged" in grp.columns else \
