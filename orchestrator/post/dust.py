@@ -101,7 +101,8 @@ def aggregate_metrics(state: dict[str, Any], labels: np.ndarray, r: float, plan:
     idx = contact_indices(state)
     frag = fragments(n, idx)
     if history.start is None:
-        history.sample(state)
+        raise ValueError("history.start = None: the remnant history holds no start state "
+                         "(sample the state before the run)")
     final = classify_state(np.asarray(labels), history.start, x, v, frag)
     sizes = np.bincount(frag)
     order = np.argsort(-sizes, kind="stable")
