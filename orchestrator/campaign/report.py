@@ -167,7 +167,10 @@ def summary_columns(table: pd.DataFrame, max_metrics: int = 6) -> list[str]:
     """Columns for a compact view: step, case id, status, varied parameters, a few metrics."""
     params = varying(table, param_columns(table)) or param_columns(table)
     metrics = [c for c in numeric_metrics(table) if table[c].astype(float).nunique() > 1]
-    return ["step", "case_id", "status"] + params + metrics[:max_metrics]
+    # class labels (a dust collision's ``outcome``) first: text metrics that vary
+    labels = [c for c in table.columns if c.startswith("metric.") and c not in metrics
+              and all(isinstance(v, str) for v in table[c].dropna()) and table[c].nunique() > 1]
+    return ["step", "case_id", "status"] + params + labels + metrics[:max_metrics]
 
 
 def case_table(table: pd.DataFrame, *, columns: list[str] | None = None,
@@ -185,6 +188,7 @@ def case_table(table: pd.DataFrame, *, columns: list[str] | None = None,
                    colLabels=[c.removeprefix("metric.") for c in cols], loc="upper center")
     tab.auto_set_font_size(False)
     tab.set_fontsize(7)
+    tab.auto_set_column_width(list(range(len(cols))))  # long metric names and class labels
     if len(table) > max_rows:
         ax.set_title(f"first {max_rows} of {len(table)} cases", fontsize=8)
     return fig
