@@ -16,6 +16,7 @@ from .rundir import (FINISHED, RESULT_FILE, SCENE_FILE, CaseLock, atomic_write_j
                      atomic_write_text, case_dir, case_id, clear_case, read_result)
 from .scene.loader import dump_scene_toml, load_scene
 from .scene.model import SceneModel
+from .scene.support import support_warnings
 from .scene.validate import scene_to_dict
 
 DEFAULT_ROOT = Path("runs")
@@ -225,7 +226,9 @@ def _run_locked(sc: SceneModel, plan: Plan, cid: str, eng: Engine, version: str,
     result.wall_time_s = ex.wall_time_s
     result.steps = ex.steps
     result.metrics = ex.metrics
-    result.warnings = ex.warnings
+    from .post.support import missing_warnings  # the post package is imported on first use
+
+    result.warnings = [*support_warnings(sc), *ex.warnings, *missing_warnings(ex.metrics)]
     result.info.update(ex.info)
     result.finished_at = _now()
     result.status = FINISHED
@@ -273,8 +276,10 @@ def reanalyse(case: str | os.PathLike[str], root: str | os.PathLike[str] | None 
         _attach_finished_dependencies(plan, Path(root) if root is not None else directory.parent.parent)
     eng = get_engine(plan.engine, int(data.get("np", 1)))
     metrics, warnings = eng.reanalyse(plan, directory, data["case_id"])  # type: ignore[attr-defined]
+    from .post.support import missing_warnings
     data["metrics"] = metrics
-    data["warnings"] = list(dict.fromkeys([*data.get("warnings", []), *warnings]))
+    data["warnings"] = list(dict.fromkeys([*data.get("warnings", []), *warnings,
+                                           *missing_warnings(metrics)]))
     data.setdefault("info", {})["reanalysed_at"] = _now()
     atomic_write_json(directory / RESULT_FILE, data)
     return Result.from_dict(data)

@@ -1,6 +1,6 @@
 """The command line (click): thin; every verb calls the Python API.
 
-    python -m orchestrator run SCENE [--out DIR] [--np N] [--set FIELD=VALUE ...] [--force]
+    python -m orchestrator run SCENE [--out DIR] [--np N] [--set FIELD=VALUE ...] [--force] [--strict]
     python -m orchestrator render SCENE [--out DIR]
     python -m orchestrator presets
     python -m orchestrator demo                      # one tiny case of every scene + report
@@ -8,6 +8,7 @@
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
 import sys
@@ -102,10 +103,15 @@ def _run(scene: str, out: str | None, np_: int, sets: tuple[str, ...], force: bo
               help="force an engine (default: chosen from the scene's physics)")
 @click.option("--timeout", type=float, default=None, help="wall-clock limit of the run, s")
 @click.option("--json", "as_json", is_flag=True, help="print result.json instead of a summary")
+@click.option("--strict", is_flag=True, help="refuse a scene that cannot support its headline "
+              "metric (bulk window, crater box, bed depth) instead of warning")
 def run(scene: str, out: str | None, np_: int, sets: tuple[str, ...], force: bool,
-        engine: str | None, timeout: float | None, as_json: bool) -> None:
+        engine: str | None, timeout: float | None, as_json: bool, strict: bool) -> None:
     """Run SCENE (a TOML file or a bundled preset name)."""
-    _run(scene, out, np_, sets, force, engine, timeout, as_json)
+    from .scene.support import strict_support
+
+    with strict_support() if strict else contextlib.nullcontext():
+        _run(scene, out, np_, sets, force, engine, timeout, as_json)
 
 
 @cli.command()

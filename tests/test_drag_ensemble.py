@@ -61,7 +61,9 @@ def test_one_run_gives_no_error():
     rng = np.random.default_rng(1)
     fit = pooled_drag_fit([_run(rng)], RHO, S)
     assert math.isnan(fit["drag_coefficient_err"]) and math.isfinite(fit["drag_coefficient"])
-    assert pooled_drag_fit([], RHO, S) == {"runs": 0, "samples": 0}
+    empty = pooled_drag_fit([], RHO, S)
+    assert empty["runs"] == 0 and empty["samples"] == 0 and "drag_coefficient" not in empty
+    assert "no run" in empty["missing"]["drag_coefficient"]
 
 
 def test_campaign_groups_by_physics_and_pools_over_aims(tmp_path):

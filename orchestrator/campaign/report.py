@@ -96,10 +96,11 @@ def varying(table: pd.DataFrame, columns: list[str]) -> list[str]:
 
 
 def numeric_metrics(table: pd.DataFrame) -> list[str]:
-    """``metric.*`` columns with at least one finite number (bools excluded)."""
+    """``metric.*`` columns with at least one finite number (bools and the support columns
+    ``metric.support.*`` excluded)."""
     out = []
     for c in table.columns:
-        if not c.startswith("metric."):
+        if not c.startswith("metric.") or c.startswith(("metric.support.", "metric.missing.")):
             continue
         vals = [v for v in table[c].tolist() if isinstance(v, (int, float, np.number))
                 and not isinstance(v, (bool, np.bool_))]
@@ -126,6 +127,34 @@ def _param_column(table: pd.DataFrame, name: str, what: str) -> str:
 
 def _finished(table: pd.DataFrame) -> pd.DataFrame:
     return table[table["status"] == "finished"]
+
+
+def _as_float(values: Any) -> np.ndarray:
+    """Values as floats, None (a missing metric) and anything not a number as NaN."""
+    out = []
+    for v in list(values):
+        try:
+            out.append(float(v) if v is not None and not isinstance(v, str) else math.nan)
+        except (TypeError, ValueError):
+            out.append(math.nan)
+    return np.array(out, dtype=float)
+
+
+def plot_with_gaps(ax: Any, x: Any, y: Any, fmt: str = "o-", **kw: Any) -> Any:
+    """Plot y against x with missing values drawn as missing.
+
+    A missing y (None or NaN) breaks the line there, so no segment is drawn through it, and is
+    marked by a hollow triangle on the bottom edge of the axes at its x (in the line's colour),
+    so that the reader sees a case ran but gave no number.  Returns the line.
+    """
+    xs, ys = _as_float(x), _as_float(y)
+    (line,) = ax.plot(xs, ys, fmt, **kw)
+    gone = ~np.isfinite(ys) & np.isfinite(xs)
+    if gone.any():
+        ax.plot(xs[gone], np.zeros(int(gone.sum())), "v", mfc="none", ms=7, clip_on=False,
+                color=line.get_color(), transform=ax.get_xaxis_transform(),
+                label="missing (see report)" if kw.get("label") is None else None)
+    return line
 
 
 # ---------------------------------------------------------------------------------------------
@@ -183,7 +212,7 @@ def metric_vs_param(table: pd.DataFrame, *, metric: str | list[str] | None = Non
             for gval, grp in groups:
                 grp = grp.sort_values(xcol)
                 label = None if gcol is None else f"{gcol} = {gval}"
-                ax.plot(grp[xcol], grp[mcol].astype(float), "o-", label=label)
+                plot_with_gaps(ax, grp[xcol], grp[mcol], "o-", label=label)
             ax.set_xlabel(xcol)
             ax.set_ylabel(mcol.removeprefix("metric."))
             ax.grid(alpha=0.3)
@@ -281,6 +310,28 @@ def _range(values: pd.Series) -> str:
     return "{" + ", ".join(uniq[:6]) + (", ..." if len(uniq) > 6 else "") + "}"
 
 
+def missing_markdown(table: pd.DataFrame) -> list[str]:
+    """The report's "Missing metrics" section: every finished case with a metric the analysis
+    could not support (``metric.missing.*``), the metrics and why; empty when none is."""
+    cols = [c for c in table.columns if c.startswith("metric.missing.")]
+    lines: list[str] = []
+    for row in _finished(table).itertuples(index=False):
+        r = dict(zip(table.columns, row))  # (itertuples renames dotted columns)
+        by_reason: dict[str, list[str]] = {}
+        for c in cols:
+            reason = r.get(c)
+            if reason is not None and not (isinstance(reason, float) and math.isnan(reason)) \
+                    and str(reason) != "":
+                by_reason.setdefault(str(reason), []).append(c.removeprefix("metric.missing."))
+        for reason, names in by_reason.items():
+            lines.append(f"- `{r['key']}` [{r['case_id']}]: {', '.join(names)}: {reason}")
+    if not lines:
+        return []
+    return ["## Missing metrics", "", "Cases that ran but whose analysis could not support "
+            "these values (they are blank in the table and marked ▽ on the figures):", "",
+            *lines, ""]
+
+
 def summary_markdown(name: str, description: str, table: pd.DataFrame, figures: list[Path],
                      folder: Path) -> str:
     """The text of ``report.md``."""
@@ -303,6 +354,7 @@ def summary_markdown(name: str, description: str, table: pd.DataFrame, figures: 
             r = row._asdict()
             lines.append(f"- `{r['key']}` [{r['case_id']}]: {r['error']}")
         lines.append("")
+    lines += missing_markdown(table)
     if figures:
         lines += ["## Figures", ""]
         lines += [f"![{p.stem}]({p.relative_to(folder)})" for p in figures]

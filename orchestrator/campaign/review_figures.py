@@ -23,12 +23,22 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .report import register_figure
+from .report import plot_with_gaps, register_figure
 
 
 def _finished(table: pd.DataFrame, scene_kind_metric: str) -> pd.DataFrame:
     t = table[table["status"] == "finished"]
     return t[t[scene_kind_metric].notna()] if scene_kind_metric in t.columns else t.iloc[0:0]
+
+
+def _ran(table: pd.DataFrame, metric: str) -> pd.DataFrame:
+    """Finished cases of the scene kind that reports ``metric``, those where it is missing
+    included (drawn as gaps by :func:`~orchestrator.campaign.report.plot_with_gaps`)."""
+    t = table[table["status"] == "finished"]
+    if metric not in t.columns:
+        return t.iloc[0:0]
+    why = metric.replace("metric.", "metric.missing.", 1)
+    return t[t[metric].notna() | (t[why].notna() if why in t.columns else False)]
 
 
 _FIXED_PREFIXES = ("metric.", "upstream.")
@@ -247,7 +257,7 @@ def drag_ensemble(table: pd.DataFrame) -> Any:
 def horn_recovery(table: pd.DataFrame, *, x: str = "contact.pairs[0].restitution",
                   by: str = "contact.pairs[0].friction") -> Any:
     """Fig. 5: recovered mass fraction against the wall restitution, per wall friction."""
-    rows = _finished(table, "metric.recovered_mass_fraction")
+    rows = _ran(table, "metric.recovered_mass_fraction")
     x, by = _col(rows, x), _col(rows, by) or by
     if rows.empty or x is None:
         return None
@@ -255,8 +265,8 @@ def horn_recovery(table: pd.DataFrame, *, x: str = "contact.pairs[0].restitution
     groups = rows.groupby(by) if by in rows.columns else [(None, rows)]
     for key, grp in groups:
         grp = grp.sort_values(x)
-        ax.plot(grp[x], grp["metric.recovered_mass_fraction"], "o-",
-                label=f"wall mu = {key}" if key is not None else None)
+        plot_with_gaps(ax, grp[x], grp["metric.recovered_mass_fraction"], "o-",
+                       label=f"wall mu = {key}" if key is not None else None)
     ax.set_xlabel("grain-wall restitution")
     ax.set_ylabel("fraction of launched mass reaching the catcher")
     ax.set_ylim(0, 1)
@@ -273,13 +283,14 @@ def dust_remnant(table: pd.DataFrame, *, x: str = "aggregates.speed") -> Any:
     from ..scene import load_scene
     from ..scene.validate import resolve_material
 
-    rows = _finished(table, "metric.largest_remnant_mass_fraction")
+    rows = _ran(table, "metric.largest_remnant_mass_fraction")
     x = _col(rows, x)
     if rows.empty or x is None:
         return None
     fig, (ax,) = _figure()
     rows = rows.sort_values(x)
-    ax.plot(rows[x], rows["metric.largest_remnant_mass_fraction"], "o-", label="DEM (JKR kernel)")
+    plot_with_gaps(ax, rows[x], rows["metric.largest_remnant_mass_fraction"], "o-",
+                   label="DEM (JKR kernel)")
     scene = load_scene(Path(rows.iloc[0]["run_dir"]) / "scene.toml")
     a = scene.aggregates
     mat = resolve_material(scene, a.material)

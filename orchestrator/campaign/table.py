@@ -6,7 +6,10 @@ column per earlier step a case depends on (its case id), one column per varied p
 ``status``, ``error``, ``error_line``, ``log_tail``, ``wall_time_s`` (the engine's own run),
 ``case_time_s`` (the whole ``api.run`` call in the worker), ``dt_s``, ``dt_over_tau``,
 ``steps``, ``np``, ``engine``, ``engine_version``, ``reused``, ``started_at``, ``finished_at``,
-``worker``, ``run_dir``, and one ``metric.<name>`` column per scalar metric (sorted).
+``worker``, ``run_dir``, and one ``metric.<name>`` column per scalar metric (sorted).  A
+metric's support and the reason it is missing come beside it: ``metric.support.<name>.<what>``
+(grains in the window, samples in a fit, ...: see :mod:`orchestrator.post.support`) and
+``metric.missing.<name>`` (the reason, where the value is None).
 
 HDF5 layout (written with h5py; pandas' ``to_hdf`` needs PyTables): one group ``/results``
 with one 1-D dataset per column, named by the column (``/`` written as ``%2F``), in rows order.
@@ -73,10 +76,25 @@ def case_row(campaign: str, case: Any, outcome: dict[str, Any] | None,
     row["case_time_s"] = (outcome or {}).get("case_time_s")
     row["reused"] = (outcome or {}).get("reused") if outcome else None
     row["worker"] = (outcome or {}).get("worker")
-    for name, value in sorted((res.get("metrics") or {}).items()):
+    metrics = res.get("metrics") or {}
+    for name, value in sorted(metrics.items()):
         if value is None or isinstance(value, (bool, int, float, str)):
             row[f"metric.{name}"] = value
+    row.update(support_cells(metrics))
     return row
+
+
+def support_cells(metrics: dict[str, Any]) -> dict[str, Any]:
+    """``metric.support.<metric>.<what>`` and ``metric.missing.<metric>`` cells of a case's
+    metrics (scalars only; lists and dicts inside a support entry are left out)."""
+    cells: dict[str, Any] = {}
+    for name, sample in sorted((metrics.get("support") or {}).items()):
+        for what, value in sorted((sample or {}).items()):
+            if value is None or isinstance(value, (bool, int, float, str)):
+                cells[f"metric.support.{name}.{what}"] = value
+    for name, reason in sorted((metrics.get("missing") or {}).items()):
+        cells[f"metric.missing.{name}"] = str(reason)
+    return cells
 
 
 def build_table(rows: list[dict[str, Any]]) -> pd.DataFrame:

@@ -27,10 +27,19 @@ import numpy as np
 from ..physics.ejecta import crater_radius_gravity, hh2011_ejecta_curve, power_law_slope
 from .dump_text import DumpReader
 from .metrics import surface_height_map
+from .support import set_missing, set_support
 from .track import read_track
 
 #: A frame's crater has stopped growing once its volume is within this fraction of the largest.
 GROWTH_TOLERANCE = 0.02
+#: Fewest rings (one grain diameter wide) inside the crater radius for the radius to be
+#: reported: a narrower depression is not resolved by the azimuthal profile.
+MIN_CRATER_RINGS = 2.0
+#: Fewest ejecta grains for the slope of the ejecta curve (its middle 25-90 % of speeds).
+MIN_EJECTA_FOR_SLOPE = 20
+#: Metrics that follow from the crater radius.
+RADIUS_METRICS = ("crater_radius_m", "crater_volume_m3", "depth_to_diameter",
+                  "crater_radius_over_pi_scaling")
 
 
 def _height_map(x: np.ndarray, r: np.ndarray, lo: list[float], hi: list[float], cell: float) -> np.ndarray:
@@ -143,8 +152,12 @@ def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: dic
     v_cut = 0.5 * math.sqrt(g * d)
 
     frames = []
+    empty_frames = 0
     with DumpReader(case / "trajectory.dump") as reader:
         for fr in reader:
+            if fr.n_atoms == 0:  # no grains, no surface: the frame says nothing of the crater
+                empty_frames += 1
+                continue
             keep = fr["id"] != pid
             if "vx" in fr:
                 speed = np.sqrt(fr["vx"] ** 2 + fr["vy"] ** 2 + fr["vz"] ** 2)
@@ -157,7 +170,10 @@ def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: dic
             frames.append({"step": fr.timestep, "time_s": fr.timestep * dt, "profile": prof,
                            **shape, "volume": vol})
     if not frames:
-        return {"crater_frames": 0}
+        out = {"crater_frames": 0, "frames_without_atoms": empty_frames}
+        set_missing(out, "no trajectory frame with grains to measure the surface in",
+                    *RADIUS_METRICS, "crater_depth_m", "ejecta_slope")
+        return out
     vols = np.array([f["volume"] for f in frames])
     k_max = int(np.argmax(vols))
     grown = np.flatnonzero(vols >= (1.0 - GROWTH_TOLERANCE) * vols.max())
@@ -186,7 +202,7 @@ def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: dic
         "growth_end_time_s": frames[int(grown[0])]["time_s"],
         "pi_scaling_radius_m": R_pi,
         "crater_radius_over_pi_scaling": final["radius"] / R_pi,
-        "bulk_density_kg_m3": rho_bulk,
+        "bulk_density_kg_m3": rho_bulk, "bulk_density_from": bed_solid_fraction(bed_dir)[1],
         "ejecta_count": int(len(ej["id"])),
         "ejecta_bulk_volume_m3": float(ej_vol.sum()),
         "ejecta_slope": slope, "ejecta_slope_range": slope_range,
@@ -198,15 +214,57 @@ def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: dic
         "crater_deepest_at_m": final["deepest_at"],
         "crater_frames": len(frames),
     }
+    out["frames_without_atoms"] = empty_frames
+    if track is None:
+        set_missing(out, "no projectile record (projectile.txt)", "projectile_penetration_m")
+    _crater_support(out, final, d, r_max, len(frames))
+    _ejecta_support(out, len(ej["id"]), slope, slope_range, v_norm)
     _write_outputs(case, frames, rr, ej, v_norm, V_norm, hh, out, R_c, d)
     return out
+
+
+def _crater_support(out: dict[str, Any], final: dict[str, Any], d: float, r_max: float,
+                    n_frames: int) -> None:
+    """State the crater radius' support (rings inside it, frames) and drop an unsupported one."""
+    rings = final["radius"] / d if d > 0 else 0.0
+    set_support(out, "crater_radius_m", rings=rings, ring_width_m=d, analysed_radius_m=r_max,
+                frames=n_frames, min_rings=MIN_CRATER_RINGS)
+    if final["radius"] <= 0:
+        set_missing(out, "no depression below the initial surface", *RADIUS_METRICS,
+                    "crater_depth_m")
+    elif final["reaches_edge"]:
+        set_missing(out, f"the depression reaches the edge of the analysed disc (r = "
+                    f"{r_max * 1e3:.3g} mm): the radius is only a lower bound (use a wider bed)",
+                    *RADIUS_METRICS)
+    elif rings < MIN_CRATER_RINGS:
+        set_missing(out, f"crater radius {rings:.2g} grain diameters, below the "
+                    f"{MIN_CRATER_RINGS:g} rings the profile needs to resolve it", *RADIUS_METRICS)
+
+
+def _ejecta_support(out: dict[str, Any], n_ejecta: int, slope: float | None,
+                    slope_range: list[float] | None, v_norm: np.ndarray) -> None:
+    """State the ejecta slope's support (ejecta grains, points in its fit) or why it is missing."""
+    in_fit = int(((v_norm >= slope_range[0]) & (v_norm <= slope_range[1])).sum()) \
+        if slope_range else 0
+    set_support(out, "ejecta_slope", ejecta_grains=n_ejecta, points_in_fit=in_fit,
+                min_ejecta=MIN_EJECTA_FOR_SLOPE)
+    if slope is not None:
+        return
+    if n_ejecta == 0:
+        set_missing(out, "no ejecta", "ejecta_slope")
+    elif n_ejecta < MIN_EJECTA_FOR_SLOPE:
+        set_missing(out, f"{n_ejecta} ejecta grains, below the {MIN_EJECTA_FOR_SLOPE} the "
+                    "slope needs", "ejecta_slope")
+    else:
+        set_missing(out, "fewer than 3 distinct points in the middle of the ejecta curve",
+                    "ejecta_slope")
 
 
 def _middle_slope(v_norm: np.ndarray, V_norm: np.ndarray) -> tuple[float | None, list[float] | None]:
     """Slope of the middle of the measured curve: between the 25th and 90th percentiles of the
     ejecta speeds (the fastest few come from the jetting near the impact point, the slowest
     from the rim and are cut by the dump threshold)."""
-    if len(v_norm) < 20:
+    if len(v_norm) < MIN_EJECTA_FOR_SLOPE:
         return None, None
     lo, hi = np.percentile(v_norm, [25, 90])
     try:
@@ -220,11 +278,38 @@ def grain_density(frame: Any) -> float:
     return float(frame["mass"][0] / (4.0 / 3.0 * math.pi * frame["radius"][0] ** 3))
 
 
+def bed_solid_fraction(bed_dir: Path) -> tuple[float, str]:
+    """The bed's solid fraction from its ``result.json`` and where it comes from.
+
+    Returns
+    -------
+    (float, str)
+        The bulk-window solid fraction and ``"bulk window"``; where the bed's window was too
+        small for one (``solid_fraction`` None), the whole-bed value (grain volume over floor
+        area x bed height, which includes the looser wall and surface layers) and
+        ``"whole bed"``.
+
+    Raises
+    ------
+    ValueError
+        If the result holds neither.
+    """
+    res = json.loads((bed_dir / "result.json").read_text())
+    m = res["metrics"]
+    if m.get("solid_fraction") is not None:
+        return float(m["solid_fraction"]), "bulk window"
+    if m.get("solid_fraction_whole_bed") is not None:
+        return float(m["solid_fraction_whole_bed"]), "whole bed"
+    raise ValueError(f"{bed_dir / 'result.json'}: metrics.solid_fraction is missing "
+                     f"({(m.get('missing') or {}).get('solid_fraction', 'no reason given')}) and "
+                     "there is no solid_fraction_whole_bed: re-analyse the bed")
+
+
 def bed_bulk_density(bed_dir: Path, final_frame: Any = None) -> float:
     """Bulk density of the bed (kg/m^3): solid fraction x grain density, from its result
-    (``final_frame``: the bed's final state, when the caller has read it already)."""
-    res = json.loads((bed_dir / "result.json").read_text())
-    phi = res["metrics"]["solid_fraction"]
+    (``final_frame``: the bed's final state, when the caller has read it already); the solid
+    fraction as :func:`bed_solid_fraction` gives it."""
+    phi, _ = bed_solid_fraction(bed_dir)
     if final_frame is None:
         with DumpReader(bed_dir / "final.dump") as reader:
             final_frame = reader[-1]

@@ -79,8 +79,24 @@ def aggregate_metrics(state: dict[str, Any], labels: np.ndarray, r: float, plan:
         **{f"largest_{k}": val for k, val in st.items()},
         "energy": {k: float(val) for k, val in energies.items()},
     }
+    _state_support(out, n, int(big.sum()), len(sizes))
     _plot_energy(directory, energy_rows)
     return out
+
+
+def _state_support(out: dict[str, Any], n: int, n_largest: int, n_fragments: int) -> None:
+    """The sample behind the dust metrics: grains, fragments, grains in the largest fragment."""
+    from .support import set_missing, set_support
+
+    set_support(out, "largest_remnant_mass_fraction", grains=n, fragments=n_fragments)
+    set_support(out, "largest_filling_factor", grains=n_largest)
+    set_support(out, "largest_coordination_number", grains=n_largest)
+    if n_fragments < 2:
+        set_missing(out, "a single fragment: there is no second body to move relative to",
+                    "final_relative_speed_m_s")
+    if n_largest < 2:
+        set_missing(out, "the largest fragment is one grain: no structure to measure",
+                    "largest_filling_factor", "largest_filling_factor_rg")
 
 
 def _plot_energy(directory: Path, rows: list[dict[str, float]]) -> None:

@@ -21,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from .crater import bed_bulk_density
+from .crater import bed_bulk_density, bed_solid_fraction
+from .support import fit_problem, set_missing, set_support
 from .track import read_track
 
 FIT_MIN_SPEED_FRACTION = 0.1
@@ -57,6 +58,38 @@ def fit_drag(speed: np.ndarray, drag: np.ndarray, rho_t: float, area: float,
     return coef if linear else np.array([coef[0], 0.0, coef[1]])
 
 
+#: The metrics a drag fit gives (None, with the reason, when the fit cannot be made).
+FIT_METRICS = ("drag_coefficient", "drag_coefficient_err", "linear_coefficient_N_s_per_m",
+               "linear_coefficient_err", "constant_force_N", "constant_force_err",
+               "fit_speed_range_m_s")
+
+
+def drag_fit_problem(speed: np.ndarray, rho_t: float, area: float, linear: bool = True,
+                     min_samples: int = MIN_FIT_SAMPLES) -> str | None:
+    """Why the drag fit of :func:`fit_drag` cannot be made on these samples, or None.
+
+    Parameters
+    ----------
+    speed : (n,) array
+        Speeds of the samples in the fit window, m/s.
+    rho_t, area : float
+        Bulk density (kg/m^3) and cross-section (m^2), which scale the v^2 column.
+    linear : bool
+        Whether the fit has the b v term (3 parameters, else 2).
+    min_samples : int
+        Fewest samples accepted (successive samples are correlated, so this is well above
+        the number of parameters).
+    """
+    speed = np.asarray(speed, dtype=float)
+    if len(speed) < min_samples:
+        return f"{len(speed)} samples in the fit window, below the minimum of {min_samples}"
+    cols = [0.5 * rho_t * area * speed**2, speed, np.ones_like(speed)]
+    names = ["1/2 rho S v^2", "v", "1"]
+    if not linear:
+        del cols[1], names[1]
+    return fit_problem(np.column_stack(cols), names)
+
+
 def block_bootstrap(speed: np.ndarray, drag: np.ndarray, rho_t: float, area: float,
                     rng: np.random.Generator, samples: int = BOOTSTRAP_SAMPLES) -> np.ndarray:
     """Standard deviations of (C_D, b, c) from a moving-block bootstrap (block ~ n^(1/3))."""
@@ -81,13 +114,18 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
     g = np.array(scene.gravity.direction, dtype=float)
     g = scene.gravity.magnitude * g / np.linalg.norm(g) if scene.has("gravity") else np.zeros(3)
     track = read_track(case / "projectile.txt")
-    if track is None:
-        return {"max_depth_m": 0.0, "fit": None, "note": "no projectile record (projectile.txt)"}
+    if track is None or len(track["step"]) == 0:
+        out = {"max_depth_m": None, "fit": None, "samples_in_fit": 0}
+        set_missing(out, "no projectile record (projectile.txt)", "max_depth_m", *FIT_METRICS)
+        return out
     speed, drag = drag_series(track, mass, g)
     f_c = np.column_stack([track["fx"], track["fy"], track["fz"]]) - mass * g
     touching = np.linalg.norm(f_c, axis=1) > max(CONTACT_FORCE_FRACTION * mass * np.linalg.norm(g), 1e-9)
     if not touching.any():
-        return {"max_depth_m": 0.0, "fit": None, "note": "the projectile never touched the bed"}
+        out = {"max_depth_m": 0.0, "fit": None, "samples_in_fit": 0}
+        set_support(out, "drag_coefficient", samples=0, parameters=3, min_samples=MIN_FIT_SAMPLES)
+        set_missing(out, "the projectile never touched the bed", *FIT_METRICS)
+        return out
     first = int(np.argmax(touching))
     depth = track["z"][first] - track["z"]
     rho_t = bed_bulk_density(bed_dir)
@@ -111,8 +149,16 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
                            "rebound_height_m": rebound, "rebounded": bool(rebound > p.radius),
                            "fit_from_depth_m": fit_depth,
                            "speed_at_fit_depth_m_s": _speed_at_depth(depth, speed, first, fit_depth)}
-    if sel.sum() < MIN_FIT_SAMPLES:
+    set_support(out, "drag_coefficient", samples=int(sel.sum()), parameters=3,
+                min_samples=MIN_FIT_SAMPLES, records_in_contact=int(end - first + 1),
+                bulk_density_from=bed_solid_fraction(bed_dir)[1])
+    problem = drag_fit_problem(speed[sel], rho_t, area)
+    if problem is not None:
         out["fit"] = None
+        if end - first < MIN_FIT_SAMPLES:
+            problem += (f" (the projectile stopped moving into the bed {end - first} records "
+                        "after first contact)")
+        set_missing(out, problem, *FIT_METRICS)
         return out
     coef = fit_drag(speed[sel], drag[sel], rho_t, area)
     err = block_bootstrap(speed[sel], drag[sel], rho_t, area, np.random.default_rng(scene.seed))
@@ -186,17 +232,26 @@ def pooled_drag_fit(series: list[tuple[np.ndarray, np.ndarray]], rho_t: float,
         ``constant_force_N`` (c, N) of the pooled fit; their ``*_err`` (standard errors, NaN
         below 2 runs) and ``drag_coefficient_ci95`` (half-width of the 95 % interval); the same
         with suffix ``_no_linear`` for the fit with b = 0, and its single-run C_D in run order
-        (``runs_drag_coefficient_no_linear``, runs with fewer than ``MIN_FIT_SAMPLES`` left out).
+        (``runs_drag_coefficient_no_linear``, runs with fewer than ``MIN_FIT_SAMPLES`` left out,
+        counted in ``runs_left_out``).  With no run left, or collinear pooled columns, the
+        coefficients are absent and ``missing["drag_coefficient"]`` says why.
     """
     from scipy.stats import t as student_t
 
     runs = [(np.asarray(v, float), np.asarray(f, float)) for v, f in series
             if len(v) >= MIN_FIT_SAMPLES]
-    out: dict[str, Any] = {"runs": len(runs), "samples": int(sum(len(v) for v, _ in runs))}
+    out: dict[str, Any] = {"runs": len(runs), "samples": int(sum(len(v) for v, _ in runs)),
+                           "runs_left_out": len(series) - len(runs)}
     if not runs:
+        out["missing"] = {"drag_coefficient": f"no run with {MIN_FIT_SAMPLES} or more samples "
+                                              "in its fit window"}
         return out
     v_all = np.concatenate([v for v, _ in runs])
     f_all = np.concatenate([f for _, f in runs])
+    problem = drag_fit_problem(v_all, rho_t, area)
+    if problem is not None:  # the coefficients are left out, as with no run at all
+        out["missing"] = {"drag_coefficient": problem}
+        return out
     n = len(runs)
     for linear, suffix in ((True, ""), (False, "_no_linear")):
         coef = fit_drag(v_all, f_all, rho_t, area, linear)

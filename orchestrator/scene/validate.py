@@ -13,6 +13,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from ..errors import SceneError
 from .materials import Material, library
+from .support import check_support
 from .model import (KERNEL_EFFECTS, AggregateScene, BedScene, DropScene, HornScene, ImpactScene, PairScene, PenetrationScene,
                     ProjectileScene, Scene, SceneModel)
 
@@ -281,6 +282,8 @@ def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneMode
         probs += _check_aggregate(scene)
     elif isinstance(scene, DropScene) and not scene.has("walls"):
         probs.append(("effects", scene.effects, "a grain dropped on the floor needs 'walls'"))
+    if not probs:  # can it give its headline metric? (warns; refuses under strict_support)
+        probs += check_support(scene)
     if probs:
         raise SceneError(probs, source)
     return scene
