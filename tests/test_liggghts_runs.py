@@ -67,9 +67,16 @@ def test_small_bed_settles_and_reports(bed_result):
     m = res.metrics
     assert m["settled"] is True
     assert m["grains_inserted"] == 400
-    # a random poured packing of frictional spheres: 0.36-0.48 even for a 400-grain bed
-    assert 0.33 < m["porosity"] < 0.50
-    assert 3.0 < m["mean_coordination"] < 8.0
+    # a 400-grain bed in a 12 mm box leaves ~26 grains in its bulk window: too few for a bulk
+    # porosity (the minimum is 200), so it is missing with the reason, also among the warnings
+    assert m["porosity"] is None and m["mean_coordination"] is None
+    assert m["grains_in_window"] == m["support"]["porosity"]["grains"] < 200
+    assert "grains in the bulk window, below the 200 minimum" in m["missing"]["porosity"]
+    assert any("porosity" in w and "below the 200 minimum" in w for w in res.warnings)
+    assert any(w.startswith("before the run: grains.count = 400") for w in res.warnings)
+    # the whole-bed solid fraction of a poured packing (wall and surface layers included):
+    # 0.5-0.64 even for a 400-grain bed
+    assert 0.50 < m["solid_fraction_whole_bed"] < 0.64
     assert 0.01 < m["bed_height_m"] < 0.03
     data = json.loads((res.path / "result.json").read_text())
     for key in ("status", "engine", "engine_version", "wall_time_s", "dt_s", "dt_over_tau",
@@ -99,7 +106,8 @@ def test_mpi_run_matches_serial(tmp_path, small_bed, bed_result):
     res = api.run(small_bed, tmp_path, np=2)
     assert res.status == "finished" and res.np == 2
     # a different domain decomposition changes the trajectory, not the packing statistics
-    assert res.metrics["porosity"] == pytest.approx(bed_result.metrics["porosity"], abs=0.03)
+    assert res.metrics["solid_fraction_whole_bed"] == pytest.approx(
+        bed_result.metrics["solid_fraction_whole_bed"], abs=0.03)
 
 
 def test_rejected_deck_names_error_and_line(tmp_path, pair_scene):
@@ -167,9 +175,10 @@ def test_frictionless_bed_settles_denser(tmp_path, small_bed):
     """mu = 0 packs towards random close packing, mu = 0.5 towards loose packing (PHYSICS.md §2:
     porosity rises with friction). 1000 grains each; the gap measured on bed-quick (8000 grains)
     is 0.044 in porosity and 1.3 in coordination, so 0.015 and 0.5 leave room for the noise of
-    a bulk window of ~500 grains."""
-    small_bed["grains"]["count"] = 1000
-    small_bed["container"]["hi"] = [0.02, 0.02, 0.08]
+    a bulk window of ~270 grains (1200 grains: 1000 would leave ~195 in the window, below the
+    200-grain minimum)."""
+    small_bed["grains"]["count"] = 1200
+    small_bed["container"]["hi"] = [0.02, 0.02, 0.09]
     rough = api.run(small_bed, tmp_path)
     smooth_scene = {**small_bed, "effects": ["gravity", "walls"],
                     "contact": {k: v for k, v in small_bed["contact"].items() if k != "friction"}}

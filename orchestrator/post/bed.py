@@ -32,7 +32,7 @@ from .support import set_missing, set_support
 WINDOW_MARGIN_DIAMETERS = 2.0
 #: Thinnest porosity window, in grain diameters, for which porosity is reported: below one
 #: diameter the sub-window error underestimates the measured window-to-window spread
-#: (0.0076 against 0.0109 at 0.25 d on bed-quick; within 20 % from 1 d up).
+#: (0.0076 against 0.0109 at 0.25 d on bed-quick; 0.9 to 1.35 times it from 1 d up).
 MIN_WINDOW_HEIGHT_DIAMETERS = 1.0
 #: Fewest grain centres in the window for porosity and coordination to be reported: the
 #: porosity's spread over window positions on bed-quick is 0.066 / sqrt(N) for every window

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from .dump_text import DumpReader
+from .support import set_missing, set_support
 
 
 def caught_ids(catcher_dump: Path) -> set[int]:
@@ -34,12 +35,21 @@ def analyse_horn(case: Path) -> dict[str, Any]:
     x = np.array(launch["x_m"])
     speed = np.array(launch["speed_m_s"])
     caught = np.isin(ids, sorted(caught_ids(case / "catcher.dump")))
+    if len(ids) == 0:
+        out: dict[str, Any] = {"launched_grains": 0, "caught_grains": 0}
+        set_missing(out, "no grain was launched", "recovered_mass_fraction",
+                    "recovered_fraction_hh_weighted")
+        return out
     weights = x / x.sum()
+    p = float(caught.mean())
     out = {"launched_grains": int(len(ids)), "caught_grains": int(caught.sum()),
-           "recovered_mass_fraction": float(caught.mean()),
+           "recovered_mass_fraction": p,
+           # binomial standard error of a fraction of independent grains
+           "recovered_mass_fraction_err": float(np.sqrt(p * (1.0 - p) / len(ids))),
            "recovered_fraction_hh_weighted": float(weights[caught].sum()),
            "recovered_mass_kg": float(caught.sum() * launch["mass_kg"]),
            "launch_speed_min_m_s": float(speed.min()), "launch_speed_max_m_s": float(speed.max())}
+    set_support(out, "recovered_mass_fraction", grains=int(len(ids)))
     _plot(case, speed, caught, out)
     return out
 

@@ -66,6 +66,7 @@ def collision_metrics(timesteps: np.ndarray, pos: np.ndarray, vel: np.ndarray, r
         "tau_hertz_s": tau_hertz,
         "max_overlap_m": float(overlap.max()),
         "frames_in_contact": int(last - first + 1),
+        "support": {"contact_time_s": {"frames_in_contact": int(last - first + 1)}},
     }
     if out["restitution_normal"] > 1.0 + 1e-3:
         out["energy_created"] = True
@@ -80,6 +81,10 @@ def analyse_trajectory(path: Path, dt: float, tau_hertz: float, scene: Any) -> d
     from .dump_text import iter_dump
 
     frames = [f for f in iter_dump(path, sort_by_id=True) if len(f) == 2]
+    if not frames:  # zero-atom (or one-grain) frames only: nothing to measure
+        return {"collided": None, "missing": {"restitution_normal": "no trajectory frame holds "
+                                              "both grains", "contact_time_s": "no trajectory "
+                                              "frame holds both grains"}}
     ts = np.array([f.timestep for f in frames])
     pos = np.stack([f.positions for f in frames])
     vel = np.stack([np.column_stack([f["vx"], f["vy"], f["vz"]]) for f in frames])
@@ -92,6 +97,8 @@ def analyse_trajectory(path: Path, dt: float, tau_hertz: float, scene: Any) -> d
 def collision_warnings(metrics: dict[str, Any]) -> list[str]:
     """What a user must hear about a collision's numbers: energy created, no collision."""
     out = []
+    if metrics.get("collided") is None:  # nothing was measured; the reason is in "missing"
+        return out
     if not metrics.get("collided"):
         out.append("the grains never touched (passed through each other within one step, or "
                    "missed): the time step is far too large for this speed")
