@@ -92,7 +92,7 @@ def ejecta_curves(table: pd.DataFrame) -> Any:
         scene = load_scene(Path(row["run_dir"]) / "scene.toml")
         g = scene.gravity.magnitude
         speeds = np.array(ej["speed"])
-        if not len(speeds) or not R:
+        if not len(speeds) or not R or not math.isfinite(R):  # no ejecta, or no crater radius
             continue
         rho_b = row["metric.bulk_density_kg_m3"]
         from ..scene.validate import load_bed_of, resolve_material
@@ -130,7 +130,9 @@ def drag_curves(table: pd.DataFrame) -> Any:
         if series is None:
             continue
         v, f = series
-        ax.plot(v, f, ".", ms=2, label=f"{_label(row)}: C_D = {row.get('metric.drag_coefficient', float('nan')):.2g}")
+        cd = row.get("metric.drag_coefficient")
+        cd_text = f"{float(cd):.2g}" if cd is not None and math.isfinite(float(cd)) else "missing"
+        ax.plot(v, f, ".", ms=2, label=f"{_label(row)}: C_D = {cd_text}")
         vmax = max(vmax, float(v.max()) if len(v) else 0.0)
         rho_s = row["metric.bulk_density_kg_m3"] * row["metric.cross_section_m2"]
     if rho_s:

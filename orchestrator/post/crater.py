@@ -332,8 +332,10 @@ def _write_outputs(case: Path, frames: list[dict], rr: np.ndarray, ej: dict, v_n
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("distance from impact point (mm)")
     ax.set_ylabel("surface change (mm)")
-    ax.set_title(f"crater profile (radius {metrics['crater_radius_m'] * 1e3:.1f} mm, "
-                 f"depth {metrics['crater_depth_m'] * 1e3:.1f} mm)")
+    radius, depth = metrics.get("crater_radius_m"), metrics.get("crater_depth_m")
+    ax.set_title("crater profile (radius "
+                 + (f"{radius * 1e3:.1f} mm" if radius is not None else "not resolved")
+                 + (f", depth {depth * 1e3:.1f} mm)" if depth is not None else ")"))
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(case / "crater_profile.png", dpi=120)
