@@ -158,8 +158,8 @@ def bed_metrics(positions: np.ndarray, radii: np.ndarray, lo: list[float], hi: l
                            "window_height_d": height_d, "window_volume_m3": vw,
                            "solid_fraction_whole_bed": _whole_bed_solid_fraction(radii, lo, hi, height)}
     set_support(out, "solid_fraction_whole_bed", grains=int(len(radii)))
-    names = ("porosity", "porosity_err", "solid_fraction", "solid_fraction_err",
-             "mean_coordination", "mean_coordination_err")
+    names = ("porosity", "solid_fraction", "mean_coordination")
+    out.update({f"{name}_err": None for name in names})  # no value, no error (reason: missing)
     if not open_window or len(radii) == 0:
         out["grains_in_window"] = 0
         for name in ("porosity", "mean_coordination"):
@@ -174,7 +174,6 @@ def bed_metrics(positions: np.ndarray, radii: np.ndarray, lo: list[float], hi: l
             reason = _window_problem(height_d, 0)
         set_missing(out, reason, *names)
         return out
-    ps = porosity_support(positions, radii, wlo, whi)
     inside = np.all((positions >= wlo) & (positions <= whi), axis=1)
     n = int(inside.sum())
     out["grains_in_window"] = n
@@ -185,6 +184,7 @@ def bed_metrics(positions: np.ndarray, radii: np.ndarray, lo: list[float], hi: l
     if problem is not None:
         set_missing(out, problem, *names)
         return out
+    ps = porosity_support(positions, radii, wlo, whi)
     z = metrics.coordination_numbers(positions, radii)[inside].astype(float)
     out.update(porosity=ps["porosity"], porosity_err=ps["porosity_err"],
                solid_fraction=1.0 - ps["porosity"], solid_fraction_err=ps["porosity_err"],

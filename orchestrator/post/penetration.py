@@ -58,10 +58,16 @@ def fit_drag(speed: np.ndarray, drag: np.ndarray, rho_t: float, area: float,
     return coef if linear else np.array([coef[0], 0.0, coef[1]])
 
 
-#: The metrics a drag fit gives (None, with the reason, when the fit cannot be made).
-FIT_METRICS = ("drag_coefficient", "drag_coefficient_err", "linear_coefficient_N_s_per_m",
-               "linear_coefficient_err", "constant_force_N", "constant_force_err",
-               "fit_speed_range_m_s")
+#: The coefficients of a drag fit (None, with the reason, when the fit cannot be made; their
+#: ``*_err`` and ``fit_speed_range_m_s`` are None then too).
+FIT_METRICS = ("drag_coefficient", "linear_coefficient_N_s_per_m", "constant_force_N")
+
+
+def _fit_missing(out: dict[str, Any], reason: str) -> None:
+    """Mark the drag fit as not made, for ``reason``."""
+    set_missing(out, reason, *FIT_METRICS)
+    out.update(drag_coefficient_err=None, linear_coefficient_err=None, constant_force_err=None,
+               fit_speed_range_m_s=None)
 
 
 def drag_fit_problem(speed: np.ndarray, rho_t: float, area: float, linear: bool = True,
@@ -116,7 +122,8 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
     track = read_track(case / "projectile.txt")
     if track is None or len(track["step"]) == 0:
         out = {"max_depth_m": None, "fit": None, "samples_in_fit": 0}
-        set_missing(out, "no projectile record (projectile.txt)", "max_depth_m", *FIT_METRICS)
+        _fit_missing(out, "no projectile record (projectile.txt)")
+        set_missing(out, "no projectile record (projectile.txt)", "max_depth_m")
         return out
     speed, drag = drag_series(track, mass, g)
     f_c = np.column_stack([track["fx"], track["fy"], track["fz"]]) - mass * g
@@ -124,7 +131,7 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
     if not touching.any():
         out = {"max_depth_m": 0.0, "fit": None, "samples_in_fit": 0}
         set_support(out, "drag_coefficient", samples=0, parameters=3, min_samples=MIN_FIT_SAMPLES)
-        set_missing(out, "the projectile never touched the bed", *FIT_METRICS)
+        _fit_missing(out, "the projectile never touched the bed")
         return out
     first = int(np.argmax(touching))
     depth = track["z"][first] - track["z"]
@@ -158,7 +165,7 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str
         if end - first < MIN_FIT_SAMPLES:
             problem += (f" (the projectile stopped moving into the bed {end - first} records "
                         "after first contact)")
-        set_missing(out, problem, *FIT_METRICS)
+        _fit_missing(out, problem)
         return out
     coef = fit_drag(speed[sel], drag[sel], rho_t, area)
     err = block_bootstrap(speed[sel], drag[sel], rho_t, area, np.random.default_rng(scene.seed))
