@@ -154,6 +154,9 @@ def plot_with_gaps(ax: Any, x: Any, y: Any, fmt: str = "o-", **kw: Any) -> Any:
         ax.plot(xs[gone], np.zeros(int(gone.sum())), "v", mfc="none", ms=7, clip_on=False,
                 color=line.get_color(), transform=ax.get_xaxis_transform(),
                 label="missing (see report)" if kw.get("label") is None else None)
+        if not np.isfinite(ys).any():
+            ax.text(0.5, 0.5, "no supported value:\nsee the report's missing metrics",
+                    transform=ax.transAxes, ha="center", va="center", fontsize=8, color="0.4")
     return line
 
 

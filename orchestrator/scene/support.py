@@ -197,5 +197,6 @@ def check_support(scene: SceneModel) -> list[Problem]:
     if _STRICT.get():
         return probs
     for f, v, r in probs:
-        warnings.warn(f"{f} = {v!r}: {r}", SupportWarning, stacklevel=3)
+        # one place of issue: Python shows each distinct message once per process
+        warnings.warn(f"{f} = {v!r}: {r}", SupportWarning, stacklevel=1)
     return []
