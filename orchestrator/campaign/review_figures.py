@@ -24,11 +24,22 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .report import plot_with_gaps
 
 
 def _finished(table: pd.DataFrame, scene_kind_metric: str) -> pd.DataFrame:
     t = table[table["status"] == "finished"]
     return t[t[scene_kind_metric].notna()] if scene_kind_metric in t.columns else t.iloc[0:0]
+
+
+def _ran(table: pd.DataFrame, metric: str) -> pd.DataFrame:
+    """Finished cases of the scene kind that reports ``metric``, those where it is missing
+    included (drawn as gaps by :func:`~orchestrator.campaign.report.plot_with_gaps`)."""
+    t = table[table["status"] == "finished"]
+    if metric not in t.columns:
+        return t.iloc[0:0]
+    why = metric.replace("metric.", "metric.missing.", 1)
+    return t[t[metric].notna() | (t[why].notna() if why in t.columns else False)]
 
 
 _FIXED_PREFIXES = ("metric.", "upstream.")
@@ -81,7 +92,7 @@ def ejecta_curves(table: pd.DataFrame) -> Any:
         scene = load_scene(Path(row["run_dir"]) / "scene.toml")
         g = scene.gravity.magnitude
         speeds = np.array(ej["speed"])
-        if not len(speeds) or not R:
+        if not len(speeds) or not R or not math.isfinite(R):  # no ejecta, or no crater radius
             continue
         rho_b = row["metric.bulk_density_kg_m3"]
         from ..scene.validate import load_bed_of, resolve_material
@@ -118,7 +129,9 @@ def drag_curves(table: pd.DataFrame) -> Any:
         if series is None:
             continue
         v, f = series
-        ax.plot(v, f, ".", ms=2, label=f"{_label(row)}: C_D = {row.get('metric.drag_coefficient', float('nan')):.2g}")
+        cd = row.get("metric.drag_coefficient")
+        cd_text = f"{float(cd):.2g}" if cd is not None and math.isfinite(float(cd)) else "missing"
+        ax.plot(v, f, ".", ms=2, label=f"{_label(row)}: C_D = {cd_text}")
         vmax = max(vmax, float(v.max()) if len(v) else 0.0)
         rho_s = row["metric.bulk_density_kg_m3"] * row["metric.cross_section_m2"]
     if rho_s:
@@ -243,7 +256,7 @@ def drag_ensemble(table: pd.DataFrame) -> Any:
 def horn_recovery(table: pd.DataFrame, *, x: str = "contact.pairs[0].restitution",
                   by: str = "contact.pairs[0].friction") -> Any:
     """Fig. 5: recovered mass fraction against the wall restitution, per wall friction."""
-    rows = _finished(table, "metric.recovered_mass_fraction")
+    rows = _ran(table, "metric.recovered_mass_fraction")
     x, by = _col(rows, x), _col(rows, by) or by
     if rows.empty or x is None:
         return None
@@ -251,8 +264,8 @@ def horn_recovery(table: pd.DataFrame, *, x: str = "contact.pairs[0].restitution
     groups = rows.groupby(by) if by in rows.columns else [(None, rows)]
     for key, grp in groups:
         grp = grp.sort_values(x)
-        ax.plot(grp[x], grp["metric.recovered_mass_fraction"], "o-",
-                label=f"wall mu = {key}" if key is not None else None)
+        plot_with_gaps(ax, grp[x], grp["metric.recovered_mass_fraction"], "o-",
+                       label=f"wall mu = {key}" if key is not None else None)
     ax.set_xlabel("grain-wall restitution")
     ax.set_ylabel("fraction of launched mass reaching the catcher")
     ax.set_ylim(0, 1)
@@ -316,7 +329,7 @@ def dust_remnant(table: pd.DataFrame, *, x: str = "aggregates.speed") -> Any:
     """Largest remnant over the larger original aggregate against collision speed, each case
     marked by its outcome class (orchestrator.post.dust_outcome), one line per aggregate size;
     the growth boundary (largest = larger original) and 20 sqrt(E_break/m) (eq. 12) marked."""
-    rows = _finished(table, "metric.largest_remnant_over_larger_aggregate")
+    rows = _ran(table, "metric.largest_remnant_over_larger_aggregate")  # missing: gaps
     x = _col(rows, x)
     if rows.empty or x is None:
         return None
