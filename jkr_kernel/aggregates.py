@@ -223,6 +223,32 @@ def bcca(n: int, radius: float, seed: int | np.random.Generator | None = None,
 
 
 # ------------------------------------------------------------------------- diagnostics
+def bonded_at_equilibrium(x: np.ndarray, radius: float, overlap: float) -> np.ndarray:
+    """The aggregate scaled about its centroid so that every touching pair (centres 2r apart,
+    as the generators leave them) overlaps by ``overlap`` (centres 2r - overlap apart).
+
+    Hit-and-stick generators place grains just touching; a JKR bond there is not at rest (its
+    equilibrium compression is delta_0), so every bond of a fresh aggregate would spring in
+    and ring, and the released energy breaks bonds before any collision.  Scaling the whole
+    aggregate by (2r - delta_0) / 2r puts every bond of the tree at equilibrium at once.
+
+    Parameters
+    ----------
+    x : (N, 3) array
+        Grain centres, m, with bonded pairs at 2r.
+    radius : float
+        Grain radius r, m.
+    overlap : float
+        Equilibrium overlap delta_0 of a bond, m (0 <= overlap < 2r).
+    """
+    x = _check_positions(x, "x")
+    r = _check_radius(radius)
+    if not (0.0 <= overlap < 2.0 * r):
+        raise ValueError(f"overlap = {overlap!r}: must be in [0, 2 radius)")
+    centre = x.mean(axis=0)
+    return centre + (x - centre) * ((2.0 * r - overlap) / (2.0 * r))
+
+
 def radius_of_gyration(x: np.ndarray) -> float:
     """R_g = sqrt(<|x - x_cm|^2>) of the grain centres [m]."""
     x = np.asarray(x, dtype=float)

@@ -232,3 +232,18 @@ def test_collision_setup_memory_is_linear():
     d, _ = cKDTree(c.positions[c.labels == 0]).query(c.positions[c.labels == 1])
     # closest pair 2r + gap apart (1e-15 relative measured)
     assert d.min() == pytest.approx(2.05 * R, rel=1e-9, abs=1e-20)
+
+
+def test_bonded_at_equilibrium_puts_every_bond_at_the_overlap():
+    from jkr_kernel.aggregates import bonded_at_equilibrium, bpca, contact_pairs
+
+    r, overlap = 1e-7, 1.6e-10
+    x = bpca(400, r, seed=3)
+    bonds = contact_pairs(x, r)
+    y = bonded_at_equilibrium(x, r, overlap)
+    d = np.linalg.norm(y[bonds[:, 0]] - y[bonds[:, 1]], axis=1)
+    # every bond exactly 2r - overlap apart, to round-off of the scaling (1e-16 relative of 2r)
+    assert np.max(np.abs(d - (2 * r - overlap))) < 1e-12 * r
+    assert np.allclose(y.mean(axis=0), x.mean(axis=0), rtol=0, atol=1e-12 * r)
+    with pytest.raises(ValueError, match="overlap"):
+        bonded_at_equilibrium(x, r, 2 * r)
