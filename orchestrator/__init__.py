@@ -6,9 +6,10 @@ The Python API mirrors the command line::
     result = run("bed-quick")            # a preset name, a TOML path, a dict or a scene
     print(result.metrics["porosity"])
 """
-__version__ = "0.1.0"
+from .version import __version__
 
 from .api import Result, render, run  # noqa: E402
 from .scene import load_scene  # noqa: E402
+from . import kinds  # noqa: E402,F401  (registers the scene kinds)
 
 __all__ = ["Result", "__version__", "load_scene", "render", "run"]

@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import __version__
+from .version import __version__
 from .engines.base import Engine, get_engine
 from .errors import OrchestratorError
 from .plan import Plan, make_plan

@@ -39,8 +39,9 @@ from typing import Callable, Literal
 
 import tomli_w
 
+from ..scene.kind import kind_of
 from ..plan import Plan
-from ..scene.model import ProjectileScene, SceneModel
+from ..scene.model import SceneModel
 
 Accurate = Literal["min", "max", "first"]
 #: In a list of knob values: the scene's own setting (e.g. the default dt rule).
@@ -189,11 +190,18 @@ def _dt_overrides(scene: SceneModel, plan: Plan, f: float) -> list[str]:
     return out
 
 
+def _starts_from_other_scenes(scene: SceneModel) -> bool:
+    """Whether the scene starts from others (impact, penetration: a bed), whose own runs then
+    change with the knob."""
+    return bool(kind_of(scene).dependency_sources(scene))
+
+
 def _with_bed(scene: SceneModel, own: list[str], bed_extra: list[str]) -> list[str]:
-    """``own`` overrides plus, for impact/penetration scenes, the bed's ``set`` extended."""
-    if not isinstance(scene, ProjectileScene):
-        return own
-    return own + [f"bed.set={toml_value(list(scene.bed.set) + bed_extra)}"]
+    """``own`` overrides plus, for scenes that start from others, their ``set`` extended."""
+    out = list(own)
+    for name, (_, sets) in kind_of(scene).dependency_sources(scene).items():
+        out.append(f"{name}.set={toml_value(list(sets) + bed_extra)}")
+    return out
 
 
 def _softening_overrides(scene: SceneModel, plan: Plan, s: float) -> list[str]:
@@ -230,7 +238,7 @@ register_knob(Knob(
     default_values=lambda scene, plan: list(SOFTENINGS),
     current=lambda scene, plan: scene.contact.softening,
     overrides=_softening_overrides,
-    changes_dependencies=lambda scene: isinstance(scene, ProjectileScene),
+    changes_dependencies=_starts_from_other_scenes,
     check=_check_softening))
 register_knob(Knob(
     name="skin", engine="liggghts", field="numerics.skin_fraction", label="skin/r",
@@ -243,9 +251,7 @@ register_knob(Knob(
 def _current_seed(scene: SceneModel, plan: Plan) -> float:
     """The seed that shapes the result: the bed's for impact/penetration (the projectile's
     path is deterministic), else the scene's."""
-    if isinstance(scene, ProjectileScene):
-        return float(plan.dependencies["bed"].seed)
-    return float(scene.seed)
+    return float(kind_of(scene).seed_scene(scene, plan.dependencies).seed)
 
 
 register_knob(Knob(
@@ -256,5 +262,5 @@ register_knob(Knob(
                                         if s != _current_seed(scene, plan)],
     current=_current_seed,
     overrides=_seed_overrides,
-    changes_dependencies=lambda scene: isinstance(scene, ProjectileScene),
+    changes_dependencies=_starts_from_other_scenes,
     check=_check_seed))

@@ -1,47 +1,11 @@
-"""The engine interface and the registry that routes a plan to its engine."""
+"""The registry that routes a plan to its engine (and the engine interface, re-exported)."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Callable, Protocol
+from typing import Any
 
-from ..plan import Plan
+from .execution import Engine, Execution, ProgressCallback
 
-ProgressCallback = Callable[[int, int], None]
-"""Called with ``(steps done, steps expected)`` while an engine runs."""
-
-
-@dataclass
-class Execution:
-    """What an engine reports after running a case."""
-
-    wall_time_s: float
-    steps: int
-    metrics: dict[str, Any] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
-    info: dict[str, Any] = field(default_factory=dict)
-
-
-class Engine(Protocol):
-    """An engine turns a plan into files in a case directory and results."""
-
-    name: str
-
-    def version(self) -> str:
-        """The engine's version string."""
-
-    def check(self, plan: Plan) -> None:
-        """Refuse a plan the engine cannot run (before anything is written)."""
-
-    def input_files(self, plan: Plan, case_id: str) -> dict[str, str]:
-        """Every input file of the plan, name -> text (what ``render`` writes)."""
-
-    def prepare(self, plan: Plan, directory: Path, case_id: str) -> None:
-        """Write the engine's input into ``directory`` (refuses impossible plans)."""
-
-    def execute(self, plan: Plan, directory: Path, *, timeout: float | None = None,
-                progress: ProgressCallback | None = None) -> Execution:
-        """Run the prepared case and collect its metrics and warnings."""
+__all__ = ["Engine", "Execution", "ProgressCallback", "get_engine"]
 
 
 def get_engine(name: str, np_ranks: int = 1, **options: Any) -> Engine:

@@ -7,7 +7,6 @@ Scenes it runs: ``pair`` (JKR, or Hertz mode for the cross-check with LIGGGHTS) 
 from __future__ import annotations
 
 import json
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -15,10 +14,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import ImpossibleCombinationError, RunFailedError
-from ..physics.jkr import grain_radius, kernel_material
+from ..scene.kind import kind_of
 from ..plan import Plan
-from ..scene.model import AggregateScene, DropScene, PairScene
-from .base import Execution, ProgressCallback
+from .execution import Execution, ProgressCallback
+from .kernel_setup import (grain_material, kernel_effects, make_simulation,  # noqa: F401
+                           pair_state)
 
 SETUP_FILE = "kernel.json"
 TRAJECTORY_FILE = "trajectory.dump"
@@ -29,16 +29,22 @@ SUPPORTED = {"adhesion", "sliding", "rolling", "twisting", "normal_damping", "fr
              "walls"}
 
 
+def _kinds_run() -> str:
+    from ..scene.kind import registered_kinds
+
+    names = [k.name for k in registered_kinds().values() if k.kernel]
+    return ", ".join(f"'{n}'" for n in names[:-1]) + f" and '{names[-1]}'"
+
+
 def guard(plan: Plan) -> None:
     """Refuse what the kernel cannot run: other scene kinds, unsupported effects, mixed grains."""
     s = plan.scene
+    kind = kind_of(s)
     probs: list[tuple[str, object, str]] = []
-    if not isinstance(s, (PairScene, AggregateScene, DropScene)):
-        probs.append(("engine", "jkr", f"the JKR kernel runs 'pair', 'aggregate' and 'drop' scenes, "
+    if not kind.kernel:
+        probs.append(("engine", "jkr", f"the JKR kernel runs {_kinds_run()} scenes, "
                       f"not '{s.kind}' (use engine 'liggghts')"))
-    if isinstance(s, DropScene) and (s.has("adhesion") or s.has("friction")):
-        probs.append(("effects", s.effects, "the kernel's plane wall is frictionless Hertz "
-                      "(no adhesion, no friction)"))
+    probs += kind.kernel_problems(plan)
     unsupported = sorted(set(s.effects) - SUPPORTED)
     if unsupported:
         probs.append(("effects", s.effects, f"the JKR kernel does not implement {unsupported}"))
@@ -49,123 +55,18 @@ def guard(plan: Plan) -> None:
         probs.append(("effects", s.effects, "JKR 'sliding' needs 'rolling' (the sliding "
                       "displacement is measured on pointers that the rolling spring keeps in "
                       "place; without it the energy bookkeeping is not closed)"))
-    if isinstance(s, PairScene):
-        p = s.pair
-        if p.radius2 != p.radius or p.material2 != p.material:
-            probs.append(("pair.other_radius", p.other_radius, "the JKR kernel simulates identical "
-                          "grains: give both the same radius and material"))
     if probs:
         raise ImpossibleCombinationError(probs, f"'{s.name}' on the JKR kernel")
 
 
-def kernel_effects(plan: Plan):
-    """The scene's effects as :class:`jkr_kernel.Effects` (JKR, or Hertz mode without adhesion)."""
-    import jkr_kernel
-
-    s = plan.scene
-    c = s.contact
-    if s.has("adhesion"):
-        return jkr_kernel.Effects(rolling=s.has("rolling"), sliding=s.has("sliding"),
-                                  twisting=s.has("twisting"),
-                                  normal_damping=c.normal_damping if s.has("normal_damping") else None)
-    return jkr_kernel.Effects.hertz(restitution=c.restitution, friction=c.friction or 0.0,
-                                    sliding=s.has("friction"))
-
-
-def wall_tau(plan: Plan) -> float:
-    """Hertz contact time of a drop scene's grain on its (flat, rigid) wall, s."""
-    from ..physics.contact_time import wall_hertz_contact_time
-
-    d = plan.scene.drop
-    g, w = plan.type_of(d.material), plan.type_of(d.wall)
-    return wall_hertz_contact_time(d.radius, g.material.density, g.youngs_modulus,
-                                   g.material.poisson_ratio, w.youngs_modulus,
-                                   w.material.poisson_ratio, d.speed)
-
-
-def _wall_material(plan: Plan):
-    d = plan.scene.drop
-    w = plan.type_of(d.wall)
-    return kernel_material(w.material, d.radius, w.youngs_modulus, adhesive=False)
-
-
-def _material(plan: Plan):
-    t = plan.types[0]
-    return kernel_material(t.material, grain_radius(plan.scene), t.youngs_modulus,
-                           adhesive=plan.scene.has("adhesion"))
-
-
-def pair_state(plan: Plan, speed: float) -> dict[str, Any]:
-    """A pair scene's two grains, grain 2 approaching grain 1 (at rest) at ``speed`` (m/s):
-    positions (m), velocities (m/s), omegas (rad/s), labels, the approach time ``approach_s``
-    (s) and the run length (steps)."""
-    s = plan.scene
-    p = s.pair
-    dt = plan.timestep.dt
-    contact = 2.0 * grain_radius(s)
-    x2 = contact * (1.0 + p.gap)
-    x = np.array([[0.0, 0.0, 0.0], [x2, p.impact_parameter, 0.0]])
-    v = np.array([[0.0, 0.0, 0.0], [-speed, 0.0, 0.0]])
-    approach = (x2 - math.sqrt(max(contact**2 - p.impact_parameter**2, 0.0))) / speed
-    contact_time = p.duration_contact_times * plan.timestep.tau_hertz
-    if s.has("adhesion"):  # sticking collisions ring; give them time to show it
-        contact_time = max(contact_time, 50.0 * plan.timestep.tau)
-    steps = math.ceil((approach + contact_time) / dt)
-    return {"positions": x, "velocities": v, "omegas": np.zeros((2, 3)),
-            "labels": np.array([0, 1]), "steps": steps, "callback_every": 1,
-            "approach_s": approach}
-
-
-def make_simulation(plan: Plan, st: dict[str, Any]):
-    """A :class:`jkr_kernel.Simulation` of the plan from the state ``st`` (see
-    :func:`initial_state`); a set-up the kernel refuses raises :class:`RunFailedError`."""
-    import jkr_kernel
-
-    s = plan.scene
-    gravity = None
-    if s.has("gravity"):
-        g = np.array(s.gravity.direction, float)
-        gravity = s.gravity.magnitude * g / np.linalg.norm(g)
-    wall = {"wall_z": 0.0, "wall_material": _wall_material(plan)} \
-        if isinstance(s, DropScene) else {}
-    try:
-        return jkr_kernel.Simulation(st["positions"], st["velocities"], st["omegas"],
-                                     _material(plan), kernel_effects(plan), dt=plan.timestep.dt,
-                                     gravity=gravity, allow_large_dt=s.time.allow_large_dt,
-                                     ids=np.arange(1, len(st["positions"]) + 1), **wall)
-    except (ValueError, jkr_kernel.JKRKernelError) as err:
-        raise RunFailedError(f"the JKR kernel refused the set-up: {err}") from err
+def grain_radius(scene: Any) -> float:
+    """The (single) grain radius of a kernel scene, m."""
+    return kind_of(scene).kernel_radius(scene)
 
 
 def initial_state(plan: Plan) -> dict[str, Any]:
     """Positions (m), velocities (m/s), omegas (rad/s), labels and the run length (steps)."""
-    import jkr_kernel.aggregates as agg
-
-    s = plan.scene
-    dt = plan.timestep.dt
-    r = grain_radius(s)
-    if isinstance(s, DropScene):
-        d = s.drop
-        z0 = r * (1.0 + d.gap)
-        steps = math.ceil((d.gap * r / d.speed + d.duration_contact_times * wall_tau(plan)) / dt)
-        return {"positions": np.array([[0.0, 0.0, z0]]), "velocities": np.array([[0.0, 0.0, -d.speed]]),
-                "omegas": np.zeros((1, 3)), "labels": np.array([0]), "steps": steps,
-                "callback_every": 1}
-    if isinstance(s, PairScene):
-        return pair_state(plan, s.pair.speed)
-    a = s.aggregates
-    rng = np.random.default_rng(s.seed)
-    build = agg.bpca if a.structure == "BPCA" else agg.bcca
-    parts = [np.asarray(build(n, r, rng)) for n in a.sizes]
-    rc = [math.sqrt(5.0 / 3.0) * agg.radius_of_gyration(xx) if len(xx) > 1 else r for xx in parts]
-    b = a.impact_parameter * (rc[0] + rc[1])
-    setup = agg.collision_setup(parts[0], parts[1], r, a.speed, impact_parameter=b, seed=rng)
-    duration = max(a.duration_crossings * (rc[0] + rc[1]) / a.speed,
-                   a.min_duration_jkr_times * plan.timestep.tau)
-    steps = math.ceil(duration / dt)
-    return {"positions": setup.positions, "velocities": setup.velocities,
-            "omegas": setup.omegas, "labels": setup.labels, "steps": steps,
-            "callback_every": max(1, steps // 200), "aggregate_radii_m": rc}
+    return kind_of(plan.scene).kernel_state(plan)
 
 
 class KernelEngine:
@@ -214,7 +115,7 @@ class KernelEngine:
 
     @staticmethod
     def _setup_json(plan: Plan, case_id: str, st: dict[str, Any]) -> str:
-        m = _material(plan)
+        m = grain_material(plan)
         e = kernel_effects(plan)
         setup = {"case": case_id, "material": {k: getattr(m, k) for k in (
             "radius", "density", "youngs_modulus", "poisson", "surface_energy", "xi_crit")},
@@ -222,8 +123,7 @@ class KernelEngine:
                                                     "normal_damping", "restitution", "friction",
                                                     "hertz_mode")},
             "dt_s": plan.timestep.dt, "steps": st["steps"], "grains": len(st["positions"])}
-        if isinstance(plan.scene, PairScene) and plan.scene.finds_sticking:
-            setup["sticking"] = plan.scene.sticking.model_dump()  # the steps are per speed
+        setup.update(kind_of(plan.scene).kernel_setup_extra(plan))
         return json.dumps(setup, indent=2)
 
     def execute(self, plan: Plan, directory: Path, *, timeout: float | None = None,
@@ -237,7 +137,7 @@ class KernelEngine:
         s = plan.scene
         if self.threads:
             numba.set_num_threads(self.threads)
-        if isinstance(s, PairScene) and s.finds_sticking:
+        if getattr(s, "finds_sticking", False):
             from .sticking import execute_sticking
             return execute_sticking(plan, directory, timeout=timeout, progress=progress)
         st = self._state or initial_state(plan)
@@ -307,7 +207,7 @@ class _Recorder:
         self.pos: list[np.ndarray] = []
         self.vel: list[np.ndarray] = []
         self.omega: list[np.ndarray] = []
-        self.pair = isinstance(plan.scene, (PairScene, DropScene))
+        self.pair = kind_of(plan.scene).kernel_samples_trajectory
 
     def sample(self, sim: Any) -> None:
         state = sim.state()
@@ -336,35 +236,10 @@ class _Recorder:
         (self.dir / FINAL_FILE).write_text(_dump_text(state["positions"], state["velocities"],
                                                       state["omegas"], self.st["labels"], self.r))
         self._write_energies()
-        if self.pair:
-            return self._pair_metrics(sim)
-        from ..post.dust import aggregate_metrics
-
-        return aggregate_metrics(state, self.st["labels"], self.r, self.plan, sim.energies(),
-                                 self.dir, self.energy_rows)
+        return kind_of(self.plan.scene).kernel_metrics(self.plan, self, sim)
 
     def _write_energies(self) -> None:
         import pandas as pd
 
         if self.energy_rows:
             pd.DataFrame(self.energy_rows).to_csv(self.dir / ENERGY_FILE, index=False)
-
-    def _pair_metrics(self, sim: Any) -> dict[str, Any]:
-        from ..post.pair import collision_metrics, wall_bounce_metrics
-
-        if isinstance(self.plan.scene, DropScene):
-            pos, vel = np.stack(self.pos), np.stack(self.vel)
-            m = wall_bounce_metrics(np.array(self.steps), pos[:, 0, 2], vel[:, 0, 2], self.r,
-                                    self.plan.timestep.dt, wall_tau(self.plan))
-            m["energy"] = {k: float(v) for k, v in sim.energies().items()}
-            return m
-
-        m = collision_metrics(np.array(self.steps), np.stack(self.pos), np.stack(self.vel),
-                              np.full(2, self.r), self.plan.timestep.dt, self.plan.timestep.tau_hertz,
-                              np.stack(self.omega))
-        v_final = self.vel[-1][1] - self.vel[-1][0]
-        m["stuck"] = bool(sim.n_contacts > 0)
-        m["final_relative_speed_m_s"] = float(np.linalg.norm(v_final))
-        e = sim.energies()
-        m["energy"] = {k: float(v) for k, v in e.items()}
-        return m

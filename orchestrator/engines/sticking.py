@@ -1,8 +1,8 @@
 """The sticking threshold of a JKR pair: bisection on the head-on speed (issue 7 §1).
 
 Each step is one short head-on two-grain run on the kernel at a speed v (m/s), set up by the
-kernel engine's own :func:`~orchestrator.engines.kernel.pair_state` and
-:func:`~orchestrator.engines.kernel.make_simulation`.  A run ends as soon as its outcome is
+kernel engine's own :func:`~orchestrator.kinds.pair.pair_state` and
+:func:`~orchestrator.engines.kernel_setup.make_simulation`.  A run ends as soon as its outcome is
 known: *bounced* when the contact made on impact has broken, *stuck* when the pair, still in
 contact, has passed its outer turning point (the relative normal velocity turned from
 separating back to approaching).  Without damping the head-on motion is one conservative
@@ -37,7 +37,8 @@ import numpy as np
 
 from ..errors import RunFailedError
 from ..plan import Plan
-from .base import Execution, ProgressCallback
+from .execution import Execution, ProgressCallback
+from .kernel_setup import grain_material, make_simulation, pair_state
 
 STICKING_FILE = "sticking.csv"
 #: Steps between two outcome checks of a run (a decided run goes on at most this long).
@@ -116,12 +117,11 @@ def model_sticking_speed(scene: Any) -> float | None:
     balance); None where it is not the expected answer (no adhesion, an oblique pair, or
     normal damping, which raises the threshold)."""
     from ..plan import make_plan
-    from .kernel import _material
 
     if scene.kind != "pair" or not scene.has("adhesion") or scene.has("normal_damping") \
             or scene.pair.impact_parameter != 0.0:
         return None
-    return energy_balance_speeds(_material(make_plan(scene, "jkr")))[0]
+    return energy_balance_speeds(grain_material(make_plan(scene, "jkr")))[0]
 
 
 # --- one run -------------------------------------------------------------------------------
@@ -163,9 +163,7 @@ def align_touching(plan: Plan, st: dict[str, Any], speed: float) -> None:
     scatters it between the two with the speed: the outcome is then non-monotone near the
     threshold.
     """
-    from .kernel import grain_radius
-
-    r = grain_radius(plan.scene)
+    r = plan.scene.pair.radius
     step = speed * plan.timestep.dt                     # m per time step
     gap = float(st["positions"][1, 0]) - 2.0 * r
     k = max(1, math.ceil(gap / step))
@@ -191,8 +189,6 @@ def collide(plan: Plan, speed: float, max_jkr_times: float) -> Outcome:
         Undecided within the time limit, or the kernel stopped (NaN, energy check).
     """
     import jkr_kernel
-
-    from .kernel import make_simulation, pair_state
 
     st = pair_state(plan, speed)
     if plan.scene.sticking is None or plan.scene.sticking.align_touching:
@@ -323,9 +319,7 @@ def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
 
 def sticking_metrics(plan: Plan, b: Bisection) -> dict[str, Any]:
     """result.json metrics of a finished search (speeds in m/s)."""
-    from .kernel import _material
-
-    v_model, v_eq10 = energy_balance_speeds(_material(plan))
+    v_model, v_eq10 = energy_balance_speeds(grain_material(plan))
     return {"sticking_speed_m_s": b.speed, "sticking_bracket_m_s": [b.lo, b.hi],
             "sticking_relative_half_width": (b.hi - b.lo) / (b.hi + b.lo),
             "sticking_bisection_steps": b.steps, "sticking_runs": len(b.rows),

@@ -67,3 +67,10 @@ def rayleigh_time(radius: float, density: float, youngs_modulus: float, poisson_
     G = E / (2 (1 + nu)) (PHYSICS.md section 1; the criterion of LIGGGHTS' check/timestep/gran)."""
     g = youngs_modulus / (2.0 * (1.0 + poisson_ratio))
     return math.pi * radius * math.sqrt(density / g) / (0.1631 * poisson_ratio + 0.8766)
+
+
+def approach_time(x2: float, contact: float, impact_parameter: float, speed: float) -> float:
+    """Time for grain 2, starting at x = ``x2`` (m) and offset ``impact_parameter`` (m) along y,
+    to touch grain 1 at the origin at ``speed`` (m/s) when touching is at centre distance
+    ``contact`` (m), s."""
+    return (x2 - math.sqrt(max(contact**2 - impact_parameter**2, 0.0))) / speed

@@ -125,9 +125,13 @@ def cumulative_volume(speeds: np.ndarray, volumes: np.ndarray) -> tuple[np.ndarr
     return speeds[order], np.cumsum(volumes[order])
 
 
-def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: dict[str, Any],
+def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: Any,
                    dt: float) -> dict[str, Any]:
-    """Crater and ejecta metrics of an impact case; writes ``crater.json`` and PNG plots."""
+    """Crater and ejecta metrics of an impact case; writes ``crater.json`` and PNG plots.
+
+    ``context``: the impact's deck context (:class:`orchestrator.kinds.impact.ImpactDeck`):
+    its ``impact_centre`` (m), ``projectile`` (id, mass in kg) and ``surface_z`` (m) are read.
+    """
     c = bed.container
     lo, hi = list(c.lo), list(c.hi)
     with DumpReader(bed_dir / "final.dump") as reader:
@@ -136,8 +140,8 @@ def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: dic
     cell = d
     h0 = _height_map(f0.positions, f0["radius"], lo, hi, cell)
     cx, cy = _cell_centres(lo, hi, cell, h0.shape)
-    centre = tuple(context["impact_centre"])
-    pid = int(context["projectile"]["id"])
+    centre = tuple(context.impact_centre)
+    pid = int(context.projectile.id)
     g = scene.gravity.magnitude
     r_max = 0.5 * min(hi[0] - lo[0], hi[1] - lo[1]) - d
     v_cut = 0.5 * math.sqrt(g * d)
@@ -165,7 +169,7 @@ def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: dic
 
     rho_bulk = bed_bulk_density(bed_dir, f0)
     p = scene.projectile
-    delta = context["projectile"]["mass"] / (4.0 / 3.0 * math.pi * p.radius**3)
+    delta = context.projectile.mass / (4.0 / 3.0 * math.pi * p.radius**3)
     R_c = final["radius"] if final["radius"] > 0 else float("nan")
     ej = find_ejecta(case / "ejecta.dump", h0, lo, cell, centre, pid)
     ej_vol = grain_density(f0) * 4.0 / 3.0 * math.pi * ej["radius"] ** 3 / rho_bulk
@@ -192,7 +196,7 @@ def analyse_impact(case: Path, bed_dir: Path, scene: Any, bed: Any, context: dic
         "ejecta_slope": slope, "ejecta_slope_range": slope_range,
         "hh2011_slope": -3 * 0.41,
         # depth of the projectile's lowest point below the initial free surface
-        "projectile_penetration_m": (context["surface_z"] - (track["z"][-1] - p.radius))
+        "projectile_penetration_m": (context.surface_z - (track["z"][-1] - p.radius))
         if track else None,
         "crater_reaches_box_edge": bool(final["reaches_edge"]),
         "crater_deepest_at_m": final["deepest_at"],

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..physics.gravity import gravity_vector
 from .crater import bed_bulk_density
 from .track import read_track
 
@@ -73,13 +74,17 @@ def block_bootstrap(speed: np.ndarray, drag: np.ndarray, rho_t: float, area: flo
     return np.std(np.array(fits), axis=0, ddof=1)
 
 
-def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: dict[str, Any],
+def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: Any,
                         dt: float) -> dict[str, Any]:
-    """Drag-law fit and penetration depth of a penetration case; writes PNG plots."""
+    """Drag-law fit and penetration depth of a penetration case; writes PNG plots.
+
+    ``context``: the penetration's deck context
+    (:class:`orchestrator.kinds.penetration.PenetrationDeck`); its ``projectile.mass`` (kg)
+    is read.
+    """
     p = scene.projectile
-    mass = context["projectile"]["mass"]
-    g = np.array(scene.gravity.direction, dtype=float)
-    g = scene.gravity.magnitude * g / np.linalg.norm(g) if scene.has("gravity") else np.zeros(3)
+    mass = context.projectile.mass
+    g = gravity_vector(scene)
     track = read_track(case / "projectile.txt")
     if track is None:
         return {"max_depth_m": 0.0, "fit": None, "note": "no projectile record (projectile.txt)"}

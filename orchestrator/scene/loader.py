@@ -1,107 +1,19 @@
-"""Loading scenes: TOML files, bundled presets, Python dicts, and ``--set`` overrides."""
+"""Loading scenes: TOML files, bundled presets, Python dicts, and ``--set`` overrides.
+
+The sources are read by :mod:`.sources` and validated by :mod:`.validate`; this module is the
+entry point that joins them (and writes a resolved scene back as TOML).
+"""
 from __future__ import annotations
 
-import copy
-import re
-import tomllib
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import tomli_w
 
-from ..errors import SceneError
 from .model import SceneModel
-from .validate import scene_to_dict, validate_scene
-
-_INDEX = re.compile(r"^(?P<key>[^\[\]]+)(?:\[(?P<idx>\d+)\])?$")
-
-
-def preset_names() -> list[str]:
-    """Names of the bundled scene presets."""
-    folder = resources.files("orchestrator.scene").joinpath("presets")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
-
-
-def preset_path(name: str) -> Path:
-    """Path of a bundled preset by name."""
-    return Path(str(resources.files("orchestrator.scene").joinpath("presets", f"{name}.toml")))
-
-
-def preset_summaries() -> list[tuple[str, str, str]]:
-    """``(name, kind, description)`` for every bundled preset."""
-    out = []
-    for name in preset_names():
-        data = tomllib.loads(preset_path(name).read_text())
-        out.append((name, str(data.get("kind", "?")), str(data.get("description", ""))))
-    return out
-
-
-def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file, turning syntax errors into a :class:`SceneError` naming the file."""
-    try:
-        return tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as err:
-        raise SceneError([("<file>", str(path), f"not valid TOML: {err}")], str(path)) from err
-    except OSError as err:
-        raise SceneError([("<file>", str(path), f"cannot be read: {err.strerror}")], str(path)) from err
-
-
-def parse_override(text: str) -> tuple[str, Any]:
-    """Split ``FIELD=VALUE``; VALUE is read as a TOML value (``0.5``, ``true``, ``[1, 2]``,
-    ``"text"``), and as a bare string when it is not one."""
-    if "=" not in text:
-        raise SceneError([("--set", text, "expected FIELD=VALUE, e.g. contact.friction=0.3")])
-    field, raw = text.split("=", 1)
-    field, raw = field.strip(), raw.strip()
-    if not field:
-        raise SceneError([("--set", text, "empty field name")])
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
-    return field, value
-
-
-def apply_override(data: dict[str, Any], field: str, value: Any) -> None:
-    """Set ``data`` at the dotted path ``field`` (``a.b[2].c``), creating tables as needed."""
-    parts = field.split(".")
-    node: Any = data
-    for depth, part in enumerate(parts):
-        m = _INDEX.match(part)
-        if not m:
-            raise SceneError([(field, value, f"'{part}' is not a valid path element")])
-        key, idx = m.group("key"), m.group("idx")
-        last = depth == len(parts) - 1
-        if not isinstance(node, dict):
-            raise SceneError([(field, value, f"'{'.'.join(parts[:depth])}' is not a table")])
-        if idx is None:
-            if last:
-                node[key] = value
-            else:
-                node = node.setdefault(key, {})
-        else:
-            seq = node.get(key)
-            i = int(idx)
-            if not isinstance(seq, list) or i >= len(seq):
-                raise SceneError([(field, value, f"'{key}' has no element {i}")])
-            if last:
-                seq[i] = value
-            else:
-                node = seq[i]
-
-
-def scene_data(source: str | Path | dict[str, Any]) -> tuple[dict[str, Any], str]:
-    """Raw scene data and a label for messages, from a path, a preset name or a dict."""
-    if isinstance(source, dict):
-        return copy.deepcopy(source), "<dict>"
-    path = Path(source)
-    if path.suffix == ".toml" or path.exists():
-        return read_toml(path), str(path)
-    if str(source) in preset_names():
-        return read_toml(preset_path(str(source))), f"preset '{source}'"
-    raise SceneError([("SCENE", str(source),
-                       f"neither a TOML file nor a bundled preset ({', '.join(preset_names())})")])
+from .sources import (apply_override, parse_override, preset_names, preset_path,  # noqa: F401
+                      preset_summaries, read_toml, scene_data)
+from .validate import load_source, scene_to_dict
 
 
 def load_scene(source: str | Path | dict[str, Any] | SceneModel,
@@ -116,12 +28,8 @@ def load_scene(source: str | Path | dict[str, Any] | SceneModel,
         ``FIELD=VALUE`` strings applied by dotted path before validation.
     """
     if isinstance(source, (str, Path, dict)):
-        data, label = scene_data(source)
-    else:
-        data, label = scene_to_dict(source), f"scene '{source.name}'"
-    for text in overrides or []:
-        apply_override(data, *parse_override(text))
-    return validate_scene(data, label)
+        return load_source(source, overrides)
+    return load_source(scene_to_dict(source), overrides, f"scene '{source.name}'")
 
 
 def dump_scene_toml(scene: SceneModel) -> str:

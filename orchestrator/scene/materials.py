@@ -8,6 +8,7 @@ from __future__ import annotations
 import tomllib
 from functools import lru_cache
 from importlib import resources
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -57,3 +58,15 @@ def library() -> dict[str, Material]:
 def library_names() -> list[str]:
     """Names of the bundled materials, sorted."""
     return sorted(library())
+
+
+def resolve_material(scene: Any, name: str) -> Material:
+    """Look a material up in the scene's own materials, then in the library."""
+    if name in scene.materials:
+        return scene.materials[name]
+    return library()[name]
+
+
+def material_known(scene: Any, name: str) -> bool:
+    """Whether ``name`` is one of the scene's own materials or in the library."""
+    return name in scene.materials or name in library()

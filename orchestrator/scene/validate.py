@@ -7,16 +7,20 @@ scene in one pass.
 """
 from __future__ import annotations
 
-from typing import Any
+from pathlib import Path
+from typing import Any, get_args
 
 from pydantic import TypeAdapter, ValidationError
 
 from ..errors import SceneError
-from .materials import Material, library
-from .model import (KERNEL_EFFECTS, AggregateScene, BedScene, DropScene, HornScene, ImpactScene, PairScene, PenetrationScene,
-                    ProjectileScene, Scene, SceneModel)
+from ..scene.kind import kind_of
+from .materials import library, material_known, resolve_material  # noqa: F401  (re-exported)
+from .model import EFFECTS, Scene, SceneModel
+from .sources import apply_override, parse_override, scene_data
 
 _ADAPTER: TypeAdapter = TypeAdapter(Scene)
+#: The scene kinds of the model's union, in its order.
+KIND_NAMES = [get_args(m.model_fields["kind"].annotation)[0] for m in get_args(SceneModel)]
 
 #: Contact parameter required by each effect (the effect renders it; without the effect it
 #: must be absent, so that a scene never carries a parameter it does not use).
@@ -53,56 +57,26 @@ def problems_from_pydantic(err: ValidationError, data: Any) -> list[tuple[str, o
         reason = e["msg"]
         if e["type"] == "union_tag_invalid" or e["type"] == "union_tag_not_found":
             field, value = "kind", (data.get("kind", _MISSING) if isinstance(data, dict) else data)
-            reason = "scene kind must be one of 'bed', 'pair', 'impact', 'penetration', 'horn', 'aggregate', 'drop'"
+            reason = "scene kind must be one of " + ", ".join(f"'{k}'" for k in KIND_NAMES)
         elif e["type"] == "extra_forbidden":
             reason = "unknown field (misspelt, or not part of this section)"
         elif e["type"] == "literal_error" and field.startswith("effects"):
-            reason = "unknown effect; known effects: gravity, walls, friction, rolling_resistance, cohesion"
+            reason = "unknown effect; known effects: " + ", ".join(EFFECTS)
         if isinstance(value, dict):
             value = "{...}"
         problems.append((field, value, reason))
     return problems
 
 
-def resolve_material(scene: SceneModel, name: str) -> Material:
-    """Look a material up in the scene's own materials, then in the library."""
-    if name in scene.materials:
-        return scene.materials[name]
-    return library()[name]
-
-
-def _material_known(scene: SceneModel, name: str) -> bool:
-    return name in scene.materials or name in library()
-
-
 def _check_materials(scene: SceneModel) -> list[tuple[str, object, str]]:
     probs = []
-    refs: list[tuple[str, str]] = []
-    if isinstance(scene, BedScene):
-        refs.append(("grains.material", scene.grains.material))
-        if scene.container.wall_material is not None:
-            refs.append(("container.wall_material", scene.container.wall_material))
-    elif isinstance(scene, PairScene):
-        refs.append(("pair.material", scene.pair.material))
-        if scene.pair.other_material is not None:
-            refs.append(("pair.other_material", scene.pair.other_material))
-    elif isinstance(scene, ProjectileScene):
-        refs.append(("projectile.material", scene.projectile.material))
-    elif isinstance(scene, AggregateScene):
-        refs.append(("aggregates.material", scene.aggregates.material))
-    elif isinstance(scene, DropScene):
-        refs.append(("drop.material", scene.drop.material))
-        if scene.drop.wall_material is not None:
-            refs.append(("drop.wall_material", scene.drop.wall_material))
-    elif isinstance(scene, HornScene):
-        refs.append(("grains.material", scene.grains.material))
-        refs.append(("horn.wall_material", scene.horn.wall_material))
+    refs = kind_of(scene).material_refs(scene)
     for i, pc in enumerate(scene.contact.pairs):
         for j, n in enumerate(pc.between):
             refs.append((f"contact.pairs[{i}].between[{j}]", n))
     known = sorted(set(library()) | set(scene.materials))
     for field, name in refs:
-        if not _material_known(scene, name):
+        if not material_known(scene, name):
             probs.append((field, name, f"unknown material; known: {', '.join(known)}"))
     return probs
 
@@ -146,114 +120,34 @@ def _check_contact_law(scene: SceneModel) -> list[tuple[str, object, str]]:
     return probs
 
 
-def _check_bed(scene: BedScene) -> list[tuple[str, object, str]]:
-    probs = []
-    if not scene.has("gravity"):
-        probs.append(("effects", scene.effects, "a bed scene settles under gravity: add 'gravity'"))
-    if not scene.has("walls"):
-        probs.append(("effects", scene.effects, "a bed scene needs its container: add 'walls'"))
-    if "floor" not in scene.container.walls:
-        probs.append(("container.walls", scene.container.walls, "a bed needs a 'floor'"))
-    dmax = 2.0 * max(scene.grains.radii)
-    for axis, length in zip("xyz", scene.container.size):
-        if length < 2.0 * dmax:
-            probs.append((f"container.hi[{'xyz'.index(axis)}]", scene.container.hi['xyz'.index(axis)],
-                          f"box edge {axis} = {length:.6g} m is smaller than two grain diameters "
-                          f"({2 * dmax:.6g} m)"))
-    return probs
+def load_source(source: str | Path | dict[str, Any], overrides: list[str] | None = None,
+                label: str | None = None) -> SceneModel:
+    """Read a scene from a TOML path, a preset name or a dict, apply ``FIELD=VALUE``
+    overrides and validate it (``label`` names it in messages)."""
+    data, default_label = scene_data(source)
+    for text in overrides or []:
+        apply_override(data, *parse_override(text))
+    return validate_scene(data, label or default_label)
 
 
-def _check_pair(scene: PairScene) -> list[tuple[str, object, str]]:
-    probs = []
-    p = scene.pair
-    if p.impact_parameter >= p.radius + p.radius2:
-        probs.append(("pair.impact_parameter", p.impact_parameter,
-                      f"must be below r1 + r2 = {p.radius + p.radius2:.6g} m or the grains miss"))
-    if scene.has("walls"):
-        probs.append(("effects", scene.effects, "a pair scene has no container: remove 'walls'"))
-    return probs + scene.sticking_problems()
+def load_dependencies(scene: SceneModel) -> dict[str, SceneModel]:
+    """The validated scenes ``scene`` starts from (its kind's ``dependency_sources``), by name;
+    the name is the kind each must be.  Errors name the field as ``<name>.scene -> <field>``."""
+    deps: dict[str, SceneModel] = {}
+    for name, (source, overrides) in kind_of(scene).dependency_sources(scene).items():
+        try:
+            dep = load_source(source, overrides)
+        except SceneError as err:
+            raise SceneError([(f"{name}.scene -> {f}", v, r) for f, v, r in err.problems]) from err
+        if dep.kind != name:
+            raise SceneError([(f"{name}.scene", source, f"is a '{dep.kind}' scene, not a '{name}'")])
+        deps[name] = dep
+    return deps
 
 
-def load_bed_of(scene: ImpactScene | PenetrationScene) -> BedScene:
+def load_bed_of(scene: SceneModel) -> SceneModel:
     """The bed scene an impact or penetration scene starts from, validated (errors prefixed with ``bed``)."""
-    from .loader import load_scene
-
-    try:
-        bed = load_scene(scene.bed.scene, scene.bed.set)
-    except SceneError as err:
-        raise SceneError([(f"bed.scene -> {f}", v, r) for f, v, r in err.problems]) from err
-    if not isinstance(bed, BedScene):
-        raise SceneError([("bed.scene", scene.bed.scene, f"is a '{bed.kind}' scene, not a 'bed'")])
-    return bed
-
-
-def _check_impact(scene: ImpactScene | PenetrationScene) -> list[tuple[str, object, str]]:
-    probs: list[tuple[str, object, str]] = []
-    try:
-        bed = load_bed_of(scene)
-    except SceneError as err:
-        return list(err.problems)
-    for effect in ("gravity", "walls"):
-        if not scene.has(effect):
-            probs.append(("effects", scene.effects, f"an impact into a settled bed needs '{effect}'"))
-    if scene.contact.softening != bed.contact.softening and not scene.bed.allow_stiffness_switch:
-        probs.append(("contact.softening", scene.contact.softening,
-                      f"differs from the bed's ({bed.contact.softening!r}); use the same "
-                      "softening, or set bed.allow_stiffness_switch = true (the elastic energy "
-                      "the switch injects is then bounded at set-up)"))
-    p = scene.projectile
-    bed_materials = {bed.grains.material, bed.container.wall_material or bed.grains.material}
-    if p.softening is not None and p.softening != scene.contact.softening \
-            and p.material in bed_materials:
-        probs.append(("projectile.softening", p.softening,
-                      f"the projectile is made of the bed's '{p.material}' (one atom type): it "
-                      "cannot be softened differently from contact.softening "
-                      f"({scene.contact.softening!r})"))
-    lx, ly, _ = bed.container.size
-    if 2.0 * scene.projectile.radius >= 0.5 * min(lx, ly):
-        probs.append(("projectile.radius", scene.projectile.radius,
-                      f"too large for the bed's box ({lx:.4g} m x {ly:.4g} m)"))
-    for axis, (name, length) in enumerate((("x", lx), ("y", ly))):
-        off = abs(p.aim[axis])
-        walled = name in bed.container.walls
-        limit = 0.5 * length - (2.0 * p.radius if walled else 0.0)
-        if off > limit:
-            probs.append((f"projectile.aim[{axis}]", p.aim[axis],
-                          f"the aim must stay within {limit:.4g} m of the bed's centre along {name} "
-                          + ("(its footprint clear of the side wall by a radius)" if walled
-                             else "(half the periodic box)")))
-    return probs
-
-
-def _check_horn(scene: HornScene) -> list[tuple[str, object, str]]:
-    probs: list[tuple[str, object, str]] = []
-    for effect in ("gravity", "walls"):
-        if not scene.has(effect):
-            probs.append(("effects", scene.effects, f"the horn scene needs '{effect}'"))
-    h, g = scene.horn, scene.grains
-    if g.radius * 4 > h.top_radius:
-        probs.append(("grains.radius", g.radius,
-                      f"grains must be well below the catcher entrance (horn.top_radius = {h.top_radius})"))
-    from ..physics.launch import floor_layer, inner_radius
-
-    try:
-        floor_layer(h.cylinder_radius, g.radius, g.count, inner_radius(scene), scene.seed)
-    except ValueError as err:
-        probs.append(("grains.count", g.count, f"does not fit in one layer on the horn floor: {err}"))
-    if scene.horn.wall_material == g.material:
-        probs.append(("horn.wall_material", scene.horn.wall_material,
-                      "must differ from the grain material: the walls need their own atom type "
-                      "so that grain-wall e and mu are set apart from grain-grain"))
-    return probs
-
-
-def _check_aggregate(scene: AggregateScene) -> list[tuple[str, object, str]]:
-    probs: list[tuple[str, object, str]] = []
-    if not scene.has("adhesion"):
-        probs.append(("effects", scene.effects, "dust aggregates are held by JKR adhesion: add 'adhesion'"))
-    if scene.has("walls"):
-        probs.append(("effects", scene.effects, "an aggregate collision has no container: remove 'walls'"))
-    return probs
+    return load_dependencies(scene)["bed"]
 
 
 def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneModel:
@@ -269,18 +163,12 @@ def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneMode
     except ValidationError as err:
         raise SceneError(problems_from_pydantic(err, data), source) from err
     probs = _check_materials(scene) + _check_effect_parameters(scene) + _check_contact_law(scene)
-    if isinstance(scene, BedScene):
-        probs += _check_bed(scene)
-    elif isinstance(scene, PairScene):
-        probs += _check_pair(scene)
-    elif isinstance(scene, ProjectileScene):
-        probs += _check_impact(scene)
-    elif isinstance(scene, HornScene):
-        probs += _check_horn(scene)
-    elif isinstance(scene, AggregateScene):
-        probs += _check_aggregate(scene)
-    elif isinstance(scene, DropScene) and not scene.has("walls"):
-        probs.append(("effects", scene.effects, "a grain dropped on the floor needs 'walls'"))
+    try:
+        deps = load_dependencies(scene)
+    except SceneError as err:
+        probs += list(err.problems)
+    else:
+        probs += kind_of(scene).checks(scene, deps)
     if probs:
         raise SceneError(probs, source)
     return scene

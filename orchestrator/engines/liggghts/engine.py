@@ -6,18 +6,16 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ...errors import InputRejectedError, OutputUnreadableError, RunFailedError
+from ...scene.kind import kind_of
 from ...plan import Plan
-from ...scene.model import BedScene, DropScene, HornScene, ImpactScene, PairScene, ProjectileScene
-from ..base import Execution, ProgressCallback
+from ..execution import Execution, ProgressCallback
 from . import logparse
+from .deck import FINAL_FILE, TRAJECTORY_FILE, DeckContext
 from .profile import LiggghtsProfile, ProcessOutcome, signal_name
-from .render import FINAL_FILE, TRAJECTORY_FILE, guard, render_deck
+from .render import guard, render_deck
 
 DECK_FILE = "in.deck"
-_SETTLED = re.compile(r"ORCHESTRATOR_SETTLED settled=(\w+) step=(\d+) ke_grain=(\S+)")
 _DONE = re.compile(r"ORCHESTRATOR_DONE step=(\d+)")
-_STOPPED = re.compile(r"ORCHESTRATOR_STOPPED stopped=(\w+) step=(\d+)")
-_INSERTED = re.compile(r"a total of (\d+) particle templates")
 
 
 def _tail(text: str, n: int = 25) -> str:
@@ -80,7 +78,7 @@ class LiggghtsEngine:
         self.profile = profile or LiggghtsProfile()
         self._deck_text = ""
         self._max_steps = 0
-        self._context: dict[str, Any] = {}
+        self._context: DeckContext | None = None
         self._rendered: tuple[int, str, Any] | None = None  # (id(plan), case id, Deck)
 
     def version(self) -> str:
@@ -107,7 +105,7 @@ class LiggghtsEngine:
             return self._rendered[2]
         deck = render_deck(plan, case_id, self.profile.np)
         self._rendered = (id(plan), case_id, deck)
-        self._max_steps = int(deck.context.get("max_steps", 0))
+        self._max_steps = int(deck.context.max_steps)
         self._context = deck.context
         return deck
 
@@ -190,83 +188,9 @@ class LiggghtsEngine:
 
     @staticmethod
     def _collect(plan: Plan, directory: Path, screen: str,
-                 context: dict[str, Any]) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
-        scene = plan.scene
-        warnings: list[str] = []
-        info: dict[str, Any] = {}
+                 context: DeckContext) -> tuple[dict[str, Any], list[str], dict[str, Any]]:
+        """The kind's analysis of a finished run (its final dump must exist)."""
         final = directory / FINAL_FILE
         if not final.exists():
             raise OutputUnreadableError(f"LIGGGHTS finished but wrote no {final}")
-        if isinstance(scene, BedScene):
-            from ...post import bed as bed_analysis
-
-            m = _SETTLED.search(screen)
-            settled = bool(m and m.group(1) == "yes")
-            info["settle_step"] = int(m.group(2)) if m else None
-            if not settled:
-                warnings.append(f"bed did not settle below the kinetic-energy threshold within "
-                                f"settle.max_time = {scene.settle.max_time:g} s")
-            metrics = bed_analysis.analyse_final(final, scene)
-            metrics["settled"] = settled
-            metrics["ke_per_grain_final_J"] = float(m.group(3)) if m else None
-            inserted = [int(n) for n in _INSERTED.findall(screen)]
-            metrics["grains_requested"] = plan.grain_count
-            metrics["grains_inserted"] = inserted[-1] if inserted else None
-            if inserted and inserted[-1] < plan.grain_count:
-                warnings.append(f"only {inserted[-1]} of {plan.grain_count} grains could be inserted "
-                                "(make the container taller or pour fewer grains)")
-            return metrics, warnings, info
-        if isinstance(scene, PairScene):
-            from ...post import pair as pair_analysis
-
-            traj = directory / TRAJECTORY_FILE
-            metrics = pair_analysis.analyse_trajectory(traj, plan.timestep.dt,
-                                                       plan.timestep.tau_hertz, scene)
-            warnings += pair_analysis.collision_warnings(metrics)
-            return metrics, warnings, info
-        if isinstance(scene, ProjectileScene):
-            m = _STOPPED.search(screen)
-            stopped = bool(m and m.group(1) == "yes")
-            bed_dir, bed = Path(plan.inputs["bed"]), plan.dependencies["bed"]
-            if isinstance(scene, ImpactScene):
-                from ...post import crater as analysis
-
-                if not stopped:
-                    warnings.append(f"grains still moving at crater.max_time = {scene.crater.max_time:g} s "
-                                    "(kinetic energy above crater.ke_fraction of the impact energy)")
-                metrics = analysis.analyse_impact(directory, bed_dir, scene, bed, context,
-                                                  plan.timestep.dt)
-            else:
-                from ...post import penetration as analysis
-
-                if not stopped:
-                    warnings.append(f"projectile still moving at penetration.max_time = "
-                                    f"{scene.penetration.max_time:g} s")
-                metrics = analysis.analyse_penetration(directory, bed_dir, scene, context,
-                                                       plan.timestep.dt)
-                if metrics.get("rebounded"):
-                    warnings.append(
-                        f"the projectile rebounded after {metrics['first_stop_depth_m'] * 1e3:.2g} mm: "
-                        "no steady penetration, so the drag fit describes a collision, not the "
-                        "drag law (use a larger projectile / finer grains / higher speed)")
-            metrics["stopped_by_criterion"] = stopped
-            return metrics, warnings, info
-        if isinstance(scene, DropScene):
-            from ...post import pair as pair_analysis
-
-            metrics = pair_analysis.analyse_drop(directory / TRAJECTORY_FILE, plan.timestep.dt,
-                                                 context["tau_wall"], scene)
-            warnings += pair_analysis.collision_warnings(metrics)
-            return metrics, warnings, info
-        if isinstance(scene, HornScene):
-            from ...post import horn as horn_analysis
-
-            m = _STOPPED.search(screen)
-            stopped = bool(m and m.group(1) == "yes")
-            if not stopped:
-                warnings.append(f"grains still rising below the catcher at launch.max_time = "
-                                f"{scene.launch.max_time:g} s")
-            metrics = horn_analysis.analyse_horn(directory)
-            metrics["stopped_by_criterion"] = stopped
-            return metrics, warnings, info
-        raise OutputUnreadableError(f"no analysis for scene kind {scene.kind!r}")
+        return kind_of(plan.scene).collect(plan, directory, screen, context)

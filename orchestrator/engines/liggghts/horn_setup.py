@@ -1,18 +1,22 @@
-"""Setting up the sampler horn: the STL wall, the launched grains (data file), template values."""
+"""Setting up the sampler horn: the STL wall, the launched grains (data file) and the facts of
+the set-up its deck needs."""
 from __future__ import annotations
 
 import json
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ...geometry.horn import HornGeometry, horn_mesh
+from ...physics.contact_time import sphere_mass
 from ...physics.launch import floor_layer, inner_radius, launch_velocities
-from ...plan import Plan
 from ...scene.model import HornScene
 from .datafile import data_file_text
-from .render import dump_format
+from .deck import Box, dump_spec
+
+if TYPE_CHECKING:
+    from ...plan import Plan
 
 DATA_FILE = "horn.data"
 MESH_FILE = "horn.stl"
@@ -28,10 +32,10 @@ def geometry_of(scene: HornScene) -> HornGeometry:
                         h.catcher_height, h.sections)
 
 
-def horn_context(plan: Plan, case_id: str, common: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
-    """Template values and input files (data file, STL) of a horn plan."""
+def horn_fields(plan: "Plan") -> tuple[dict[str, Any], dict[str, str]]:
+    """The horn's own deck fields (beyond the common ones, some of which it replaces) and its
+    input files (data file, STL mesh, launch record)."""
     s = plan.scene
-    assert isinstance(s, HornScene)
     geo = geometry_of(s)
     g = s.grains
     x = floor_layer(geo.cylinder_radius, g.radius, g.count, inner_radius(s), s.seed)
@@ -49,25 +53,24 @@ def horn_context(plan: Plan, case_id: str, common: dict[str, Any]) -> tuple[dict
     dt = plan.timestep.dt
     L = s.launch
     max_checks = max(1, math.ceil(L.max_time / (L.check_every * dt)))
-    common.update({
+    fields = {
         "boundary": "f f f",
         "thermo_extra": ["c_n_rising"],
-        "box": {"lo": lo, "hi": hi},
+        "box": Box(lo, hi),
         "data_file": DATA_FILE,
         "mesh_file": MESH_FILE,
         "wall_type": wall.index,
         "floor_z": 0.0,
         "catcher_z": geo.catcher_z,
-        "catch": {"every": L.catch_every, "file": CATCH_FILE, "columns": CATCH_COLUMNS,
-                  "format": dump_format(CATCH_COLUMNS, 10)},
+        "catch": dump_spec(L.catch_every, CATCH_FILE, CATCH_COLUMNS, 10),
         "check_every_steps": L.check_every,
         "max_checks": max_checks,
         "max_steps": max_checks * L.check_every,
         "launched_grains": n,
         "launch_speed_range": [float(np.linalg.norm(v, axis=1).min()),
                                float(np.linalg.norm(v, axis=1).max())],
-    })
+    }
     launch = {"id": list(range(1, n + 1)), "x_m": np.hypot(x[:, 0], x[:, 1]).tolist(),
-              "speed_m_s": np.linalg.norm(v, axis=1).tolist(), "mass_kg":
-              (4.0 / 3.0 * math.pi * g.radius**3 * grain.material.density)}
-    return common, {DATA_FILE: data, MESH_FILE: mesh, LAUNCH_FILE: json.dumps(launch)}
+              "speed_m_s": np.linalg.norm(v, axis=1).tolist(),
+              "mass_kg": sphere_mass(g.radius, grain.material.density)}
+    return fields, {DATA_FILE: data, MESH_FILE: mesh, LAUNCH_FILE: json.dumps(launch)}

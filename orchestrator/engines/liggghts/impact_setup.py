@@ -1,5 +1,5 @@
-"""Setting up an impact: the settled bed as a LAMMPS data file plus the projectile, and the
-template values of ``impact.deck.j2``.
+"""Setting up a projectile into a settled bed (impact, penetration): the bed as a LAMMPS data
+file plus the projectile, and the facts of the set-up the decks and analyses need.
 
 The bed is read from the bed case's full-precision ``final.dump`` (restart files keep neither
 materials nor fixes, and cannot grow the number of atom types for the projectile).  Contact
@@ -8,19 +8,23 @@ history is not carried over; the bed is at rest, so the first steps only re-mobi
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...errors import OrchestratorError, SceneError
+from ...physics.contact_time import sphere_mass
 from ...physics.stiffness_switch import describe_switch, stored_elastic_energy, switch_energy_bound
-from ...plan import Plan
 from ...post.dump_text import DumpReader
 from ...post.metrics import bed_height
-from ...scene.model import BedScene, ImpactScene, ProjectileScene
+from ...scene.model import BedScene
 from .datafile import data_file_text
-from .render import FINAL_FILE, dump_format
+from .deck import FINAL_FILE
+
+if TYPE_CHECKING:
+    from ...plan import Plan
 
 DATA_FILE = "bed.data"
 TRACK_FILE = "projectile.txt"
@@ -78,12 +82,52 @@ def _check_stiffness_switch(plan: Plan, bed: BedScene, x: np.ndarray, r: np.ndar
     return describe_switch(s_old, s_new, bound, impact_energy)
 
 
-def impact_context(plan: Plan, case_id: str, common: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
-    """Template values and the data file of an impact plan (its bed must have finished)."""
-    from .render import _walls
+@dataclass(frozen=True)
+class ProjectileRow:
+    """The projectile as set up: atom id, material, radius (m), speed (m/s), angle (degrees
+    above the horizontal), mass (kg) and start position (m)."""
 
+    id: int
+    material: str
+    radius: float
+    speed: float
+    angle: float
+    mass: float
+    start: list[float]
+
+
+@dataclass(frozen=True)
+class BedSetup:
+    """A projectile placed above a settled bed.
+
+    Attributes
+    ----------
+    data : str
+        The LAMMPS data file: the bed's grains and the projectile.
+    projectile : ProjectileRow
+        The projectile.
+    bed_grains : int
+        Grains of the bed.
+    surface_z : float
+        Height of the bed's surface, m.
+    impact_energy : float
+        Kinetic energy of the projectile, J.
+    impact_centre : list of float
+        The aim point on the bed's floor (x, y), m.
+    """
+
+    data: str
+    projectile: ProjectileRow
+    bed_grains: int
+    surface_z: float
+    impact_energy: float
+    impact_centre: list[float]
+
+
+def bed_setup(plan: "Plan") -> BedSetup:
+    """The bed of a projectile plan (its bed must have finished) with the projectile added;
+    a stiffness switch between bed and projectile scene is checked and noted in the plan."""
     s = plan.scene
-    assert isinstance(s, ProjectileScene)
     bed: BedScene = plan.dependencies["bed"]  # type: ignore[assignment]
     if "bed" not in plan.inputs:
         raise OrchestratorError("the impact's bed has not been run yet (plan.inputs['bed'] unset)")
@@ -103,54 +147,18 @@ def impact_context(plan: Plan, case_id: str, common: dict[str, Any]) -> tuple[di
     hi = list(c.hi)
     hi[2] = max(hi[2], float(start[2]) + 4.0 * p.radius)
     grain = plan.type_of(bed.grains.material)
-    ids = np.append(fr["id"], pid)
-    types = np.append(fr["type"], ptype.index)
-    radii = np.append(r, p.radius)
-    dens = np.append(np.full(len(r), grain.material.density), pdensity)
-    xs = np.vstack([x, start])
-    vs = np.vstack([v, p.speed * direction])
-    ws = np.vstack([w, np.zeros(3)])
-    data = data_file_text(ids, types, radii, dens, xs, vs, ws, len(plan.types), list(c.lo), hi)
+    data = data_file_text(np.append(fr["id"], pid), np.append(fr["type"], ptype.index),
+                          np.append(r, p.radius),
+                          np.append(np.full(len(r), grain.material.density), pdensity),
+                          np.vstack([x, start]), np.vstack([v, p.speed * direction]),
+                          np.vstack([w, np.zeros(3)]), len(plan.types), list(c.lo), hi)
     surface = float(bed_height(x, r, lo_xy=c.lo[:2], hi_xy=c.hi[:2]))
-    m_p = 4.0 / 3.0 * math.pi * p.radius**3 * pdensity
+    m_p = sphere_mass(p.radius, pdensity)
     e_imp = 0.5 * m_p * p.speed**2
     if s.contact.softening != bed.contact.softening:
         plan.notes.append(_check_stiffness_switch(plan, bed, x, r, e_imp))
-    dt = plan.timestep.dt
-    cr = s.control
-    min_steps = max(1, math.ceil(cr.min_time / dt))
-    max_checks = max(1, math.ceil((cr.max_time - cr.min_time) / (cr.check_every * dt)))
-    common.update({
-        "boundary": c.boundary,
-        "walls": _walls(bed, plan.type_of(c.wall_material or bed.grains.material).index),
-        "data_file": DATA_FILE,
-        "bed_name": bed.name,
-        "bed_grains": len(r),
-        "projectile": {"id": pid, "material": p.material, "radius": p.radius, "speed": p.speed,
-                       "angle": p.angle, "mass": m_p, "start": start.tolist()},
-        "track_file": TRACK_FILE,
-        "surface_z": surface,
-        "impact_energy": e_imp,
-        "min_steps": min_steps,
-        "check_every_steps": cr.check_every,
-        "max_checks": max_checks,
-        "max_steps": min_steps + max_checks * cr.check_every,
-        "impact_centre": list(centre),
-    })
-    if isinstance(s, ImpactScene):
-        common.update({
-            "track_every": cr.ejecta_every,
-            "ejecta": {"every": cr.ejecta_every, "file": EJECTA_FILE, "columns": EJECTA_COLUMNS,
-                       "format": dump_format(EJECTA_COLUMNS, 12)},
-            "ke_fraction": cr.ke_fraction,
-            "ke_stop": cr.ke_fraction * e_imp,
-        })
-        # the crater profile in time needs full frames
-        cols = s.output.columns if s.output.dump_every is not None else \
-            ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius"]
-        common["dump"] = {"every": cr.profile_every, "file": "trajectory.dump", "columns": cols,
-                          "format": dump_format(cols, s.output.precision)}
-    else:
-        common.update({"track_every": cr.track_every,
-                       "stop_speed": cr.stop_speed_fraction * p.speed})
-    return common, {DATA_FILE: data}
+    return BedSetup(data=data,
+                    projectile=ProjectileRow(pid, p.material, p.radius, p.speed, p.angle, m_p,
+                                             start.tolist()),
+                    bed_grains=len(r), surface_z=surface, impact_energy=e_imp,
+                    impact_centre=list(centre))

@@ -1,0 +1,79 @@
+"""The ``aggregate`` kind: two BPCA or BCCA dust aggregates of JKR grains collide (JKR kernel only)."""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..scene.model import AggregateScene
+from ..scene.kind import Problem, SceneKind, body, register
+
+
+@register
+class AggregateKind(SceneKind):
+    """A collision of two dust aggregates."""
+
+    name = "aggregate"
+    model = AggregateScene
+    kernel = True
+    kernel_only = True
+
+    def material_refs(self, scene: AggregateScene) -> list[tuple[str, str]]:
+        return [("aggregates.material", scene.aggregates.material)]
+
+    def checks(self, scene: AggregateScene, deps: dict[str, Any]) -> list[Problem]:
+        probs: list[Problem] = []
+        if not scene.has("adhesion"):
+            probs.append(("effects", scene.effects,
+                          "dust aggregates are held by JKR adhesion: add 'adhesion'"))
+        if scene.has("walls"):
+            probs.append(("effects", scene.effects,
+                          "an aggregate collision has no container: remove 'walls'"))
+        return probs
+
+    def materials(self, scene: AggregateScene, deps: dict[str, Any]) -> list[tuple[Any, str]]:
+        return [(scene, scene.aggregates.material)]
+
+    def max_radius(self, scene: AggregateScene, deps: dict[str, Any]) -> float:
+        return scene.aggregates.radius
+
+    def expected_speed(self, scene: AggregateScene) -> float:
+        """The relative speed of the aggregates."""
+        return scene.aggregates.speed
+
+    def bodies(self, scene: AggregateScene, types: list[Any], deps: dict[str, Any]) -> list[Any]:
+        return [body(types[0], scene.aggregates.radius)]
+
+    def grain_count(self, scene: AggregateScene, deps: dict[str, Any]) -> int:
+        return sum(scene.aggregates.sizes)
+
+    # --- JKR kernel
+    def kernel_radius(self, scene: AggregateScene) -> float:
+        return scene.aggregates.radius
+
+    def kernel_state(self, plan: Any) -> dict[str, Any]:
+        import jkr_kernel.aggregates as agg
+
+        s = plan.scene
+        a = s.aggregates
+        r = a.radius
+        rng = np.random.default_rng(s.seed)
+        build = agg.bpca if a.structure == "BPCA" else agg.bcca
+        parts = [np.asarray(build(n, r, rng)) for n in a.sizes]
+        rc = [math.sqrt(5.0 / 3.0) * agg.radius_of_gyration(xx) if len(xx) > 1 else r
+              for xx in parts]
+        b = a.impact_parameter * (rc[0] + rc[1])
+        setup = agg.collision_setup(parts[0], parts[1], r, a.speed, impact_parameter=b, seed=rng)
+        duration = max(a.duration_crossings * (rc[0] + rc[1]) / a.speed,
+                       a.min_duration_jkr_times * plan.timestep.tau)
+        steps = math.ceil(duration / plan.timestep.dt)
+        return {"positions": setup.positions, "velocities": setup.velocities,
+                "omegas": setup.omegas, "labels": setup.labels, "steps": steps,
+                "callback_every": max(1, steps // 200), "aggregate_radii_m": rc}
+
+    def kernel_metrics(self, plan: Any, record: Any, sim: Any) -> dict[str, Any]:
+        from ..post.dust import aggregate_metrics
+
+        return aggregate_metrics(sim.state(), record.st["labels"], record.r, plan, sim.energies(),
+                                 record.dir, record.energy_rows)
