@@ -6,11 +6,10 @@ scales behind it, and the expected speed used for them.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
-from .scene.kind import kind_of
 from .physics.timestep import TimeStepChoice, choose_time_step
+from .scene.kind import kind_of
 from .scene.materials import Material, resolve_material
 from .scene.model import SceneModel
 from .scene.validate import load_dependencies
@@ -116,7 +115,7 @@ def make_plan(scene: SceneModel, engine: str | None = None) -> Plan:
     chosen_engine = route_engine(scene, engine)
     if scene.has("adhesion"):
         from .physics.jkr import jkr_time_step
-        choice = jkr_time_step(scene, types[0], expected_speed(scene))
+        choice = jkr_time_step(scene, types[0], expected_speed(scene), kind.kernel_radius(scene))
     else:
         choice = choose_time_step(kind.bodies(scene, types, deps), expected_speed(scene), dt=t.dt,
                                   hertz_fraction=t.hertz_fraction,

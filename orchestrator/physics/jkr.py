@@ -19,21 +19,13 @@ def kernel_material(material: Any, radius: float, youngs_modulus: float, adhesiv
                                xi_crit=material.xi_crit)
 
 
-def grain_radius(scene: Any) -> float:
-    """The (single) grain radius of a kernel scene, m."""
-    if scene.kind == "aggregate":
-        return scene.aggregates.radius
-    if scene.kind == "drop":
-        return scene.drop.radius
-    return scene.pair.radius
-
-
-def jkr_time_step(scene: Any, atom_type: Any, speed: float) -> TimeStepChoice:
-    """dt of a JKR scene: the user's (checked against the kernel's bound) or the kernel's
+def jkr_time_step(scene: Any, atom_type: Any, speed: float, radius: float) -> TimeStepChoice:
+    """dt of a JKR scene whose grains have ``radius`` (m) and are of ``atom_type``, at the
+    expected ``speed`` (m/s): the user's (checked against the kernel's bound) or the kernel's
     recommended 0.02 t_c; the Hertz and Rayleigh times are recorded for comparison."""
     import jkr_kernel
 
-    r = grain_radius(scene)
+    r = radius
     mat = kernel_material(atom_type.material, r, atom_type.youngs_modulus, adhesive=True)
     t_c = jkr_kernel.jkr_time(mat)
     bound = jkr_kernel.max_dt(mat)
@@ -52,4 +44,4 @@ def jkr_time_step(scene: Any, atom_type: Any, speed: float) -> TimeStepChoice:
                           user_dt=t.dt is not None, tau_kind="jkr", tau_jkr=t_c)
 
 
-__all__ = ["grain_radius", "jkr_time_step", "kernel_material"]
+__all__ = ["jkr_time_step", "kernel_material"]
