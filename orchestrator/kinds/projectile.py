@@ -7,8 +7,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..engines.liggghts.deck import DeckContext, container_walls, run_schedule
-from ..engines.liggghts.impact_setup import (DATA_FILE, TRACK_FILE, ProjectileRow, bed_setup)
-from ..scene.kind import Problem, SceneKind, body
+from ..engines.liggghts.impact_setup import DATA_FILE, TRACK_FILE, ProjectileRow, bed_setup
+from ..scene.kind import Problem, SceneKind, body, fill_count
 from .bed import bed_bodies, bed_materials
 
 _STOPPED = re.compile(r"ORCHESTRATOR_STOPPED stopped=(\w+) step=(\d+)")
@@ -96,10 +96,9 @@ class ProjectileKind(SceneKind):
                                                       scene.projectile.radius)]
 
     def grain_count(self, scene: Any, deps: dict[str, Any]) -> int:
-        from ..scene.kind import kind_named
-
+        """The bed's grains and the projectile."""
         bed = deps["bed"]
-        return kind_named("bed").grain_count(bed, {}) + 1
+        return fill_count(bed.grains, bed.container) + 1
 
     def notes(self, scene: Any) -> list[str]:
         p = scene.projectile

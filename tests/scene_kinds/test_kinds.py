@@ -1,9 +1,14 @@
 """Every registered scene kind passes the conformance tests (:mod:`scene_kinds.conformance`)."""
 from __future__ import annotations
 
+import pytest
 from scene_kinds.conformance import SceneKindConformance
 
+from orchestrator.errors import SceneError
 from orchestrator.scene.kind import registered_kinds
+from orchestrator.scene.loader import load_scene
+from orchestrator.scene.model import EFFECTS
+from orchestrator.scene.validate import KIND_NAMES
 
 
 class TestBed(SceneKindConformance):
@@ -74,3 +79,20 @@ class TestHorn(SceneKindConformance):
 def test_every_registered_kind_has_its_conformance_tests():
     tested = {cls.kind for cls in SceneKindConformance.__subclasses__()}
     assert tested == set(registered_kinds())
+
+
+def test_the_model_and_the_registry_name_the_same_kinds():
+    assert sorted(KIND_NAMES) == sorted(registered_kinds())
+    for name, kind in registered_kinds().items():
+        assert kind.model.model_fields["kind"].annotation.__args__ == (name,)
+
+
+def test_messages_list_every_effect_and_every_kind():
+    with pytest.raises(SceneError) as err:
+        load_scene("pair-quartz", ['effects=["gravitation"]'])
+    (reason,) = [r for f, _, r in err.value.problems if f.startswith("effects")]
+    assert all(e in reason for e in EFFECTS), reason
+    with pytest.raises(SceneError) as err:
+        load_scene("pair-quartz", ['kind="stack"'])
+    (reason,) = [r for f, _, r in err.value.problems if f == "kind"]
+    assert all(f"'{k}'" in reason for k in registered_kinds()), reason
