@@ -5,7 +5,8 @@ Run ``python -m tests.golden.regen`` from the repository root to rewrite them wh
 a deck is intended (then review ``git diff tests/golden/decks``).
 
 Each preset is planned and rendered with the engine its plan routes to (LIGGGHTS decks; for
-the JKR kernel its set-up JSON and initial grains) under the fixed case id ``golden``.  An
+the JKR kernel its set-up JSON and initial grains) under the fixed case id ``golden``, next to
+the resolved ``scene.toml``.  An
 impact or penetration starts from its bed's ``final.dump``; the golden render does not run
 LIGGGHTS, so that file is a synthetic bed (:func:`synthetic_bed_dump`): a square lattice of
 the bed's largest grains, two layers deep, at rest on the floor.  Files above
@@ -74,17 +75,21 @@ def render_preset(name: str) -> dict[str, str]:
     inputs), name -> text."""
     from orchestrator.engines.base import get_engine
     from orchestrator.plan import make_plan
-    from orchestrator.scene.loader import load_scene
+    from orchestrator.rundir import SCENE_FILE
+    from orchestrator.scene.loader import dump_scene_toml, load_scene
 
     preset, overrides, np_ranks = VARIANTS.get(name, (name, [], 1))
-    plan = make_plan(load_scene(preset, overrides))
+    scene = load_scene(preset, overrides)
+    plan = make_plan(scene)
     with tempfile.TemporaryDirectory() as tmp:
         for dep_name, dep in plan.dependencies.items():
             folder = Path(tmp) / dep_name
             folder.mkdir()
             synthetic_bed_dump(dep, folder)
             plan.inputs[dep_name] = str(folder)
-        return dict(get_engine(plan.engine, np_ranks).input_files(plan, CASE_ID))
+        files = dict(get_engine(plan.engine, np_ranks).input_files(plan, CASE_ID))
+    files[SCENE_FILE] = dump_scene_toml(scene)  # the resolved scene, as render writes it
+    return files
 
 
 def stored_form(name: str, text: str) -> tuple[str, str]:
