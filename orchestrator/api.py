@@ -8,7 +8,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .version import __version__
 from .engines.base import Engine, get_engine
 from .errors import OrchestratorError
 from .plan import Plan, make_plan
@@ -17,6 +16,7 @@ from .rundir import (FINISHED, RESULT_FILE, SCENE_FILE, CaseLock, atomic_write_j
 from .scene.loader import dump_scene_toml, load_scene
 from .scene.model import SceneModel
 from .scene.validate import scene_to_dict
+from .version import __version__
 
 DEFAULT_ROOT = Path("runs")
 

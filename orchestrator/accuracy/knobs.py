@@ -39,8 +39,8 @@ from typing import Callable, Literal
 
 import tomli_w
 
-from ..scene.kind import kind_of
 from ..plan import Plan
+from ..scene.kind import kind_of
 from ..scene.model import SceneModel
 
 Accurate = Literal["min", "max", "first"]

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ImpossibleCombinationError, RunFailedError
-from ..scene.kind import kind_of
 from ..plan import Plan
+from ..scene.kind import kind_of
 from .execution import Execution, ProgressCallback
 from .kernel_setup import (grain_material, kernel_effects, make_simulation,  # noqa: F401
                            pair_state)

@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from ..scene.model import AggregateScene
 from ..scene.kind import Problem, SceneKind, body, register
+from ..scene.model import AggregateScene
 
 
 @register

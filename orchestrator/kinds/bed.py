@@ -9,8 +9,8 @@ from typing import Any
 
 from ..engines.liggghts.deck import (FINAL_FILE, RESTART_FILE, Box, DeckContext,
                                      container_walls, distinct_primes, run_schedule)
-from ..scene.model import BedScene
 from ..scene.kind import Problem, SceneKind, body, fill_count, register
+from ..scene.model import BedScene
 
 #: Largest solid fraction at which insert/pack can place grains in the pour region.
 MAX_POUR_FRACTION = 0.2

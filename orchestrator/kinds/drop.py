@@ -11,8 +11,8 @@ import numpy as np
 from ..engines.liggghts.deck import TRAJECTORY_FILE, Box, DeckContext, container_walls
 from ..physics.contact_time import wall_hertz_contact_time
 from ..physics.jkr import kernel_material
-from ..scene.model import DropScene
 from ..scene.kind import Problem, SceneKind, body, register
+from ..scene.model import DropScene
 
 
 def wall_tau(plan: Any) -> float:

@@ -11,8 +11,8 @@ from typing import Any
 from ..engines.liggghts.deck import Box, DeckContext, DumpSpec
 from ..engines.liggghts.horn_setup import horn_fields
 from ..physics.launch import floor_layer, inner_radius, max_launch_speed
-from ..scene.model import HornScene
 from ..scene.kind import Problem, SceneKind, body, register
+from ..scene.model import HornScene
 from .projectile import stopped_by_criterion
 
 

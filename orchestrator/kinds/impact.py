@@ -8,8 +8,8 @@ from typing import Any
 
 from ..engines.liggghts.deck import TRAJECTORY_FILE, DumpSpec, dump_spec
 from ..engines.liggghts.impact_setup import DATA_FILE, EJECTA_COLUMNS, EJECTA_FILE
-from ..scene.model import ImpactScene
 from ..scene.kind import register
+from ..scene.model import ImpactScene
 from .projectile import ProjectileDeck, ProjectileKind, stopped_by_criterion
 
 #: Columns of the crater-profile frames when the scene's output asks for no dumps.

@@ -11,8 +11,8 @@ import numpy as np
 from ..engines.kernel_setup import pair_state
 from ..engines.liggghts.deck import TRAJECTORY_FILE, Box, DeckContext
 from ..physics.contact_time import approach_time
-from ..scene.model import PairScene
 from ..scene.kind import Problem, SceneKind, body, register
+from ..scene.model import PairScene
 
 
 @dataclass(frozen=True)

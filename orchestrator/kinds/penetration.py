@@ -7,8 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from ..engines.liggghts.impact_setup import DATA_FILE
-from ..scene.model import PenetrationScene
 from ..scene.kind import register
+from ..scene.model import PenetrationScene
 from .projectile import ProjectileDeck, ProjectileKind, stopped_by_criterion
 
 

@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ...version import __version__
 from ...physics.gravity import unit_direction
+from ...version import __version__
 
 #: Files the deck writes, relative to the run directory.
 TRAJECTORY_FILE = "trajectory.dump"

@@ -6,8 +6,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ...errors import InputRejectedError, OutputUnreadableError, RunFailedError
-from ...scene.kind import kind_of
 from ...plan import Plan
+from ...scene.kind import kind_of
 from ..execution import Execution, ProgressCallback
 from . import logparse
 from .deck import FINAL_FILE, TRAJECTORY_FILE, DeckContext

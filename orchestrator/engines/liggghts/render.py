@@ -17,8 +17,8 @@ from typing import Any
 import jinja2
 
 from ...errors import ImpossibleCombinationError
-from ...scene.kind import kind_of
 from ...plan import Plan
+from ...scene.kind import kind_of
 from ...scene.model import KERNEL_EFFECTS
 from .deck import (CHECK_MARGIN, FINAL_COLUMNS, FINAL_FILE, RESTART_FILE,  # noqa: F401
                    TRAJECTORY_FILE, DeckContext, common_fields, container_walls, contact_model,
