@@ -1,8 +1,10 @@
 """The JKR kernel engine: a plan becomes arrays for :mod:`jkr_kernel`, runs in process, and
 writes its dumps through the shared post-processor's writer (``dump custom`` text).
 
-Scenes it runs: ``pair`` (JKR, or Hertz mode for the cross-check with LIGGGHTS) and
-``aggregate`` (two BPCA/BCCA aggregates).  It refuses effects it does not implement.
+Scenes it runs: the kinds with ``kernel = True`` (:mod:`orchestrator.kinds`): ``pair`` (JKR, or
+Hertz mode for the cross-check with LIGGGHTS), ``aggregate`` (two BPCA/BCCA aggregates) and
+``drop`` (a grain on a plane wall); each kind gives its initial grains, walls and metrics.  It
+refuses effects it does not implement.
 """
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import numpy as np
 
 from ..errors import ImpossibleCombinationError, RunFailedError
 from ..plan import Plan
-from ..scene.kind import kind_of
+from ..scene.kind import kind_of, registered_kinds
 from .execution import Execution, ProgressCallback
 from .kernel_setup import (grain_material, kernel_effects, make_simulation,  # noqa: F401
                            pair_state)
@@ -30,8 +32,7 @@ SUPPORTED = {"adhesion", "sliding", "rolling", "twisting", "normal_damping", "fr
 
 
 def _kinds_run() -> str:
-    from ..scene.kind import registered_kinds
-
+    """The kinds the kernel runs, for messages (``'pair', 'aggregate' and 'drop'``)."""
     names = [k.name for k in registered_kinds().values() if k.kernel]
     return ", ".join(f"'{n}'" for n in names[:-1]) + f" and '{names[-1]}'"
 
@@ -70,7 +71,8 @@ def initial_state(plan: Plan) -> dict[str, Any]:
 
 
 class KernelEngine:
-    """Runs pair and aggregate scenes on :mod:`jkr_kernel`."""
+    """Runs the scene kinds that declare ``kernel = True`` (pair, aggregate, drop) on
+    :mod:`jkr_kernel`; their set-up and metrics come from the kind."""
 
     name = "jkr"
 
