@@ -7,7 +7,6 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from . import __version__
 from .engines.base import Engine, get_engine
 from .errors import OrchestratorError
 from .plan import Plan, make_plan
@@ -19,6 +18,7 @@ from .scene.loader import dump_scene_toml, load_scene
 from .scene.model import SceneModel
 from .scene.support import support_warnings
 from .scene.validate import scene_to_dict
+from .version import __version__
 
 @dataclass
 class Result:
@@ -116,6 +116,7 @@ def _attach_finished_dependencies(plan: Plan, root: Path) -> None:
                 f"(python -m orchestrator run {dep.name} --out {root}) or run this scene, which "
                 "runs it for you")
         plan.inputs[name] = str(directory)
+    plan.cache_root = str(root)
 
 
 def render(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | None = None, *,
@@ -226,7 +227,8 @@ def _run_locked(sc: SceneModel, plan: Plan, cid: str, eng: Engine, version: str,
     result.metrics = ex.metrics
     from .post.support import missing_warnings  # the post package is imported on first use
 
-    result.warnings = [*support_warnings(sc), *ex.warnings, *missing_warnings(ex.metrics)]
+    result.warnings = [*support_warnings(sc, plan.dependencies), *ex.warnings,
+                       *missing_warnings(ex.metrics)]
     result.info.update(ex.info)
     result.finished_at = _now()
     result.status = FINISHED

@@ -42,13 +42,13 @@ ENGINES = ("liggghts", "jkr")
 def liggghts_deck(spec: PileSpec, inputs: PileInputs) -> tuple[str, str]:
     """(deck text, data file text) of the pile on LIGGGHTS (one rank)."""
     from ..engines.liggghts.datafile import data_file_text
-    from ..engines.liggghts.render import bed_context, environment
+    from ..engines.liggghts.render import deck_values, environment
 
     plan, x = inputs.plan, inputs.positions
     grain = plan.type_of(spec.material)
     n = len(x)
     steps = steps_of(spec, plan.timestep.dt)
-    ctx = bed_context(plan, plan.scene.name)
+    ctx = deck_values(plan, plan.scene.name)
     ctx.update({
         "processors": None, "data_file": DATA_FILE, "count": n, "steps": steps,
         "max_steps": steps,

@@ -33,7 +33,6 @@ import math
 import warnings
 from collections.abc import Iterator
 
-from ..errors import SceneError
 from .materials import library
 from .model import BedScene, ImpactScene, PenetrationScene, SceneModel
 
@@ -75,7 +74,7 @@ def expected_bed_height(bed: BedScene) -> float:
     return float(g.count) * g.mean_volume / (lx * ly * g.packing_guess)
 
 
-def _bed_problems(bed: BedScene, prefix: str = "") -> list[Problem]:
+def bed_support_problems(bed: BedScene, prefix: str = "") -> list[Problem]:
     from ..post.bed import MIN_WINDOW_GRAINS, MIN_WINDOW_HEIGHT_DIAMETERS, WINDOW_MARGIN_DIAMETERS
 
     g, c = bed.grains, bed.container
@@ -118,7 +117,7 @@ def expected_crater_radius(scene: ImpactScene, bed: BedScene) -> float:
                                  scene.gravity.magnitude)
 
 
-def _impact_problems(scene: ImpactScene, bed: BedScene) -> list[Problem]:
+def impact_support_problems(scene: ImpactScene, bed: BedScene) -> list[Problem]:
     from ..physics.ejecta import SAND
     from ..post.crater import MIN_CRATER_RINGS
 
@@ -149,7 +148,7 @@ def expected_stopping_depth(scene: PenetrationScene, bed: BedScene,
     return 8.0 / 3.0 * p.radius * _density(scene, p.material) / rho_t / drag_coefficient
 
 
-def _penetration_problems(scene: PenetrationScene, bed: BedScene) -> list[Problem]:
+def penetration_support_problems(scene: PenetrationScene, bed: BedScene) -> list[Problem]:
     L = expected_stopping_depth(scene, bed)
     height = expected_bed_height(bed)
     need = L + 2.0 * scene.projectile.radius
@@ -163,37 +162,24 @@ def _penetration_problems(scene: PenetrationScene, bed: BedScene) -> list[Proble
              "describe the bulk")]
 
 
-def support_problems(scene: SceneModel) -> list[Problem]:
-    """Why the scene is not expected to support its headline metric (empty when it is).
+def support_problems(scene: SceneModel, deps: dict[str, SceneModel]) -> list[Problem]:
+    """Why the scene is not expected to support its headline metric (empty when it is): its
+    kind's :meth:`~orchestrator.scene.kind.SceneKind.support_problems`.  ``deps``: the scenes it
+    starts from (``{"bed": ...}`` for an impact), as validation loaded them."""
+    from .kind import kind_of
 
-    Only bed, impact and penetration scenes are checked; an impact or penetration against the
-    bed it starts from (the bed's own porosity window is the bed scene's problem: the crater and
-    drag analyses fall back on the whole-bed solid fraction).
-    """
-    if isinstance(scene, BedScene):
-        return _bed_problems(scene)
-    if isinstance(scene, (ImpactScene, PenetrationScene)):
-        from .validate import load_bed_of
-
-        try:
-            bed = load_bed_of(scene)
-        except SceneError:
-            return []  # validation reports a broken bed itself
-        if isinstance(scene, ImpactScene):
-            return _impact_problems(scene, bed)
-        return _penetration_problems(scene, bed)
-    return []
+    return kind_of(scene).support_problems(scene, deps)
 
 
-def support_warnings(scene: SceneModel) -> list[str]:
+def support_warnings(scene: SceneModel, deps: dict[str, SceneModel]) -> list[str]:
     """:func:`support_problems` as warning lines (``field = value: reason``), for result.json."""
-    return [f"before the run: {f} = {v!r}: {r}" for f, v, r in support_problems(scene)]
+    return [f"before the run: {f} = {v!r}: {r}" for f, v, r in support_problems(scene, deps)]
 
 
-def check_support(scene: SceneModel) -> list[Problem]:
+def check_support(scene: SceneModel, deps: dict[str, SceneModel]) -> list[Problem]:
     """The validation hook: the problems to refuse the scene with under :func:`strict_support`;
     otherwise each is issued as a :class:`SupportWarning` and none is returned."""
-    probs = support_problems(scene)
+    probs = support_problems(scene, deps)
     if _STRICT.get():
         return probs
     for f, v, r in probs:
