@@ -64,7 +64,9 @@ class AggregateKind(SceneKind):
         a = s.aggregates
         r = a.radius
         rng = np.random.default_rng(s.seed)
-        overlap = grain_material(plan).delta_0
+        # just inside the equilibrium compression: the kernel refuses initial overlaps above
+        # delta_0, and the bonds then start at rest within 0.1 % of it
+        overlap = 0.999 * grain_material(plan).delta_0
         parts = [agg.bonded_at_equilibrium(
             cached_aggregate(a.structure, n, r, seed=(s.seed, k), root=plan.cache_root), r, overlap)
             for k, n in enumerate(a.sizes)]

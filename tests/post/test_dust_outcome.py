@@ -182,21 +182,25 @@ def test_shattered_bpca_pair_on_the_kernel(tmp_path):
 
 
 def test_bpca_500_at_100_m_s_fragments_without_growth(tmp_path):
-    """The new user's case: both aggregates shattered (measured: largest 0.054 of one
-    aggregate, 711 fragments; 0.044 at two thirds of the run)."""
+    """The new user's case: both aggregates shattered.  Measured (bonds started at the JKR
+    equilibrium, aggregates from seeds (1, 0) and (1, 1)): largest 0.064 of one aggregate, 755
+    fragments, no grain shed before contact; 0.042 at two thirds of the run, so the debris is
+    still re-accreting and the time check flags it (0.20 after three crossings)."""
     from orchestrator import api
 
     res = api.run(_scene([500, 500], 100.0), tmp_path)
     m = res.metrics
     assert m["outcome"] == Outcome.FRAGMENTATION.value and not m["net_growth"]
     assert m["largest_remnant_over_larger_aggregate"] < 0.1 and m["fragments"] > 500
-    assert m["convergence"]["converged"]
+    assert m["convergence"]["grains_detached_before_contact"] == 0
+    assert not m["convergence"]["converged"]
+    assert any("not converged in time" in w for w in res.warnings)
     assert (res.path / "remnant.csv").exists()
 
 
 def test_bpca_300_at_60_m_s_fragments_with_growth(tmp_path):
     """A small stand-in for 4000 + 4000 at 100 m/s (fragmentation with growth, recorded in
-    docs/physics.md): measured largest 1.317 of one aggregate, converged over 4 crossings."""
+    docs/physics.md): measured largest 1.303 of one aggregate, converged over 4 crossings."""
     from orchestrator import api
 
     res = api.run(_scene([300, 300], 60.0, crossings=4.0), tmp_path)
