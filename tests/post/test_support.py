@@ -164,8 +164,9 @@ def _analyse(tmp_path, z, vz, fz):
     case = tmp_path / "case"
     case.mkdir()
     _write_track(case, z, vz, fz)
+    context = SimpleNamespace(projectile=SimpleNamespace(mass=MASS))  # the deck context's field
     return penetration.analyse_penetration(case, _bed_dir(tmp_path), _penetration_scene(),
-                                           {"projectile": {"mass": MASS}}, 1e-5)
+                                           context, 1e-5)
 
 
 def test_projectile_that_never_touches(tmp_path):
@@ -192,7 +193,7 @@ def test_penetration_without_a_record(tmp_path):
     case = tmp_path / "case"
     case.mkdir()
     m = penetration.analyse_penetration(case, _bed_dir(tmp_path), _penetration_scene(),
-                                        {"projectile": {"mass": MASS}}, 1e-5)
+                                        SimpleNamespace(projectile=SimpleNamespace(mass=MASS)), 1e-5)
     assert m["max_depth_m"] is None and "no projectile record" in m["missing"]["drag_coefficient"]
 
 
@@ -243,7 +244,8 @@ def test_impact_with_only_zero_atom_frames(tmp_path):
                 w.write_frame(step, (LO, HI), {"id": np.zeros(0, dtype=np.int64), **empty})
     scene = SimpleNamespace(gravity=SimpleNamespace(magnitude=G))
     bed_scene = SimpleNamespace(container=SimpleNamespace(lo=LO, hi=HI, walls=WALLS))
-    ctx = {"impact_centre": [0.015, 0.015], "projectile": {"id": 2, "mass": MASS}}
+    ctx = SimpleNamespace(impact_centre=[0.015, 0.015],
+                          projectile=SimpleNamespace(id=2, mass=MASS), surface_z=None)
     m = crater.analyse_impact(case, bed_dir, scene, bed_scene, ctx, 1e-5)
     assert m["crater_frames"] == 0 and m["frames_without_atoms"] == 2
     assert m["crater_radius_m"] is None and "no trajectory frame" in m["missing"]["crater_radius_m"]
@@ -264,7 +266,12 @@ def test_bulk_density_falls_back_on_the_whole_bed(tmp_path):
 def _dust(tmp_path, x, contacts, labels):
     state = {"positions": np.asarray(x, float), "velocities": np.zeros((len(x), 3)),
              "contacts": np.asarray(contacts, dtype=np.int64).ravel()}
-    return aggregate_metrics(state, np.asarray(labels), 1e-6, None, {"total": 0.0}, tmp_path, [])
+    from orchestrator.post.dust_outcome import RemnantHistory
+
+    history = RemnantHistory(np.asarray(labels), 1, 1e-9)  # the start state is the final one
+    history.sample({"step": 0, **state, "contacts": np.asarray(contacts, dtype=np.int64)})
+    return aggregate_metrics(state, np.asarray(labels), 1e-6, None, {"total": 0.0}, tmp_path, [],
+                             history)
 
 
 def test_aggregates_that_never_touch(tmp_path):

@@ -47,7 +47,7 @@ class TestAggregate(SceneKindConformance):
     tiny = ("dust-bpca-collision", ["aggregates.sizes=[3, 3]", "aggregates.duration_crossings=0.05",
                                     "aggregates.min_duration_jkr_times=5.0",
                                     "output.dump_every=1000000"], None)
-    metrics = ["stuck", "fragments", "largest_remnant_mass_fraction"]
+    metrics = ["net_growth", "fragments", "largest_remnant_mass_fraction"]
 
 
 class TestImpact(SceneKindConformance):
