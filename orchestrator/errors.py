@@ -29,13 +29,21 @@ class ProblemsError(OrchestratorError, ValueError):
         self.problems = list(problems)
         self.source = source
         head = f"invalid {self.what}{f' {source!s}' if source else ''}"
-        lines = [f"  {field} = {value!r}: {reason}" for field, value, reason in self.problems]
+        lines = [f"  {_printable(field)} = {value!r}: {reason}"
+                 for field, value, reason in self.problems]
         super().__init__(head + ":\n" + "\n".join(lines))
 
     @property
     def fields(self) -> list[str]:
         """Dotted paths of the offending fields."""
         return [field for field, _, _ in self.problems]
+
+
+def _printable(field: object) -> str:
+    """A field path for a message, escaped when it holds line breaks or control characters
+    (a hostile key must not forge lines of the message)."""
+    text = str(field)
+    return text if text.isprintable() else ascii(text)[1:-1]
 
 
 class SceneError(ProblemsError):

@@ -57,7 +57,7 @@ INVALID = [
     ("unknown kind", ("kind", "volcano"), "kind", "scene kind"),
     ("unknown dump column", ("output.columns", ["id", "x", "charge"]), "output.columns", "unknown dump column"),
     ("softening above 1", ("contact.softening", 2.0), "contact.softening", "less than or equal to 1"),
-    ("bad scene name", ("name", "../escape"), "name", "scene name"),
+    ("bad scene name", ("name", "../escape"), "name", "may contain letters"),
     ("size fractions not summing to 1",
      ("grains.distribution", [{"radius": 1e-3, "fraction": 0.5}, {"radius": 8e-4, "fraction": 0.4}]),
      "grains", "sum to"),

@@ -21,6 +21,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from ..errors import SceneError
 from ..scene.loader import preset_names, scene_data
 from ..scene.model import SceneModel
+from ..scene.safe import (PlainData, PlainTable, SafeFieldPath, SafeName, SafeRelPath,
+                          SafeText)
 from ..scene.validate import scene_to_dict
 from .errors import CampaignError
 from .placeholders import step_references
@@ -43,7 +45,7 @@ class Distribution(_Strict):
 
     uniform: list[float] | None = Field(default=None, min_length=2, max_length=2)
     loguniform: list[float] | None = Field(default=None, min_length=2, max_length=2)
-    choice: list[Any] | None = Field(default=None, min_length=1)
+    choice: list[PlainData] | None = Field(default=None, min_length=1)
 
     @model_validator(mode="after")
     def _exactly_one(self) -> "Distribution":
@@ -65,16 +67,16 @@ class RandomSpec(_Strict):
 
     samples: int = Field(gt=0)
     seed: int = Field(ge=0)
-    fields: dict[str, Distribution] = Field(min_length=1)
+    fields: dict[SafeFieldPath, Distribution] = Field(min_length=1)
 
 
 class _Variations(_Strict):
-    scene: str | dict[str, Any] | None = None
-    engine: str | None = None
+    scene: SafeRelPath | PlainTable | None = None
+    engine: SafeName | None = None
     timeout: float | None = Field(default=None, gt=0, description="wall-clock limit per case, s")
-    set: dict[str, Any] = Field(default_factory=dict)
-    grid: dict[str, list[Any]] = Field(default_factory=dict)
-    zip: list[dict[str, list[Any]]] = Field(default_factory=list)
+    set: dict[SafeFieldPath, PlainData] = Field(default_factory=dict)
+    grid: dict[SafeFieldPath, list[PlainData]] = Field(default_factory=dict)
+    zip: list[dict[SafeFieldPath, list[PlainData]]] = Field(default_factory=list)
     random: RandomSpec | None = None
 
     @field_validator("grid")
@@ -100,22 +102,22 @@ class _Variations(_Strict):
 class StepSpec(_Variations):
     """One step of a multi-step campaign."""
 
-    name: str
-    scene: str | dict[str, Any]  # type: ignore[assignment]
+    name: SafeName
+    scene: SafeRelPath | PlainTable  # type: ignore[assignment]
 
 
 class ReportSpec(_Strict):
     """Figures drawn by ``campaign report``: names (or ``{name = ..., option = ...}`` tables)."""
 
-    figures: list[str | dict[str, Any]] = Field(default_factory=lambda: ["metric_vs_param",
+    figures: list[SafeName | PlainTable] = Field(default_factory=lambda: ["metric_vs_param",
                                                                          "case_table"])
 
 
 class CampaignSpec(_Variations):
     """The whole file: a single-step campaign (``scene`` and variations) or ``[[steps]]``."""
 
-    name: str
-    description: str = ""
+    name: SafeName
+    description: SafeText = ""
     steps: list[StepSpec] | None = None
     report: ReportSpec = Field(default_factory=ReportSpec)
 

@@ -11,6 +11,8 @@ from importlib import resources
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from .safe import SafeText
+
 
 class Material(BaseModel):
     """Elastic and surface properties of one grain or wall material.
@@ -37,8 +39,8 @@ class Material(BaseModel):
     surface_energy: float = Field(default=0.0, ge=0, description="JKR surface energy, J/m^2")
     xi_crit: float = Field(default=8e-10, gt=0,
                            description="critical rolling displacement, m (Wada et al. 2007: 8 A)")
-    description: str = ""
-    source: str = Field(default="user-defined in the scene", min_length=1)
+    description: SafeText = ""
+    source: SafeText = Field(default="user-defined in the scene", min_length=1)
 
     @property
     def shear_modulus(self) -> float:

@@ -36,6 +36,7 @@ from typing import Annotated, Literal, Union
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .materials import Material
+from .safe import SafeName, SafeOverride, SafeRelPath, SafeText
 
 #: Effects a scene may call for.  Each one turns on exactly the deck commands (or kernel code)
 #: that implement it; see :mod:`orchestrator.physics.effects` for what each one renders.
@@ -77,7 +78,7 @@ class SizeClass(_Strict):
 class Grains(_Strict):
     """The grains of a bed: material, radius (or a discrete distribution) and how many."""
 
-    material: str = Field(min_length=1)
+    material: SafeName
     radius: float | None = Field(default=None, gt=0, description="monodisperse radius, m")
     distribution: list[SizeClass] | None = Field(default=None, min_length=1)
     count: int | None = Field(default=None, gt=0, description="number of grains")
@@ -128,7 +129,7 @@ class Container(_Strict):
     hi: Vector3
     walls: list[Literal["floor", "ceiling", "x", "y"]] = Field(
         default_factory=lambda: ["floor", "x", "y"])
-    wall_material: str | None = Field(
+    wall_material: SafeName | None = Field(
         default=None, description="material of the walls (default: the grain material)")
 
     @model_validator(mode="after")
@@ -159,7 +160,7 @@ class Container(_Strict):
 class PairContact(_Strict):
     """Contact parameters for one pair of materials, overriding the scene-wide ones."""
 
-    between: Annotated[list[str], Field(min_length=2, max_length=2)]
+    between: Annotated[list[SafeName], Field(min_length=2, max_length=2)]
     restitution: float | None = Field(default=None, gt=0, le=1)
     friction: float | None = Field(default=None, ge=0)
     rolling_friction: float | None = Field(default=None, ge=0)
@@ -231,7 +232,7 @@ class Output(_Strict):
     """What is written: dumps (interval in steps, columns), thermo interval, precision."""
 
     dump_every: int | None = Field(default=None, gt=0, description="steps between dumps (none: no dumps)")
-    columns: list[str] = Field(
+    columns: list[SafeName] = Field(
         default_factory=lambda: ["id", "type", "x", "y", "z", "vx", "vy", "vz", "radius"])
     precision: int = Field(default=10, ge=6, le=17, description="significant digits of dumped reals")
     thermo_every: int = Field(default=1000, gt=0, description="steps between thermo lines")
@@ -252,8 +253,8 @@ class Output(_Strict):
 class PairSetup(_Strict):
     """Two grains approaching each other along x (grain 1 at rest at the origin)."""
 
-    material: str = Field(min_length=1)
-    other_material: str | None = None
+    material: SafeName
+    other_material: SafeName | None = None
     radius: float = Field(gt=0, description="radius of grain 1, m")
     other_radius: float | None = Field(default=None, gt=0, description="radius of grain 2, m")
     speed: float = Field(gt=0, description="relative approach speed, m/s")
@@ -337,7 +338,7 @@ class Numerics(_Strict):
 class AggregateSetup(_Strict):
     """Two dust aggregates (BPCA or BCCA) colliding along x, centre of mass at rest."""
 
-    material: str = Field(min_length=1)
+    material: SafeName
     radius: float = Field(gt=0, description="monomer radius, m")
     structure: Literal["BPCA", "BCCA"] = "BPCA"
     sizes: Annotated[list[int], Field(min_length=2, max_length=2)] = Field(
@@ -362,11 +363,11 @@ class AggregateSetup(_Strict):
 class DropSetup(_Strict):
     """One grain moving straight down onto the floor (a plane wall at z = 0)."""
 
-    material: str = Field(min_length=1)
+    material: SafeName
     radius: float = Field(gt=0, description="m")
     speed: float = Field(gt=0, description="impact speed, m/s")
     gap: float = Field(default=0.05, gt=0, description="initial gap / radius")
-    wall_material: str | None = Field(default=None, description="default: the grain material")
+    wall_material: SafeName | None = Field(default=None, description="default: the grain material")
     duration_contact_times: float = Field(
         default=3.0, gt=1, description="simulated time in units of the Hertz contact time")
 
@@ -379,11 +380,11 @@ class DropSetup(_Strict):
 class SceneBase(_Strict):
     """Fields every scene has."""
 
-    name: str = Field(min_length=1, max_length=80)
-    description: str = ""
+    name: SafeName
+    description: SafeText = ""
     engine: Literal["liggghts", "jkr"] | None = None
     effects: list[EffectName] = Field(default_factory=list)
-    materials: dict[str, Material] = Field(default_factory=dict)
+    materials: dict[SafeName, Material] = Field(default_factory=dict)
     contact: Contact
     gravity: Gravity = Field(default_factory=Gravity)
     time: TimeControl = Field(default_factory=TimeControl)
@@ -454,8 +455,8 @@ class BedSource(_Strict):
     """Where an impact or penetration scene gets its settled bed: a bed scene (preset name or
     TOML path, with overrides) that is run first, or reused when it already finished."""
 
-    scene: str = Field(min_length=1, description="bed preset name or TOML path")
-    set: list[str] = Field(default_factory=list, description="FIELD=VALUE overrides of the bed")
+    scene: SafeRelPath = Field(description="bed preset name or TOML path")
+    set: list[SafeOverride] = Field(default_factory=list, description="FIELD=VALUE overrides of the bed")
     allow_stiffness_switch: bool = Field(
         default=False,
         description="let contact.softening differ from the bed's; refused at set-up when the "
@@ -465,7 +466,7 @@ class BedSource(_Strict):
 class Projectile(_Strict):
     """A spherical projectile fired at the bed's surface."""
 
-    material: str = Field(min_length=1)
+    material: SafeName
     radius: float = Field(gt=0, description="m")
     speed: float = Field(gt=0, description="impact speed, m/s")
     angle: float = Field(default=90.0, gt=0, le=90, description="degrees above the horizontal")
@@ -554,7 +555,7 @@ class HornSetup(_Strict):
     top_radius: float = Field(default=0.03, gt=0, description="radius at the catcher entrance, m")
     catcher_height: float = Field(default=0.05, gt=0, description="top part counted as catcher, m")
     sections: int = Field(default=48, ge=8, le=720, description="facets around the axis")
-    wall_material: str = Field(default="aluminium", min_length=1)
+    wall_material: SafeName = "aluminium"
 
     @model_validator(mode="after")
     def _shape(self) -> "HornSetup":
@@ -568,7 +569,7 @@ class HornSetup(_Strict):
 class HornGrains(_Strict):
     """One layer of grains laid on the floor inside the horn."""
 
-    material: str = Field(min_length=1)
+    material: SafeName
     radius: float = Field(gt=0, description="m")
     count: int = Field(gt=0)
 

@@ -9,7 +9,7 @@ from ...errors import InputRejectedError, OutputUnreadableError, RunFailedError
 from ...plan import Plan
 from ...scene.model import BedScene, DropScene, HornScene, ImpactScene, PairScene, ProjectileScene
 from ..base import Execution, ProgressCallback
-from . import logparse
+from . import deck_guard, logparse
 from .profile import LiggghtsProfile, ProcessOutcome, signal_name
 from .render import FINAL_FILE, TRAJECTORY_FILE, guard, render_deck
 
@@ -63,6 +63,7 @@ def run_deck(profile: LiggghtsProfile, directory: Path, deck_name: str, deck_tex
     (outcome, screen, log)
         The profile's process outcome and the texts of the screen and ``log.lammps``.
     """
+    deck_guard.check_deck(deck_text)  # every deck LIGGGHTS runs passes the allow-list
     outcome = profile.run(directory, deck_name, timeout=timeout, on_output=on_output)
     screen = outcome.screen.read_text(errors="replace")
     log = outcome.log.read_text(errors="replace") if outcome.log.exists() else ""

@@ -19,6 +19,7 @@ import numpy as np
 from ... import __version__
 from ...errors import ImpossibleCombinationError
 from ...plan import Plan
+from . import deck_guard
 from ...scene.model import (KERNEL_EFFECTS, AggregateScene, BedScene, DropScene, HornScene,
                            ImpactScene,
                            PairScene, ProjectileScene)
@@ -80,7 +81,7 @@ def _environment(folder: str) -> jinja2.Environment:
     env.filters["num"] = num
     env.filters["vec"] = vec
     env.globals["refuse"] = refuse
-    return env
+    return deck_guard.harden(env)
 
 
 def environment() -> jinja2.Environment:
@@ -372,5 +373,5 @@ def render_deck(plan: Plan, case_id: str, np_ranks: int = 1) -> Deck:
         else None
     if ctx.get("max_steps"):  # short runs: let LIGGGHTS' time-step check look >= ~20 times
         ctx["check_every"] = max(1, min(s.output.thermo_every, int(ctx["max_steps"]) // 20))
-    text = environment().get_template(template).render(**ctx)
+    text = deck_guard.check_deck(environment().get_template(template).render(**ctx))
     return Deck(text=text, template=template, context=ctx, files=files)
