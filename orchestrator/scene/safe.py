@@ -56,9 +56,13 @@ _FIELD_PART = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]*(\[\d{1,6}\])?")
 _TEXT_FORBIDDEN = frozenset("$`\\")
 
 
+_CONTROL_NAMES = {"\n": "LINE FEED", "\r": "CARRIAGE RETURN", "\t": "TAB", "\x00": "NUL"}
+
+
 def _describe(ch: str) -> str:
     """A character for a message: its code point and Unicode name."""
-    return f"U+{ord(ch):04X} {unicodedata.name(ch, unicodedata.category(ch))}"
+    name = _CONTROL_NAMES.get(ch) or unicodedata.name(ch, "")
+    return f"U+{ord(ch):04X} {name or 'control character'} ({unicodedata.category(ch)})"
 
 
 def unprintable(text: str) -> str | None:

@@ -101,23 +101,19 @@ def harden(env: jinja2.Environment) -> jinja2.Environment:
 # line-by-line allow-list
 
 def logical_lines(text: str) -> list[tuple[int, str]]:
-    """``(first line number, command)`` pairs as LIGGGHTS reads them: ``&`` at the end of a
-    line continues it, ``#`` outside quotes starts a comment, blank lines are skipped."""
+    """``(line number, command)`` pairs: ``#`` outside quotes starts a comment, blank lines
+    are skipped.  The templates never continue a line with ``&`` nor quote with triple quotes;
+    both are refused, so that the guard and LIGGGHTS cannot read a line differently."""
     out: list[tuple[int, str]] = []
-    pending, start = "", 0
     for lineno, raw in enumerate(text.splitlines(), 1):
-        if not pending:
-            start = lineno
         line = raw.rstrip()
         if line.endswith("&"):
-            pending += line[:-1] + " "
-            continue
-        command = _strip_comment(pending + line).strip()
-        pending = ""
+            _refuse(f"line {lineno}: {line}", "line continuation '&' is not allowed")
+        if '"""' in line:
+            _refuse(f"line {lineno}: {line}", "triple quotes are not allowed")
+        command = _strip_comment(line).strip()
         if command:
-            out.append((start, command))
-    if pending.strip():
-        out.append((start, pending.strip()))
+            out.append((lineno, command))
     return out
 
 
