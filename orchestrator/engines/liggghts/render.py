@@ -6,6 +6,7 @@ value is an error, and a guard that refuses impossible combinations before rende
 """
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 from dataclasses import dataclass, field
@@ -39,10 +40,15 @@ CHECK_MARGIN = 1.0 + 1e-3
 
 
 def templates_dir() -> Path:
-    """The project's ``templates/`` folder (``$ORCHESTRATOR_TEMPLATES`` overrides)."""
+    """The deck templates: ``$ORCHESTRATOR_TEMPLATES`` if set, else the installed package data
+    ``orchestrator.templates`` (the repository's ``templates/``, mapped by ``setup.py``; an
+    editable install maps it to the checkout), else ``templates/`` of an uninstalled checkout."""
     env = os.environ.get("ORCHESTRATOR_TEMPLATES")
     if env:
         return Path(env)
+    spec = importlib.util.find_spec("orchestrator.templates")
+    if spec is not None and spec.submodule_search_locations:
+        return Path(next(iter(spec.submodule_search_locations)))
     return Path(__file__).resolve().parents[3] / "templates"
 
 
