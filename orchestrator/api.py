@@ -14,9 +14,9 @@ from .errors import OrchestratorError
 from .plan import Plan, make_plan
 from .rundir import (FINISHED, RESULT_FILE, SCENE_FILE, CaseLock, atomic_write_json,
                      atomic_write_text, case_dir, case_id, clear_case, read_result)
+from .scene.canonical import canonical_scene
 from .scene.loader import dump_scene_toml, load_scene
 from .scene.model import SceneModel
-from .scene.validate import scene_to_dict
 
 DEFAULT_ROOT = Path("runs")
 
@@ -88,7 +88,7 @@ def _now() -> str:
 
 def case_id_of(sc: SceneModel, plan: Plan) -> str:
     """Case id: the resolved scene, its engine, and the case ids of the scenes it starts from."""
-    data = scene_to_dict(sc)
+    data = canonical_scene(sc)  # fields added since the id schema are left out at their default
     if plan.dependencies:
         data["__dependencies__"] = {name: case_id_of(dep, make_plan(dep))
                                     for name, dep in plan.dependencies.items()}
