@@ -10,13 +10,14 @@ from typing import Any
 
 from . import __version__
 from .engines.base import Engine, get_engine
-from .errors import OrchestratorError
+from .errors import OrchestratorError, RunFailedError
 from .plan import Plan, make_plan
 from .rundir import (FINISHED, RESULT_FILE, SCENE_FILE, CaseLock, atomic_write_json,
                      atomic_write_text, case_dir, case_id, clear_case, read_result)
 from .scene.canonical import canonical_scene
 from .scene.loader import dump_scene_toml, load_scene
 from .scene.model import SceneModel
+from .user_errors import make_dir, planning_errors, run_failed
 
 DEFAULT_ROOT = Path("runs")
 
@@ -98,8 +99,9 @@ def case_id_of(sc: SceneModel, plan: Plan) -> str:
 def _prepare(scene: str | Path | dict | SceneModel, overrides: list[str] | None,
              engine: str | None) -> tuple[SceneModel, Plan, str]:
     sc = load_scene(scene, overrides)
-    plan = make_plan(sc, engine)
-    return sc, plan, case_id_of(sc, plan)
+    with planning_errors(sc.name):
+        plan = make_plan(sc, engine)
+        return sc, plan, case_id_of(sc, plan)
 
 
 def _dependency_dir(dep: SceneModel, root: Path) -> Path:
@@ -130,9 +132,10 @@ def render(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | 
     sc, plan, cid = _prepare(scene, overrides, engine)
     _attach_finished_dependencies(plan, Path(root) if root is not None else DEFAULT_ROOT)
     eng = get_engine(plan.engine, np)
-    files = eng.input_files(plan, cid)  # type: ignore[attr-defined]
+    with planning_errors(sc.name):
+        files = eng.input_files(plan, cid)  # type: ignore[attr-defined]
     directory = Path(out) if out is not None else case_dir(DEFAULT_ROOT, sc.name, cid)
-    directory.mkdir(parents=True, exist_ok=True)
+    make_dir(directory, "--out")
     for name, text in files.items():
         atomic_write_text(directory / name, text)
     atomic_write_text(directory / SCENE_FILE, dump_scene_toml(sc))
@@ -180,8 +183,10 @@ def run(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | Non
         run(dep, root, np=np, timeout=timeout, progress=progress)
     _attach_finished_dependencies(plan, root)
     # everything that can refuse the case happens before its directory exists
-    eng.render(plan, cid)  # type: ignore[attr-defined]
+    with planning_errors(sc.name):
+        eng.render(plan, cid)  # type: ignore[attr-defined]
     version = eng.version()
+    make_dir(directory, "--out")
     with CaseLock(directory):
         existing = read_result(directory)  # another process may have finished it meanwhile
         if existing and existing.get("status") == FINISHED and not force:
@@ -204,7 +209,8 @@ def _run_locked(sc: SceneModel, plan: Plan, cid: str, eng: Engine, version: str,
     try:
         eng.prepare(plan, directory, cid)
         ex = eng.execute(plan, directory, timeout=timeout, progress=bar.update)
-    except Exception as err:  # recorded as failed, then re-raised
+    except Exception as caught:  # recorded as failed, then re-raised
+        err = run_failed(caught, directory)
         result.status = "failed"
         result.error = {"type": type(err).__name__, "message": str(err),
                         "error_line": getattr(err, "error_line", None),
@@ -212,8 +218,10 @@ def _run_locked(sc: SceneModel, plan: Plan, cid: str, eng: Engine, version: str,
                         "log_tail": getattr(err, "log_tail", "")}
         result.wall_time_s = time.perf_counter() - t0
         result.finished_at = _now()
-        atomic_write_json(directory / RESULT_FILE, result.to_dict())
-        raise
+        _write_failed(directory, result)
+        if err is caught:
+            raise
+        raise err from caught
     except BaseException:  # Ctrl-C, SystemExit: the case was interrupted
         result.status = "interrupted"
         result.wall_time_s = time.perf_counter() - t0
@@ -229,8 +237,25 @@ def _run_locked(sc: SceneModel, plan: Plan, cid: str, eng: Engine, version: str,
     result.info.update(ex.info)
     result.finished_at = _now()
     result.status = FINISHED
-    atomic_write_json(directory / RESULT_FILE, result.to_dict())
+    try:
+        atomic_write_json(directory / RESULT_FILE, result.to_dict())
+    except OSError as err:  # disk full, file size limit: the case did not finish
+        message = f"run failed: {RESULT_FILE} could not be written: {err.strerror or err}"
+        result.status, result.metrics = "failed", {}
+        result.error = {"type": "RunFailedError", "message": message, "error_line": None,
+                        "deck_line": None, "log_tail": ""}
+        _write_failed(directory, result)
+        raise RunFailedError(message) from err
     return result
+
+
+def _write_failed(directory: Path, result: Result) -> None:
+    """Record a failed case; when even that cannot be written (disk full), the record stays
+    ``running`` from a process that is gone, which a re-run also treats as unfinished."""
+    try:
+        atomic_write_json(directory / RESULT_FILE, result.to_dict())
+    except OSError:
+        pass
 
 
 class _ProgressBar:

@@ -17,7 +17,7 @@ import click
 
 from . import api
 from .errors import (CaseBusyError, EngineError, InputRejectedError, OrchestratorError,
-                     ProgramNotFoundError, SceneError)
+                     ProblemsError, ProgramNotFoundError)
 
 DEMO_CAMPAIGN = "demo"
 #: The headline metric(s) of each scene kind, printed after the demo.
@@ -73,7 +73,7 @@ def _run(scene: str, out: str | None, np_: int, sets: tuple[str, ...], force: bo
     try:
         res = api.run(scene, out, overrides=list(sets), np=np_, force=force, engine=engine,
                       timeout=timeout, progress=sys.stderr.isatty())
-    except SceneError as err:
+    except ProblemsError as err:  # the scene, an override or --out
         _fail(err, 2)
     except ProgramNotFoundError as err:
         _fail(err, 3)
@@ -122,7 +122,7 @@ def render(scene: str, out: str | None, sets: tuple[str, ...], np_: int, root: s
     """Validate SCENE and write its deck (or kernel set-up) and resolved scene; run nothing."""
     try:
         directory = api.render(scene, out, overrides=list(sets), np=np_, root=root, engine=engine)
-    except SceneError as err:
+    except ProblemsError as err:  # the scene, an override or --out
         _fail(err, 2)
     except OrchestratorError as err:
         _fail(err, 1)

@@ -37,7 +37,7 @@ RESULT_FIELDS = ("status", "scene", "case_id", "run_dir", "engine", "engine_vers
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True)
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 
 class Distribution(_Strict):

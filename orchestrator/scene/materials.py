@@ -9,9 +9,9 @@ import tomllib
 from functools import lru_cache
 from importlib import resources
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from .safe import SafeText
+from .safe import SafeText, check_magnitude
 
 
 class Material(BaseModel):
@@ -31,7 +31,12 @@ class Material(BaseModel):
         Where the constants come from.
     """
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _physical_magnitude(cls, v: object) -> object:
+        return check_magnitude(v)
 
     density: float = Field(gt=0, description="mass density, kg/m^3")
     youngs_modulus: float = Field(gt=0, description="Young's modulus E, Pa")

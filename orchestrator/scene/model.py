@@ -36,7 +36,7 @@ from typing import Annotated, Literal, Union
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .materials import Material
-from .safe import SafeName, SafeOverride, SafeRelPath, SafeText
+from .safe import SafeName, SafeOverride, SafeRelPath, SafeText, check_magnitude
 
 #: Effects a scene may call for.  Each one turns on exactly the deck commands (or kernel code)
 #: that implement it; see :mod:`orchestrator.physics.effects` for what each one renders.
@@ -65,7 +65,13 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 class _Strict(BaseModel):
     """Base for scene sections: unknown keys are errors, types are not coerced from strings."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, validate_default=True)
+    model_config = ConfigDict(extra="forbid", strict=True, validate_default=True,
+                              allow_inf_nan=False)
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _physical_magnitude(cls, v: object) -> object:
+        return check_magnitude(v)
 
 
 class SizeClass(_Strict):

@@ -175,6 +175,34 @@ def check_plain_data(value: Any, where: str = "") -> Any:
     return value
 
 
+#: Largest magnitude of a real number in a scene (SI units): beyond it products of a few
+#: fields overflow double precision.
+REAL_MAX = 1e30
+#: Smallest non-zero magnitude of a real number in a scene.
+REAL_MIN = 1e-30
+#: Largest integer (LIGGGHTS reads counts, steps and seeds as 32-bit integers).
+INT_MAX = 2**31 - 1
+
+
+def check_magnitude(value: Any) -> Any:
+    """Refuse numbers (also inside lists) outside every physical scale; return ``value``.
+
+    Reals must be 0 or of magnitude in [:data:`REAL_MIN`, :data:`REAL_MAX`]; integers at most
+    :data:`INT_MAX` in magnitude.
+    """
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int) and abs(value) > INT_MAX:
+        raise ValueError(f"must be at most {INT_MAX} in magnitude (a 32-bit integer)")
+    if isinstance(value, float) and value != 0.0 and not REAL_MIN <= abs(value) <= REAL_MAX:
+        raise ValueError(f"magnitude must be 0 or between {REAL_MIN:g} and {REAL_MAX:g} "
+                         "(SI units; beyond that products of fields overflow)")
+    if isinstance(value, (list, tuple)):
+        for v in value:
+            check_magnitude(v)
+    return value
+
+
 SafeName = Annotated[str, AfterValidator(check_name)]
 SafeText = Annotated[str, AfterValidator(check_text)]
 SafeRelPath = Annotated[str, AfterValidator(check_rel_path)]
