@@ -98,7 +98,8 @@ def case_id_of(sc: SceneModel, plan: Plan) -> str:
 
 def _prepare(scene: str | Path | dict | SceneModel, overrides: list[str] | None,
              engine: str | None) -> tuple[SceneModel, Plan, str]:
-    sc = load_scene(scene, overrides)
+    with planning_errors(str(scene) if isinstance(scene, (str, Path)) else "<scene>"):
+        sc = load_scene(scene, overrides)
     with planning_errors(sc.name):
         plan = make_plan(sc, engine)
         return sc, plan, case_id_of(sc, plan)

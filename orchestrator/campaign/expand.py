@@ -19,6 +19,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..api import case_id_of
+from ..user_errors import planning_errors
 from ..engines.base import get_engine
 from ..errors import SceneError
 from ..plan import make_plan
@@ -215,8 +216,9 @@ def resolve_scene(step: Step, combo: dict[str, Any],
             raise PlaceholderError(f"step '{step.name}' needs the results of "
                                    f"{', '.join(step.depends_on)}")
         raw = substitute(raw, lookup)
-    sc = validate_scene(raw, f"step '{step.name}'")
-    plan = make_plan(sc, step.engine)
+    with planning_errors(f"step '{step.name}'"):  # no traceback for any combination of values
+        sc = validate_scene(raw, f"step '{step.name}'")
+        plan = make_plan(sc, step.engine)
     params = {}
     for name in list(combo) + [h for h in holders if h not in combo]:
         try:
@@ -226,7 +228,8 @@ def resolve_scene(step: Step, combo: dict[str, Any],
     data = scene_to_dict(sc)
     cid = case_id_of(sc, plan)  # exactly api.run's id (dependencies' ids included)
     if check_engine:
-        engine_check(plan, cid, np)
+        with planning_errors(sc.name):
+            engine_check(plan, cid, np)
     return data, params, plan.engine, cid
 
 
@@ -300,7 +303,7 @@ def expand_nodes(campaign: Campaign, np: int = 1) -> list[Case]:
         by_step[step.name] = step_nodes
         nodes += step_nodes
     if probs:
-        unique = list(dict.fromkeys(probs))
+        unique = list({repr(p): p for p in probs}.values())  # values may be unhashable
         raise CampaignError(unique, campaign.source)
     return nodes
 

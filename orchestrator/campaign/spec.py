@@ -65,7 +65,7 @@ class Distribution(_Strict):
 class RandomSpec(_Strict):
     """Seeded random samples: ``samples`` draws of every field in ``fields``."""
 
-    samples: int = Field(gt=0)
+    samples: int = Field(gt=0, le=100_000, description="draws (a campaign runs every one)")
     seed: int = Field(ge=0)
     fields: dict[SafeFieldPath, Distribution] = Field(min_length=1)
 
@@ -292,7 +292,7 @@ def _normalise(data: dict[str, Any]) -> dict[str, Any]:
         if isinstance(block.get("scene"), SceneModel.__args__):  # type: ignore[attr-defined]
             block["scene"] = scene_to_dict(block["scene"])
     fix(data)
-    for step in data.get("steps") or []:
+    for step in data.get("steps") if isinstance(data.get("steps"), list) else []:
         if isinstance(step, dict):
             fix(step)
     return data

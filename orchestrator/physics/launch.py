@@ -13,6 +13,10 @@ import numpy as np
 from .ejecta import SAND, crater_radius_gravity, launch_speed
 
 
+#: Most lattice sites :func:`floor_layer` builds (memory and time stay small).
+MAX_SITES = 1e7
+
+
 def floor_layer(cylinder_radius: float, grain_radius: float, count: int, inner_radius: float,
                 seed: int) -> np.ndarray:
     """``count`` non-overlapping grain centres (m) in one layer on the floor (z = r), inside
@@ -21,12 +25,16 @@ def floor_layer(cylinder_radius: float, grain_radius: float, count: int, inner_r
     r = grain_radius
     spacing = 2.0 * r * 1.05
     rmax = cylinder_radius - 1.1 * r
+    sites_estimate = math.pi * max(rmax, 0.0) ** 2 / (spacing**2 * math.sqrt(3) / 2)
+    if sites_estimate > MAX_SITES:
+        raise ValueError(f"the floor lattice would have {sites_estimate:.3g} sites (grains far "
+                         f"smaller than the horn; at most {MAX_SITES:.0e})")
     rows = np.arange(-rmax, rmax + spacing, spacing * math.sqrt(3) / 2)
     sites = []
     for k, y in enumerate(rows):
         xs = np.arange(-rmax, rmax + spacing, spacing) + (spacing / 2 if k % 2 else 0.0)
         sites.extend((x, y) for x in xs)
-    sites = np.array(sites)
+    sites = np.array(sites).reshape(-1, 2)  # no rows when the grain is wider than the horn
     rho = np.hypot(sites[:, 0], sites[:, 1])
     sites = sites[(rho <= rmax) & (rho >= inner_radius + r)]
     if len(sites) < count:

@@ -347,7 +347,8 @@ class AggregateSetup(_Strict):
     material: SafeName
     radius: float = Field(gt=0, description="monomer radius, m")
     structure: Literal["BPCA", "BCCA"] = "BPCA"
-    sizes: Annotated[list[int], Field(min_length=2, max_length=2)] = Field(
+    sizes: Annotated[list[Annotated[int, Field(le=1_000_000)]],
+                     Field(min_length=2, max_length=2)] = Field(
         description="grains in each aggregate")
     speed: float = Field(gt=0, description="relative speed, m/s")
     impact_parameter: float = Field(
