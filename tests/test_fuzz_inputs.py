@@ -29,7 +29,7 @@ from orchestrator.campaign.spec import campaign_data, campaign_preset_names
 from orchestrator.cli import cli
 from orchestrator.scene.loader import preset_names, preset_path, read_toml
 
-EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "150"))
+EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "300"))
 PRESETS = preset_names()
 RAW = {name: read_toml(preset_path(name)) for name in PRESETS}
 SETTINGS = settings(max_examples=EXAMPLES, deadline=None, derandomize="FUZZ_RANDOM" not in os.environ,

@@ -236,3 +236,11 @@ def test_every_bundled_deck_passes_the_allow_list(tmp_path):
         result = CliRunner().invoke(cli, ["render", preset, "--out", str(tmp_path / preset)])
         assert result.exit_code == 0, result.output
         deck_guard.check_deck((tmp_path / preset / "in.deck").read_text())
+
+
+def test_pile_crosscheck_deck_passes_the_allow_list():
+    from orchestrator import crosscheck_pile as cp
+
+    spec = cp.PileSpec()
+    deck, _ = cp.liggghts_deck(spec, cp.pile_plan(spec), cp.initial_positions(spec))
+    assert deck_guard.check_deck(deck) == deck
