@@ -215,6 +215,8 @@ HOSTILE_DECKS = [
     "units si &\nshell touch x",
     "# note &\nshell touch x",
     'print """x"""',
+    "fix p all python/invoke 10 end_of_step f",
+    "compute c all property/atom x",
     "print \"hi\" universe yes",
 ]
 

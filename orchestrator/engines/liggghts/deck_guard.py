@@ -43,6 +43,13 @@ ALLOWED_COMMANDS = frozenset({
 #: ``variable NAME STYLE ...`` styles the templates use (``getenv``, ``python``, ``file``,
 #: ``atomfile``, ``internal``, ``format`` and the rest are refused).
 ALLOWED_VARIABLE_STYLES = frozenset({"equal", "string", "loop", "atom"})
+#: ``fix ID GROUP STYLE`` and ``compute ID GROUP STYLE`` styles the templates use.
+ALLOWED_STYLES = {
+    "fix": frozenset({"check/timestep/gran", "gravity", "insert/pack", "mesh/surface",
+                      "nve/sphere", "particledistribution/discrete/numberbased",
+                      "particletemplate/sphere", "print", "property/global", "wall/gran"}),
+    "compute": frozenset({"erotate/sphere", "ke/atom", "reduce"}),
+}
 _PATH = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 
@@ -186,6 +193,9 @@ def check_command(lineno: int, command: str, nested: bool = False) -> None:
         style = words[2] if len(words) > 2 else None
         _refuse(where, f"variable style {style!r} is not allowed (only "
                        f"{', '.join(sorted(ALLOWED_VARIABLE_STYLES))})")
+    if cmd in ALLOWED_STYLES and (len(words) < 4 or words[3] not in ALLOWED_STYLES[cmd]):
+        style = words[3] if len(words) > 3 else None
+        _refuse(where, f"{cmd} style {style!r} is not one the bundled templates use")
     if cmd == "jump" and (len(words) < 2 or words[1] != "SELF"):
         _refuse(where, "jump may only go to a label in the same deck (SELF)")
     if cmd == "if":
