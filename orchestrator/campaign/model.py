@@ -13,11 +13,14 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from ..scene.safe import (PlainData, PlainTable, SafeFieldPath, SafeName, SafeRelPath,
+                          SafeText)
+
 from .placeholders import step_references
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True)
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 
 class Distribution(_Strict):
@@ -25,7 +28,7 @@ class Distribution(_Strict):
 
     uniform: list[float] | None = Field(default=None, min_length=2, max_length=2)
     loguniform: list[float] | None = Field(default=None, min_length=2, max_length=2)
-    choice: list[Any] | None = Field(default=None, min_length=1)
+    choice: list[PlainData] | None = Field(default=None, min_length=1)
 
     @model_validator(mode="after")
     def _exactly_one(self) -> "Distribution":
@@ -45,20 +48,20 @@ class Distribution(_Strict):
 class RandomSpec(_Strict):
     """Seeded random samples: ``samples`` draws of every field in ``fields``."""
 
-    samples: int = Field(gt=0)
+    samples: int = Field(gt=0, le=100_000, description="draws (a campaign runs every one)")
     seed: int = Field(ge=0)
-    fields: dict[str, Distribution] = Field(min_length=1)
+    fields: dict[SafeFieldPath, Distribution] = Field(min_length=1)
 
 
 class Variations(_Strict):
     """The fields a single-step campaign and each step share: base scene, engine and variations."""
 
-    scene: str | dict[str, Any] | None = None
-    engine: str | None = None
+    scene: SafeRelPath | PlainTable | None = None
+    engine: SafeName | None = None
     timeout: float | None = Field(default=None, gt=0, description="wall-clock limit per case, s")
-    set: dict[str, Any] = Field(default_factory=dict)
-    grid: dict[str, list[Any]] = Field(default_factory=dict)
-    zip: list[dict[str, list[Any]]] = Field(default_factory=list)
+    set: dict[SafeFieldPath, PlainData] = Field(default_factory=dict)
+    grid: dict[SafeFieldPath, list[PlainData]] = Field(default_factory=dict)
+    zip: list[dict[SafeFieldPath, list[PlainData]]] = Field(default_factory=list)
     random: RandomSpec | None = None
 
     @field_validator("grid")
@@ -84,22 +87,22 @@ class Variations(_Strict):
 class StepSpec(Variations):
     """One step of a multi-step campaign."""
 
-    name: str
-    scene: str | dict[str, Any]  # type: ignore[assignment]
+    name: SafeName
+    scene: SafeRelPath | PlainTable  # type: ignore[assignment]
 
 
 class ReportSpec(_Strict):
     """Figures drawn by ``campaign report``: names (or ``{name = ..., option = ...}`` tables)."""
 
-    figures: list[str | dict[str, Any]] = Field(default_factory=lambda: ["metric_vs_param",
+    figures: list[SafeName | PlainTable] = Field(default_factory=lambda: ["metric_vs_param",
                                                                          "case_table"])
 
 
 class CampaignSpec(Variations):
     """The whole file: a single-step campaign (``scene`` and variations) or ``[[steps]]``."""
 
-    name: str
-    description: str = ""
+    name: SafeName
+    description: SafeText = ""
     steps: list[StepSpec] | None = None
     report: ReportSpec = Field(default_factory=ReportSpec)
 
@@ -127,7 +130,7 @@ class Step:
     grid: dict[str, list[Any]] = field(default_factory=dict)
     zips: list[dict[str, list[Any]]] = field(default_factory=list)
     random: RandomSpec | None = None
-    engine: str | None = None
+    engine: SafeName | None = None
     timeout: float | None = None
 
     @property
@@ -167,7 +170,7 @@ class CampaignDefinition:
 
     name: str
     steps: list[Step]
-    description: str = ""
+    description: SafeText = ""
     figures: list[str | dict[str, Any]] = field(default_factory=list)
     source: str = "<dict>"
 

@@ -125,7 +125,7 @@ def _normalise(data: dict[str, Any]) -> dict[str, Any]:
         if isinstance(block.get("scene"), SceneModel.__args__):  # type: ignore[attr-defined]
             block["scene"] = scene_to_dict(block["scene"])
     fix(data)
-    for step in data.get("steps") or []:
+    for step in data.get("steps") if isinstance(data.get("steps"), list) else []:
         if isinstance(step, dict):
             fix(step)
     return data

@@ -10,7 +10,9 @@ from functools import lru_cache
 from importlib import resources
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from .safe import SafeText, check_magnitude
 
 
 class Material(BaseModel):
@@ -30,7 +32,12 @@ class Material(BaseModel):
         Where the constants come from.
     """
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="after")
+    @classmethod
+    def _physical_magnitude(cls, v: object) -> object:
+        return check_magnitude(v)
 
     density: float = Field(gt=0, description="mass density, kg/m^3")
     youngs_modulus: float = Field(gt=0, description="Young's modulus E, Pa")
@@ -38,8 +45,8 @@ class Material(BaseModel):
     surface_energy: float = Field(default=0.0, ge=0, description="JKR surface energy, J/m^2")
     xi_crit: float = Field(default=8e-10, gt=0,
                            description="critical rolling displacement, m (Wada et al. 2007: 8 A)")
-    description: str = ""
-    source: str = Field(default="user-defined in the scene", min_length=1)
+    description: SafeText = ""
+    source: SafeText = Field(default="user-defined in the scene", min_length=1)
 
     @property
     def shear_modulus(self) -> float:

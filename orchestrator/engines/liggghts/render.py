@@ -8,6 +8,7 @@ scene's kind (:mod:`orchestrator.kinds`) names the template and builds its typed
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import os
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -20,16 +21,22 @@ from ...errors import ImpossibleCombinationError
 from ...plan import Plan
 from ...scene.kind import kind_of
 from ...scene.model import KERNEL_EFFECTS
+from . import deck_guard
 from .deck import (CHECK_MARGIN, FINAL_COLUMNS, FINAL_FILE, RESTART_FILE,  # noqa: F401
                    TRAJECTORY_FILE, DeckContext, common_fields, container_walls, contact_model,
                    distinct_primes, dump_format, num, vec)
 
 
 def templates_dir() -> Path:
-    """The project's ``templates/`` folder (``$ORCHESTRATOR_TEMPLATES`` overrides)."""
+    """The deck templates: ``$ORCHESTRATOR_TEMPLATES`` if set, else the installed package data
+    ``orchestrator.templates`` (the repository's ``templates/``, mapped by ``setup.py``; an
+    editable install maps it to the checkout), else ``templates/`` of an uninstalled checkout."""
     env = os.environ.get("ORCHESTRATOR_TEMPLATES")
     if env:
         return Path(env)
+    spec = importlib.util.find_spec("orchestrator.templates")
+    if spec is not None and spec.submodule_search_locations:
+        return Path(next(iter(spec.submodule_search_locations)))
     return Path(__file__).resolve().parents[3] / "templates"
 
 
@@ -51,7 +58,7 @@ def _environment(folder: str) -> jinja2.Environment:
     env.filters["num"] = num
     env.filters["vec"] = vec
     env.globals["refuse"] = refuse
-    return env
+    return deck_guard.harden(env)
 
 
 def environment() -> jinja2.Environment:
@@ -110,5 +117,6 @@ def render_deck(plan: Plan, case_id: str, np_ranks: int = 1) -> Deck:
     if ctx.max_steps:  # short runs: let LIGGGHTS' time-step check look >= ~20 times
         changes["check_every"] = max(1, min(s.output.thermo_every, int(ctx.max_steps) // 20))
     ctx = dataclasses.replace(ctx, **changes)
-    text = environment().get_template(kind.template).render(**ctx.template_values())
+    text = deck_guard.check_deck(
+        environment().get_template(kind.template).render(**ctx.template_values()))
     return Deck(text=text, template=kind.template, context=ctx, files=files)
