@@ -15,6 +15,7 @@ from .rundir import (DEFAULT_ROOT, FINISHED, RESULT_FILE, SCENE_FILE, CaseLock,
                      read_result)
 from .rundir import utc_now as _now
 from .scene.canonical import canonical_scene
+from .scene.kind import kind_of
 from .scene.loader import dump_scene_toml, load_scene
 from .scene.model import SceneModel
 from .scene.support import support_warnings
@@ -89,6 +90,9 @@ RESULT_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(Result) if f.name 
 def case_id_of(sc: SceneModel, plan: Plan) -> str:
     """Case id: the resolved scene, its engine, and the case ids of the scenes it starts from."""
     data = canonical_scene(sc)  # fields added since the id schema are left out at their default
+    extras = kind_of(sc).id_extras(sc)
+    if extras:  # a kind's set-up version (absent for kinds whose set-up never changed)
+        data["__set_up__"] = extras
     if plan.dependencies:
         data["__dependencies__"] = {name: case_id_of(dep, make_plan(dep))
                                     for name, dep in plan.dependencies.items()}

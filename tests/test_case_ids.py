@@ -45,17 +45,33 @@ def _files(root: Path) -> dict[str, set[str]]:
             for d in root.glob("*/*") if (d / "result.json").exists()}
 
 
+#: Ids that changed on purpose since the fixture was written, and why.
+CHANGED_ON_PURPOSE = {
+    "dust-bpca-collision:jkr": "aggregate set-up 2: new generators, bonds at JKR equilibrium",
+    "dust-bpca-collision:liggghts": "aggregate set-up 2 (the id of a scene LIGGGHTS refuses)",
+}
+
+
 @pytest.mark.parametrize("key", sorted(IDS_V1["presets"]))
 def test_every_preset_keeps_its_id(key):
     name, engine = key.split(":")
     _, _, cid = _prepare(name, None, engine)
-    assert cid == IDS_V1["presets"][key]
+    if key in CHANGED_ON_PURPOSE:
+        assert cid != IDS_V1["presets"][key], f"{key}: {CHANGED_ON_PURPOSE[key]}"
+    else:
+        assert cid == IDS_V1["presets"][key]
 
 
 def test_campaign_cases_keep_their_ids():
+    """Every case keeps its id except the dust-aggregate cases (aggregate set-up 2, above):
+    those get new ids, and nothing else does."""
     for name, ids in IDS_V1["campaigns"].items():
-        cases = load_campaign(name).expand()
-        assert sorted(c.case_id for c in cases if c.case_id) == ids, name
+        cases = [c for c in load_campaign(name).expand() if c.case_id]
+        dust = [c.case_id for c in cases if (c.scene or {}).get("kind") == "aggregate"]
+        kept = sorted(c.case_id for c in cases if c.case_id not in dust)
+        assert set(kept) <= set(ids) and not set(dust) & set(ids), name
+        if not dust:
+            assert kept == ids, name
 
 
 def test_old_run_root_is_reused_by_run_and_campaign(old_root):

@@ -241,8 +241,9 @@ def test_every_bundled_deck_passes_the_allow_list(tmp_path):
 
 
 def test_pile_crosscheck_deck_passes_the_allow_list():
-    from orchestrator import crosscheck_pile as cp
+    from orchestrator.crosscheck.pile import PileSpec, pile_inputs
+    from orchestrator.crosscheck.pile_run import liggghts_deck
 
-    spec = cp.PileSpec()
-    deck, _ = cp.liggghts_deck(spec, cp.pile_plan(spec), cp.initial_positions(spec))
+    spec = PileSpec()
+    deck, _ = liggghts_deck(spec, pile_inputs(spec))
     assert deck_guard.check_deck(deck) == deck

@@ -48,6 +48,13 @@ class AggregateKind(SceneKind):
     def grain_count(self, scene: AggregateScene, deps: dict[str, Any]) -> int:
         return sum(scene.aggregates.sizes)
 
+    #: How the initial state is built: 2 = cell-grid generators (per-aggregate seeds, from the
+    #: aggregate cache) with every bond started at the JKR equilibrium overlap.
+    SET_UP_VERSION = 2
+
+    def id_extras(self, scene: AggregateScene) -> dict[str, Any]:
+        return {"aggregate_set_up": self.SET_UP_VERSION}
+
     # --- JKR kernel
     def kernel_radius(self, scene: AggregateScene) -> float:
         return scene.aggregates.radius

@@ -73,6 +73,12 @@ class SceneKind:
         """Whole-scene checks of this kind (``deps``: the validated scenes it starts from)."""
         return []
 
+    def id_extras(self, scene: Any) -> dict[str, Any]:
+        """What else decides this kind's results besides the scene's fields (a version of how
+        its initial state is built): hashed into the case id, so a changed set-up re-runs the
+        cases it changes and no others.  Empty by default."""
+        return {}
+
     def support_problems(self, scene: Any, deps: dict[str, Any]) -> list[Problem]:
         """Why the scene is not expected to give its headline metric (a bed too shallow for its
         porosity window, a crater box too small): warned about before the run, refused under
