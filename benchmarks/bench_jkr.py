@@ -141,7 +141,7 @@ def rss() -> int:
 
 def kernel_bytes(sim: Simulation) -> int:
     arrs = [sim._x, sim._v, sim._w, sim._f, sim._t, sim._xref, sim._slots, sim._nslot, sim._nbr,
-            sim._nnbr, sim._pint, sim._pf]
+            sim._nnbr, sim._contact_pairs, sim._contact_state]
     return sum(a.nbytes for a in arrs)
 
 

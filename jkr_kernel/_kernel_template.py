@@ -27,14 +27,13 @@ from jkr_kernel.contact_jkr import (hertz_energy, hertz_force, jkr_energy, jkr_f
                                     jkr_y_warm)
 from jkr_kernel.neighbors import build_half_list
 from jkr_kernel.params import (BLOCK, PAR_MIN, D_BREAK, D_DAMP, D_FORM, D_ROLL, D_SLIDE, D_TWIST,
-                               FLAG_BROKEN, FLAG_FRESH, FLAG_LIVE, FLAG_NEW, K_BROKEN, K_FORMED, K_NPAIR,
-                               K_REBUILDS, K_STEP, NCHAN, P_BETA, P_CUTOFF, P_DELTA0, P_DELTAC,
-                               P_DT, P_ESTAR, P_ETA, P_FC, P_FORM, P_GSTAR, P_GX, P_GY, P_GZ,
-                               P_HALF_SKIN2, P_INERTIA, P_KR, P_KS, P_KT, P_MASS, P_MAX_OVERLAP,
-                               P_MU, P_PAR, P_PHIC, P_RADIUS, P_RED_M, P_RED_R, P_XIR2,
-                               P_XIS2, S_CODE,
-                               S_DONE, S_INDEX, S_INDEX2, ST_NAN, ST_OK, ST_OVERLAP, W_AXIS,
-                               W_BETA, W_ESTAR, W_GSTAR, W_MU, W_POS, W_SIDE)
+                               FLAG_BROKEN, FLAG_FRESH, FLAG_LIVE, FLAG_NEW, K_BROKEN, K_FORMED,
+                               K_NPAIR, K_REBUILDS, K_STEP, NCHAN, P_BETA, P_CUTOFF, P_DELTA0,
+                               P_DELTAC, P_DT, P_ESTAR, P_ETA, P_FC, P_FORM, P_GSTAR, P_GX, P_GY,
+                               P_GZ, P_HALF_SKIN2, P_INERTIA, P_KR, P_KS, P_KT, P_MASS,
+                               P_MAX_OVERLAP, P_MU, P_PAR, P_PHIC, P_RADIUS, P_RED_M, P_RED_R,
+                               P_XIR2, P_XIS2, S_CODE, S_DONE, S_INDEX, S_INDEX2, ST_NAN, ST_OK,
+                               ST_OVERLAP, W_AXIS, W_BETA, W_ESTAR, W_GSTAR, W_MU, W_POS, W_SIDE)
 from jkr_kernel.tangential import (cross, dot, reanchor_free_rolling, renormalized,
                                    reanchor_free_sliding, roll_correct, rolling_displacement,
                                    rolling_torques, rotate_vector, slide_correct,
@@ -104,67 +103,52 @@ def _nblocks(n):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _parallel(n, prm):
+def _parallel(n, params):
     """Enter a parallel region only for enough work: waking worker threads costs far more
     than a few blocks of work, and on a busy machine a descheduled worker stalls the region.
-    prm[P_PAR] is set by the caller from numba.get_num_threads() (calling that inside the
+    params[P_PAR] is set by the caller from numba.get_num_threads() (calling that inside the
     kernel would make it uncacheable)."""
-    return n >= PAR_MIN and prm[P_PAR] > 0.0
+    return n >= PAR_MIN and params[P_PAR] > 0.0
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _tangential_energy(n1, n2, nc, phi, prm):
-    """Stored sliding + rolling (+ twisting) spring energy of one JKR contact [J]."""
-    e = 0.0
-    if SLIDING:
-        z, _wn = sliding_displacement(n1, n2, nc, prm[P_RADIUS])
-        e += 0.5 * prm[P_KS] * dot(z, z)
-    if ROLLING:
-        xi = rolling_displacement(n1, n2, prm[P_RED_R])
-        e += 0.5 * prm[P_KR] * dot(xi, xi)
-    if TWISTING:
-        e += 0.5 * prm[P_KT] * phi * phi
-    return e
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _sr_energy(n1, n2, nc, prm):
+def _sr_energy(n1, n2, nc, params):
     """Sliding + rolling spring energy (the two springs a pointer correction can change)."""
     e = 0.0
     if SLIDING:
-        z, _wn = sliding_displacement(n1, n2, nc, prm[P_RADIUS])
-        e += 0.5 * prm[P_KS] * dot(z, z)
+        z, _wn = sliding_displacement(n1, n2, nc, params[P_RADIUS])
+        e += 0.5 * params[P_KS] * dot(z, z)
     if ROLLING:
-        xi = rolling_displacement(n1, n2, prm[P_RED_R])
-        e += 0.5 * prm[P_KR] * dot(xi, xi)
+        xi = rolling_displacement(n1, n2, params[P_RED_R])
+        e += 0.5 * params[P_KR] * dot(xi, xi)
     return e
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _normal_energy(delta, prm):
+def _normal_energy(delta, params):
     if HERTZ:
-        return hertz_energy(delta, prm[P_ESTAR], prm[P_RED_R])
-    return jkr_energy(delta, prm[P_FC], prm[P_DELTA0])
+        return hertz_energy(delta, params[P_ESTAR], params[P_RED_R])
+    return jkr_energy(delta, params[P_FC], params[P_DELTA0])
 
 
 # ============================================================================ drift
 @njit(cache=True, nogil=True, error_model="numpy")
-def _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, prm):
+def _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, params):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
-    dt = prm[P_DT]
-    hm = 0.5 * dt / prm[P_MASS]
-    hi_ = 0.5 * dt / prm[P_INERTIA]
+    dt = params[P_DT]
+    half_kick_v = 0.5 * dt / params[P_MASS]
+    half_kick_w = 0.5 * dt / params[P_INERTIA]
     most = 0.0
     bad = -1
     for i in range(lo, hi):
         for d in range(3):
-            v[i, d] += hm * f[i, d]
+            v[i, d] += half_kick_v * f[i, d]
             x[i, d] += dt * v[i, d]
         if TORQUES:
             for d in range(3):
-                w[i, d] += hi_ * t[i, d]
+                w[i, d] += half_kick_w * t[i, d]
         dx = x[i, 0] - xref[i, 0]
         dy = x[i, 1] - xref[i, 1]
         dz = x[i, 2] - xref[i, 2]
@@ -178,24 +162,24 @@ def _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, prm):
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _kick_drift_par(x, v, w, f, t, xref, blkmax, blkbad, prm):
+def _kick_drift_par(x, v, w, f, t, xref, blkmax, blkbad, params):
     for b in prange(blkmax.shape[0]):
-        _kick_drift_block(np.int64(b), x, v, w, f, t, xref, blkmax, blkbad, prm)
+        _kick_drift_block(np.int64(b), x, v, w, f, t, xref, blkmax, blkbad, params)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def kick_drift(x, v, w, f, t, xref, blkmax, blkbad, prm):
+def kick_drift(x, v, w, f, t, xref, blkmax, blkbad, params):
     """Half kick v += dt F/(2m), omega += dt T/(2I); drift x += dt v (the rotation of each grain
     by omega dt is applied to its contact pointers in the pair loop).
 
     Returns the largest squared displacement since the last neighbour-list build [m^2] and
     the first grain whose position or velocity is not finite (-1 if none).
     """
-    if _parallel(x.shape[0], prm):
-        _kick_drift_par(x, v, w, f, t, xref, blkmax, blkbad, prm)
+    if _parallel(x.shape[0], params):
+        _kick_drift_par(x, v, w, f, t, xref, blkmax, blkbad, params)
     else:
         for b in range(blkmax.shape[0]):
-            _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, prm)
+            _kick_drift_block(b, x, v, w, f, t, xref, blkmax, blkbad, params)
     most = 0.0
     bad = -1
     for b in range(blkmax.shape[0]):
@@ -214,405 +198,538 @@ def _vsync(v, f, g, h):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _kick_work(p, i, j, v, w, f, t, pf, hm, hI, c):
-    """sum over grains of F_pair . (2 u - c h F_grain), u the current (half-step or synchronised)
-    velocities; times dt/4 this is the exact kinetic-energy change caused by the contact's
-    conservative force in one half kick (see README, "exact bookkeeping")."""
-    fi = _vec(pf, p, C_F)
+def _kick_work(p, i, j, v, w, f, t, contact_state, half_kick_v, half_kick_w, weight):
+    """Sum over the pair's grains of F_pair . (2 u - weight h F_grain), u the current (half-step
+    or synchronised) velocities, h = dt/(2m) (dt/(2I) for torques); times dt/4 this is the exact
+    kinetic-energy change caused by the contact's conservative force in one half kick (see
+    README, "exact bookkeeping"). weight = 1 gives the half kick just applied, 3 the one
+    before it (v_(k-1/2) = v_(k+1/2) - 2 h F_k)."""
+    fi = _vec(contact_state, p, C_F)
     if DAMPING:
-        fi = (fi[0] - pf[p, C_FD], fi[1] - pf[p, C_FD + 1], fi[2] - pf[p, C_FD + 2])
+        fi = (fi[0] - contact_state[p, C_FD], fi[1] - contact_state[p, C_FD + 1],
+              fi[2] - contact_state[p, C_FD + 2])
         if HISTORY:
-            fi = (fi[0] + pf[p, C_FT], fi[1] + pf[p, C_FT + 1], fi[2] + pf[p, C_FT + 2])
+            fi = (fi[0] + contact_state[p, C_FT], fi[1] + contact_state[p, C_FT + 1],
+                  fi[2] + contact_state[p, C_FT + 2])
     s = 0.0
     for d in range(3):
-        s += fi[d] * ((2.0 * v[i, d] - c * hm * f[i, d]) - (2.0 * v[j, d] - c * hm * f[j, d]))
+        s += fi[d] * ((2.0 * v[i, d] - weight * half_kick_v * f[i, d])
+                      - (2.0 * v[j, d] - weight * half_kick_v * f[j, d]))
     if TORQUES:
         for d in range(3):
-            tid = pf[p, C_TI + d]
-            tjd = pf[p, C_TJ + d]
+            tid = contact_state[p, C_TI + d]
+            tjd = contact_state[p, C_TJ + d]
             if DAMPING and HISTORY:
-                tid -= pf[p, C_TT + d]
-                tjd -= pf[p, C_TT + d]
-            s += tid * (2.0 * w[i, d] - c * hI * t[i, d])
-            s += tjd * (2.0 * w[j, d] - c * hI * t[j, d])
+                tid -= contact_state[p, C_TT + d]
+                tjd -= contact_state[p, C_TT + d]
+            s += tid * (2.0 * w[i, d] - weight * half_kick_w * t[i, d])
+            s += tjd * (2.0 * w[j, d] - weight * half_kick_w * t[j, d])
     return s
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _zero_forces(p, pf):
+def _zero_forces(p, contact_state):
     for c in range(C_F, C_F + 3):
-        pf[p, c] = 0.0
+        contact_state[p, c] = 0.0
     if TORQUES:
         for c in range(3):
-            pf[p, C_TI + c] = 0.0
-            pf[p, C_TJ + c] = 0.0
+            contact_state[p, C_TI + c] = 0.0
+            contact_state[p, C_TJ + c] = 0.0
     if DAMPING:
         for c in range(3):
-            pf[p, C_FD + c] = 0.0
+            contact_state[p, C_FD + c] = 0.0
         if HISTORY:
             for c in range(3):
-                pf[p, C_FT + c] = 0.0
-                pf[p, C_TT + c] = 0.0
+                contact_state[p, C_FT + c] = 0.0
+                contact_state[p, C_TT + c] = 0.0
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _previous_energy(p, i, j, x, v, pf, prm):
+def _previous_energy(p, i, j, x, v, contact_state, params):
     """Stored energy of contact p at the previous evaluation; positions are recovered exactly
     (to round-off) as x - dt v_(k+1/2), pointers and twist are still the stored ones."""
-    dt = prm[P_DT]
+    dt = params[P_DT]
     dx = (x[j, 0] - dt * v[j, 0]) - (x[i, 0] - dt * v[i, 0])
     dy = (x[j, 1] - dt * v[j, 1]) - (x[i, 1] - dt * v[i, 1])
     dz = (x[j, 2] - dt * v[j, 2]) - (x[i, 2] - dt * v[i, 2])
     dist = math.sqrt(dx * dx + dy * dy + dz * dz)
     nc = (dx / dist, dy / dist, dz / dist)
-    delta = 2.0 * prm[P_RADIUS] - dist
-    e = _normal_energy(delta, prm)
+    delta = 2.0 * params[P_RADIUS] - dist
+    e = _normal_energy(delta, params)
     if POINTERS:
-        e += _sr_energy(_vec(pf, p, C_N1), _vec(pf, p, C_N2), nc, prm)
+        e += _sr_energy(_vec(contact_state, p, C_N1), _vec(contact_state, p, C_N2), nc, params)
     if TWISTING:
-        e += 0.5 * prm[P_KT] * pf[p, C_PHI] * pf[p, C_PHI]
+        e += 0.5 * params[P_KT] * contact_state[p, C_PHI] * contact_state[p, C_PHI]
     if HISTORY:
         if delta > 0.0:
-            xi = _vec(pf, p, C_XI)
-            e += 0.5 * 8.0 * prm[P_GSTAR] * math.sqrt(prm[P_RED_R] * delta) * dot(xi, xi)
+            xi = _vec(contact_state, p, C_XI)
+            e += 0.5 * 8.0 * params[P_GSTAR] * math.sqrt(params[P_RED_R] * delta) * dot(xi, xi)
     return e
 
 
+# The contact loop body is split into the helpers below. They are inlined into
+# ``_pair_block`` at numba-IR level (``inline="always"``), after numba has pruned their
+# disabled ``if FLAG:`` branches, so the split costs no calls and compiles no code for
+# disabled effects. Each helper keeps the arithmetic of the loop body it replaces, term by
+# term, so results are bit-for-bit those of a single loop body.
+@njit(inline="always", nogil=True, error_model="numpy")
+def _book_dashpot_work(p, i, j, v, w, f, t, contact_state, params):
+    """Book the work dt f_d . v_k of the dashpot forces of the previous evaluation k: they
+    acted in two half kicks (v holds v_(k+1/2), f holds F_k)."""
+    dt = params[P_DT]
+    half_kick_v = 0.5 * dt / params[P_MASS]
+    half_kick_w = 0.5 * dt / params[P_INERTIA]
+    vi = _vsync(v, f, i, half_kick_v)
+    vj = _vsync(v, f, j, half_kick_v)
+    contact_state[p, C_DD] -= dt * (contact_state[p, C_FD] * (vi[0] - vj[0])
+                                    + contact_state[p, C_FD + 1] * (vi[1] - vj[1])
+                                    + contact_state[p, C_FD + 2] * (vi[2] - vj[2]))
+    if HISTORY:
+        # tangential dashpot: force f on j, torque T on both grains
+        wk = 0.0
+        for d in range(3):
+            wk += contact_state[p, C_FT + d] * (vj[d] - vi[d])
+            wk += contact_state[p, C_TT + d] * ((w[i, d] - half_kick_w * t[i, d])
+                                                + (w[j, d] - half_kick_w * t[j, d]))
+        contact_state[p, C_DD] -= dt * wk
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _book_breaking(p, i, j, x, v, w, f, t, contact_state, params):
+    """Eq. 10: a breaking contact dissipates everything it stored. Booked as the stored energy
+    at the last evaluation minus the kinetic work of its last half kick
+    (dt/4) f . (v_k + v_(k+1/2)), which closes the energy total exactly; clears its forces."""
+    dt = params[P_DT]
+    half_kick_v = 0.5 * dt / params[P_MASS]
+    half_kick_w = 0.5 * dt / params[P_INERTIA]
+    e = _previous_energy(p, i, j, x, v, contact_state, params)
+    contact_state[p, C_EBRK] += e - 0.25 * dt * _kick_work(p, i, j, v, w, f, t, contact_state,
+                                                           half_kick_v, half_kick_w, 1.0)
+    _zero_forces(p, contact_state)
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _rotated_pointers(p, i, j, w, contact_state, dt, advance_state):
+    """Contact pointers n1 (on i), n2 (on j); during a step they turn with their grains by the
+    exact rotation of the drift, omega_g dt (omega is constant during the drift)."""
+    n1 = _vec(contact_state, p, C_N1)
+    n2 = _vec(contact_state, p, C_N2)
+    if advance_state:
+        n1 = renormalized(rotate_vector(n1, w[i, 0] * dt, w[i, 1] * dt, w[i, 2] * dt))
+        n2 = renormalized(rotate_vector(n2, w[j, 0] * dt, w[j, 1] * dt, w[j, 2] * dt))
+    return n1, n2
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _advanced_twist(p, i, j, v, w, contact_state, nc, inv_dist, dt, advance_state):
+    """Twist angle phi [rad]; during a step phi += dt (omega_i - omega_j) . n_mid with the
+    normal at the middle of the drift, n_mid = n_c - dt/(2d) (I - n_c n_c) v_rel + O(dt^2)
+    (the normal moved by dt (I - n_c n_c) v_rel / d; second order like the rest of the step,
+    no sqrt needed)."""
+    phi = contact_state[p, C_PHI]
+    if advance_state:
+        rvx = v[j, 0] - v[i, 0]
+        rvy = v[j, 1] - v[i, 1]
+        rvz = v[j, 2] - v[i, 2]
+        rvn = rvx * nc[0] + rvy * nc[1] + rvz * nc[2]
+        hd = 0.5 * dt * inv_dist
+        mx = nc[0] - hd * (rvx - rvn * nc[0])
+        my = nc[1] - hd * (rvy - rvn * nc[1])
+        mz = nc[2] - hd * (rvz - rvn * nc[2])
+        phi += dt * ((w[i, 0] - w[j, 0]) * mx + (w[i, 1] - w[j, 1]) * my
+                     + (w[i, 2] - w[j, 2]) * mz)
+    return phi
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _normal_dashpot(p, i, j, v, f, contact_state, params, nc, delta, stepping):
+    """Normal dashpot force f_dn = eta v_n [N] (on i along +n_c; subtracted from the normal
+    force); kept in the contact state for the exact work bookkeeping.
+
+    v_n is the normal velocity at the time of the force, v_(k+1) ~ v_(k+1/2) + dt F_k/(2m):
+    using the half-step velocity itself (as LAMMPS/LIGGGHTS do) lags by dt/2 and biases the
+    restitution by O(dt) (-3 % for e = 0.2 at dt = tau/50). The bookkeeping books the work of
+    whatever force was applied, so it stays exact either way. Hertz: LIGGGHTS' eta =
+    -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R delta); JKR: the constant eta.
+    """
+    half_kick_v = 0.5 * params[P_DT] / params[P_MASS]
+    if stepping:
+        vn = 0.0
+        for d in range(3):
+            vn += ((v[j, d] + half_kick_v * f[j, d]) - (v[i, d] + half_kick_v * f[i, d])) * nc[d]
+    else:
+        vn = ((v[j, 0] - v[i, 0]) * nc[0] + (v[j, 1] - v[i, 1]) * nc[1]
+              + (v[j, 2] - v[i, 2]) * nc[2])
+    if HERTZ:
+        s_n = 2.0 * params[P_ESTAR] * math.sqrt(params[P_RED_R] * delta)
+        eta = -2.0 * SQRT_5_6 * params[P_BETA] * math.sqrt(s_n * params[P_RED_M])
+    else:
+        eta = params[P_ETA]
+    fdn = eta * vn
+    contact_state[p, C_FD] = fdn * nc[0]
+    contact_state[p, C_FD + 1] = fdn * nc[1]
+    contact_state[p, C_FD + 2] = fdn * nc[2]
+    return fdn
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _normal_force(p, i, j, v, f, contact_state, params, nc, delta, stepping):
+    """Normal force [N] (eq. 6 JKR, eq. 4 Hertz; positive = repulsive), damped if DAMPING.
+    JKR: the contact radius is solved from the previous step's root (kept in the state)."""
+    if HERTZ:
+        fn = hertz_force(delta, params[P_ESTAR], params[P_RED_R])
+    else:
+        y = jkr_y_warm(delta / params[P_DELTA0], contact_state[p, C_Y])
+        contact_state[p, C_Y] = y
+        fn = jkr_force_y(y, params[P_FC])
+    if DAMPING:
+        fn -= _normal_dashpot(p, i, j, v, f, contact_state, params, nc, delta, stepping)
+    return fn
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _limit_sliding(p, n1, n2, nc, contact_state, params):
+    """Move the pointers back to the sliding limit if the drift carried the sliding spring
+    beyond it, and book the plastic step.
+
+    Verlet applies the force at the limit at both ends of the step, so the kinetic energy it
+    removed is k d_c (|d| - d_c) (the work against the capped force), which is what is booked
+    (Seizinger's form). Booking (k/2)(|d|^2 - d_c^2) instead would count (k/2)(v dt)^2 too much
+    in every plastic step, an O(dt) drift of the total. The small change the correction makes
+    in the rolling spring is booked exactly.
+    """
+    z, _wn = sliding_displacement(n1, n2, nc, params[P_RADIUS])
+    z2 = dot(z, z)
+    if z2 > params[P_XIS2]:
+        zc = math.sqrt(params[P_XIS2])
+        zm = math.sqrt(z2)
+        e_other = 0.0
+        if ROLLING:
+            q = rolling_displacement(n1, n2, params[P_RED_R])
+            e_other = 0.5 * params[P_KR] * dot(q, q)
+        n1, n2 = slide_correct(n1, n2, nc, zc / zm)
+        if ROLLING:
+            q = rolling_displacement(n1, n2, params[P_RED_R])
+            e_other -= 0.5 * params[P_KR] * dot(q, q)
+        contact_state[p, C_DS] += params[P_KS] * zc * (zm - zc) + e_other
+    return n1, n2
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _limit_rolling(p, n1, n2, nc, contact_state, params):
+    """The rolling counterpart of :func:`_limit_sliding` (same plastic-step booking)."""
+    xi = rolling_displacement(n1, n2, params[P_RED_R])
+    x2 = dot(xi, xi)
+    if x2 > params[P_XIR2]:
+        xc = math.sqrt(params[P_XIR2])
+        xm = math.sqrt(x2)
+        e_other = 0.0
+        if SLIDING:
+            q, _wn = sliding_displacement(n1, n2, nc, params[P_RADIUS])
+            e_other = 0.5 * params[P_KS] * dot(q, q)
+        n1, n2 = roll_correct(n1, n2, xc / xm)
+        if SLIDING:
+            q, _wn = sliding_displacement(n1, n2, nc, params[P_RADIUS])
+            e_other -= 0.5 * params[P_KS] * dot(q, q)
+        contact_state[p, C_DR] += params[P_KR] * xc * (xm - xc) + e_other
+    return n1, n2
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _pointer_springs(p, n1, n2, nc, dist, fj, ti, tj, contact_state, params):
+    """Wada et al. (2007) rolling and sliding springs of a JKR contact: pointer corrections at
+    their limits, then their force on j and torques on i and j added to (fj, ti, tj); stores
+    the corrected pointers. With only one of the two springs enabled the pointers are
+    re-anchored every step (free rolling / free sliding)."""
+    if SLIDING and not ROLLING:
+        n1, n2 = reanchor_free_rolling(n1, n2, nc)
+    if ROLLING and not SLIDING:
+        n1, n2 = reanchor_free_sliding(n1, n2, nc)
+    if SLIDING:
+        n1, n2 = _limit_sliding(p, n1, n2, nc, contact_state, params)
+    if ROLLING:
+        n1, n2 = _limit_rolling(p, n1, n2, nc, contact_state, params)
+        xi = rolling_displacement(n1, n2, params[P_RED_R])
+        a, c_ = rolling_torques(n1, n2, xi, params[P_RED_R], params[P_KR])
+        ti = (ti[0] + a[0], ti[1] + a[1], ti[2] + a[2])
+        tj = (tj[0] + c_[0], tj[1] + c_[1], tj[2] + c_[2])
+    if SLIDING:
+        r = params[P_RADIUS]
+        z, wn = sliding_displacement(n1, n2, nc, r)
+        fs, a, c_ = sliding_force_torques(n1, n2, z, wn, dist, r, params[P_KS])
+        fj = (fj[0] + fs[0], fj[1] + fs[1], fj[2] + fs[2])
+        ti = (ti[0] + a[0], ti[1] + a[1], ti[2] + a[2])
+        tj = (tj[0] + c_[0], tj[1] + c_[1], tj[2] + c_[2])
+    _put(contact_state, p, C_N1, n1)
+    _put(contact_state, p, C_N2, n2)
+    return fj, ti, tj
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _twisting_spring(p, phi, nc, ti, tj, contact_state, params):
+    """Twisting spring: phi held to its limit (the plastic step booked as for the pointer
+    springs), stored, and its torques -/+ k_t phi n_c on i/j added to (ti, tj)."""
+    phic = params[P_PHIC]
+    if phi > phic or phi < -phic:
+        lim = phic if phi > 0.0 else -phic
+        contact_state[p, C_DT] += params[P_KT] * phic * (abs(phi) - phic)
+        phi = lim
+    contact_state[p, C_PHI] = phi
+    kp = params[P_KT] * phi
+    ti = (ti[0] - kp * nc[0], ti[1] - kp * nc[1], ti[2] - kp * nc[2])
+    tj = (tj[0] + kp * nc[0], tj[1] + kp * nc[1], tj[2] + kp * nc[2])
+    return ti, tj
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _contact_point_velocity(i, j, v, w, nc, r):
+    """Tangential velocity of j's contact point relative to i's [m/s]:
+    v_j - v_i - r (w_i + w_j) x n_c, less its normal part."""
+    wsum = (w[i, 0] + w[j, 0], w[i, 1] + w[j, 1], w[i, 2] + w[j, 2])
+    rc = cross(wsum, nc)
+    vc = (v[j, 0] - v[i, 0] - r * rc[0], v[j, 1] - v[i, 1] - r * rc[1],
+          v[j, 2] - v[i, 2] - r * rc[2])
+    vcn = dot(vc, nc)
+    return (vc[0] - vcn * nc[0], vc[1] - vcn * nc[1], vc[2] - vcn * nc[2])
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _transported_history(p, i, j, v, contact_state, params, nc, sep, kt, vt, advance_state):
+    """The history displacement xi [m] carried into the current tangent plane (its length
+    kept) and, during a step, advanced by v_t dt.
+
+    k_t = 8 G* sqrt(R delta) follows the compression, so the spring energy changes by
+    |xi|^2 (k_t,new - k_t,old)/2 without any work (the history spring is not a potential;
+    LIGGGHTS has the same model). That change is booked in the sliding channel, with the
+    compression of the previous evaluation recovered from x - dt v.
+    """
+    dt = params[P_DT]
+    xi = _vec(contact_state, p, C_XI)
+    m0 = dot(xi, xi)
+    if advance_state and m0 > 0.0:
+        ox = sep[0] - dt * (v[j, 0] - v[i, 0])
+        oy = sep[1] - dt * (v[j, 1] - v[i, 1])
+        oz = sep[2] - dt * (v[j, 2] - v[i, 2])
+        d_old = 2.0 * params[P_RADIUS] - math.sqrt(ox * ox + oy * oy + oz * oz)
+        kt_old = 8.0 * params[P_GSTAR] * math.sqrt(params[P_RED_R] * max(d_old, 0.0))
+        contact_state[p, C_DS] -= 0.5 * m0 * (kt - kt_old)
+    if m0 > 0.0:
+        xn = dot(xi, nc)
+        xi = (xi[0] - xn * nc[0], xi[1] - xn * nc[1], xi[2] - xn * nc[2])
+        m1 = dot(xi, xi)
+        if m1 > 0.0:
+            sc = math.sqrt(m0 / m1)
+            xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
+    if advance_state:
+        xi = (xi[0] + vt[0] * dt, xi[1] + vt[1] * dt, xi[2] + vt[2] * dt)
+    return xi
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _history_spring(p, i, j, v, w, contact_state, params, nc, delta, sep, fn, advance_state,
+                    fj, ti, tj):
+    """Hertz tangential history spring with Coulomb limit (LIGGGHTS-like); adds its force on j
+    and torques to (fj, ti, tj) and stores xi and its dashpot force.
+
+    As LIGGGHTS' tangential_model_history, the spring alone is held to the Coulomb limit
+    (eq. 3) and a sliding contact has no tangential dashpot. (Capping spring plus dashpot, as
+    LAMMPS' gran/hertz/history does, re-sets the spring to -(F_cap + gamma_t v_t)/k_t, which
+    can store more energy than before without any work: in a settling pile that put 25 % of
+    the dissipated energy out of balance.) The cut-back is booked as the work against the
+    capped spring force (as for the JKR springs); the dashpot's work one step later.
+    """
+    r = params[P_RADIUS]
+    vt = _contact_point_velocity(i, j, v, w, nc, r)
+    kt = 8.0 * params[P_GSTAR] * math.sqrt(params[P_RED_R] * delta)
+    xi = _transported_history(p, i, j, v, contact_state, params, nc, sep, kt, vt, advance_state)
+    fmax = params[P_MU] * abs(fn)
+    m_before = math.sqrt(dot(xi, xi))
+    ftd = (0.0, 0.0, 0.0)
+    if kt * m_before > fmax:
+        sc = fmax / (kt * m_before)
+        xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
+        m_after = math.sqrt(dot(xi, xi))
+        contact_state[p, C_DS] += kt * m_after * (m_before - m_after)
+    elif DAMPING:
+        gt = -2.0 * SQRT_5_6 * params[P_BETA] * math.sqrt(kt * params[P_RED_M])
+        ftd = (-gt * vt[0], -gt * vt[1], -gt * vt[2])
+    if DAMPING:
+        _put(contact_state, p, C_FT, ftd)
+        q = cross(nc, ftd)
+        _put(contact_state, p, C_TT, (-r * q[0], -r * q[1], -r * q[2]))
+    ft = (-kt * xi[0] + ftd[0], -kt * xi[1] + ftd[1], -kt * xi[2] + ftd[2])
+    _put(contact_state, p, C_XI, xi)
+    fj = (fj[0] + ft[0], fj[1] + ft[1], fj[2] + ft[2])
+    tq = cross(nc, ft)
+    ti = (ti[0] - r * tq[0], ti[1] - r * tq[1], ti[2] - r * tq[2])
+    tj = (tj[0] - r * tq[0], tj[1] - r * tq[1], tj[2] - r * tq[2])
+    return fj, ti, tj
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _contact_forces(p, i, j, v, w, f, contact_state, params, sep, dist, delta, stepping,
+                    advance_state):
+    """Force on j (fj; i gets -fj) and torques on i and j (ti, tj) of a live contact
+    [N, N m]; advances and stores its state (pointers, twist, history)."""
+    dt = params[P_DT]
+    inv = 1.0 / dist
+    nc = (sep[0] * inv, sep[1] * inv, sep[2] * inv)
+    n1 = (0.0, 0.0, 0.0)
+    n2 = (0.0, 0.0, 0.0)
+    if POINTERS:
+        n1, n2 = _rotated_pointers(p, i, j, w, contact_state, dt, advance_state)
+    phi = 0.0
+    if TWISTING:
+        phi = _advanced_twist(p, i, j, v, w, contact_state, nc, inv, dt, advance_state)
+    fn = _normal_force(p, i, j, v, f, contact_state, params, nc, delta, stepping)
+    fj = (fn * nc[0], fn * nc[1], fn * nc[2])
+    ti = (0.0, 0.0, 0.0)
+    tj = (0.0, 0.0, 0.0)
+    if POINTERS:
+        fj, ti, tj = _pointer_springs(p, n1, n2, nc, dist, fj, ti, tj, contact_state, params)
+    if TWISTING:
+        ti, tj = _twisting_spring(p, phi, nc, ti, tj, contact_state, params)
+    if HISTORY:
+        fj, ti, tj = _history_spring(p, i, j, v, w, contact_state, params, nc, delta, sep, fn,
+                                     advance_state, fj, ti, tj)
+    return fj, ti, tj
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
+def _store_forces(p, fj, ti, tj, contact_state):
+    """Store the force on i (j gets the opposite) and the torques on i and j."""
+    contact_state[p, C_F] = -fj[0]
+    contact_state[p, C_F + 1] = -fj[1]
+    contact_state[p, C_F + 2] = -fj[2]
+    if TORQUES:
+        _put(contact_state, p, C_TI, ti)
+        _put(contact_state, p, C_TJ, tj)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
+def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+                pair_status):
+    """Evaluate the contacts of block b: forces, torques, state and energy bookkeeping.
+
+    ``stepping``: inside a time step (v holds v_(k+1/2), f holds F_k; pointers rotate and the
+    bookkeeping runs) or a static evaluation. Writes (number broken, first contact compressed
+    beyond max_overlap or -1) into ``pair_status[b]``.
+    """
     lo = b * BLOCK
     hi = min(npair, lo + BLOCK)
-    r = prm[P_RADIUS]
-    two_r = 2.0 * r
-    dt = prm[P_DT]
-    red_r = prm[P_RED_R]
-    hm = 0.5 * dt / prm[P_MASS]
-    hI = 0.5 * dt / prm[P_INERTIA]
+    dt = params[P_DT]
+    half_kick_v = 0.5 * dt / params[P_MASS]
+    half_kick_w = 0.5 * dt / params[P_INERTIA]
     nbroken = 0
-    first_ovl = -1
+    first_overlap = -1
     for p in range(lo, hi):
-        i = pint[p, 0]
-        j = pint[p, 1]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        dz = x[j, 2] - x[i, 2]
-        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-        inv = 1.0 / dist
-        nc = (dx * inv, dy * inv, dz * inv)
-        delta = two_r - dist
-        flag = pint[p, 2]
-        if not rotate:
-            flag = FLAG_LIVE
-
-        # ---- exact bookkeeping of the previous evaluation (v holds v_(k+1/2), f holds F_k)
-        if rotate:
+        i = contact_pairs[p, 0]
+        j = contact_pairs[p, 1]
+        sep = (x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2])
+        dist = math.sqrt(sep[0] * sep[0] + sep[1] * sep[1] + sep[2] * sep[2])
+        delta = 2.0 * params[P_RADIUS] - dist
+        flag = contact_pairs[p, 2] if stepping else FLAG_LIVE
+        if stepping:
             if DAMPING:
-                # the damping force of evaluation k acted in two half kicks, work dt f_d . v_k
-                vi = _vsync(v, f, i, hm)
-                vj = _vsync(v, f, j, hm)
-                pf[p, C_DD] -= dt * (pf[p, C_FD] * (vi[0] - vj[0]) + pf[p, C_FD + 1] * (vi[1] - vj[1])
-                                     + pf[p, C_FD + 2] * (vi[2] - vj[2]))
-                if HISTORY:
-                    # tangential dashpot: force f on j, torque T on both grains
-                    wk = 0.0
-                    for d in range(3):
-                        wk += pf[p, C_FT + d] * (vj[d] - vi[d])
-                        wk += pf[p, C_TT + d] * ((w[i, d] - hI * t[i, d]) + (w[j, d] - hI * t[j, d]))
-                    pf[p, C_DD] -= dt * wk
+                _book_dashpot_work(p, i, j, v, w, f, t, contact_state, params)
             if flag == FLAG_FRESH:
                 # kinetic work of the formation step's half kick, (dt/4) f.(v_(k-1/2) + v_k)
-                pf[p, C_DF] -= 0.25 * dt * _kick_work(p, i, j, v, w, f, t, pf, hm, hI, 3.0)
-
-        # ---- end of contact
+                contact_state[p, C_DF] -= 0.25 * dt * _kick_work(
+                    p, i, j, v, w, f, t, contact_state, half_kick_v, half_kick_w, 3.0)
         if HERTZ:
             broken = delta <= 0.0
         else:
-            broken = delta < -prm[P_DELTAC]
+            broken = delta < -params[P_DELTAC]
         if broken:
-            # eq. 10: the contact breaks and everything it stored is dissipated; booked as the
-            # stored energy at the last evaluation minus the kinetic work of its last half kick
-            # (dt/4) f.(v_k + v_(k+1/2)), which closes the total exactly
-            e = _previous_energy(p, i, j, x, v, pf, prm)
-            pf[p, C_EBRK] += e - 0.25 * dt * _kick_work(p, i, j, v, w, f, t, pf, hm, hI, 1.0)
-            pint[p, 2] = FLAG_BROKEN
+            _book_breaking(p, i, j, x, v, w, f, t, contact_state, params)
+            contact_pairs[p, 2] = FLAG_BROKEN
             nbroken += 1
-            _zero_forces(p, pf)
             continue
-        if delta > prm[P_MAX_OVERLAP] and first_ovl < 0:
-            first_ovl = p
-        advance_state = rotate and flag != FLAG_NEW
-
-        # ---- contact pointers rotate with their grains (exact rotation of the drift)
-        n1 = (0.0, 0.0, 0.0)
-        n2 = (0.0, 0.0, 0.0)
-        if POINTERS:
-            n1 = _vec(pf, p, C_N1)
-            n2 = _vec(pf, p, C_N2)
-            if advance_state:
-                # the drift rotated grain g by omega_g dt (omega constant during the drift)
-                n1 = renormalized(rotate_vector(n1, w[i, 0] * dt, w[i, 1] * dt, w[i, 2] * dt))
-                n2 = renormalized(rotate_vector(n2, w[j, 0] * dt, w[j, 1] * dt, w[j, 2] * dt))
-        phi = 0.0
-        if TWISTING:
-            phi = pf[p, C_PHI]
-            if advance_state:
-                # (omega_i - omega_j).n_c at the middle of the drift: the normal moved by
-                # dt (I - n_c n_c) v_rel / d during it, so n_mid = n_c - dt/(2d) (I - n_c n_c) v_rel
-                # + O(dt^2) (second order like the rest of the step, no sqrt needed)
-                rvx = v[j, 0] - v[i, 0]
-                rvy = v[j, 1] - v[i, 1]
-                rvz = v[j, 2] - v[i, 2]
-                rvn = rvx * nc[0] + rvy * nc[1] + rvz * nc[2]
-                hd = 0.5 * dt * inv
-                mx = nc[0] - hd * (rvx - rvn * nc[0])
-                my = nc[1] - hd * (rvy - rvn * nc[1])
-                mz = nc[2] - hd * (rvz - rvn * nc[2])
-                phi += dt * ((w[i, 0] - w[j, 0]) * mx + (w[i, 1] - w[j, 1]) * my
-                             + (w[i, 2] - w[j, 2]) * mz)
-
-        # ---- normal force (eq. 6 / eq. 4), positive = repulsive
-        if HERTZ:
-            fn = hertz_force(delta, prm[P_ESTAR], red_r)
-        else:
-            y = jkr_y_warm(delta / prm[P_DELTA0], pf[p, C_Y])
-            pf[p, C_Y] = y
-            fn = jkr_force_y(y, prm[P_FC])
-        if DAMPING:
-            # normal velocity at the time of the force, v_(k+1) ~ v_(k+1/2) + dt F_k/(2m): using
-            # the half-step velocity itself (as LAMMPS/LIGGGHTS do) lags by dt/2 and biases the
-            # restitution by O(dt) (-3 % for e = 0.2 at dt = tau/50). The bookkeeping books the
-            # work of whatever force was applied, so it stays exact either way.
-            if rotate:
-                vn = 0.0
-                for d in range(3):
-                    vn += ((v[j, d] + hm * f[j, d]) - (v[i, d] + hm * f[i, d])) * nc[d]
-            else:
-                vn = ((v[j, 0] - v[i, 0]) * nc[0] + (v[j, 1] - v[i, 1]) * nc[1]
-                      + (v[j, 2] - v[i, 2]) * nc[2])
-            if HERTZ:
-                # LIGGGHTS: gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R delta)
-                s_n = 2.0 * prm[P_ESTAR] * math.sqrt(red_r * delta)
-                eta = -2.0 * SQRT_5_6 * prm[P_BETA] * math.sqrt(s_n * prm[P_RED_M])
-            else:
-                eta = prm[P_ETA]
-            fdn = eta * vn
-            fn -= fdn
-            # damping force on i (+eta v_n n_c), kept for the exact work bookkeeping
-            pf[p, C_FD] = fdn * nc[0]
-            pf[p, C_FD + 1] = fdn * nc[1]
-            pf[p, C_FD + 2] = fdn * nc[2]
-        fj = (fn * nc[0], fn * nc[1], fn * nc[2])
-        ti = (0.0, 0.0, 0.0)
-        tj = (0.0, 0.0, 0.0)
-
-        # ---- JKR tangential springs with pointer corrections
-        if POINTERS:
-            if SLIDING and not ROLLING:
-                n1, n2 = reanchor_free_rolling(n1, n2, nc)
-            if ROLLING and not SLIDING:
-                n1, n2 = reanchor_free_sliding(n1, n2, nc)
-            # Plastic steps. The drift has carried the spring from the limit to |d| > d_c;
-            # Verlet applies the force at the limit at both ends of the step, so the kinetic
-            # energy it removed is k d_c (|d| - d_c) (the work against the capped force), which
-            # is what is booked (Seizinger's form). Booking (k/2)(|d|^2 - d_c^2) instead would
-            # count (k/2)(v dt)^2 too much in every plastic step, an O(dt) drift of the total.
-            # The small change a correction makes in the other spring is booked exactly.
-            if SLIDING:
-                z, wn = sliding_displacement(n1, n2, nc, r)
-                z2 = dot(z, z)
-                if z2 > prm[P_XIS2]:
-                    zc = math.sqrt(prm[P_XIS2])
-                    zm = math.sqrt(z2)
-                    e_other = 0.0
-                    if ROLLING:
-                        q = rolling_displacement(n1, n2, red_r)
-                        e_other = 0.5 * prm[P_KR] * dot(q, q)
-                    n1, n2 = slide_correct(n1, n2, nc, zc / zm)
-                    if ROLLING:
-                        q = rolling_displacement(n1, n2, red_r)
-                        e_other -= 0.5 * prm[P_KR] * dot(q, q)
-                    pf[p, C_DS] += prm[P_KS] * zc * (zm - zc) + e_other
-            if ROLLING:
-                xi = rolling_displacement(n1, n2, red_r)
-                x2 = dot(xi, xi)
-                if x2 > prm[P_XIR2]:
-                    xc = math.sqrt(prm[P_XIR2])
-                    xm = math.sqrt(x2)
-                    e_other = 0.0
-                    if SLIDING:
-                        q, _wn = sliding_displacement(n1, n2, nc, r)
-                        e_other = 0.5 * prm[P_KS] * dot(q, q)
-                    n1, n2 = roll_correct(n1, n2, xc / xm)
-                    if SLIDING:
-                        q, _wn = sliding_displacement(n1, n2, nc, r)
-                        e_other -= 0.5 * prm[P_KS] * dot(q, q)
-                    pf[p, C_DR] += prm[P_KR] * xc * (xm - xc) + e_other
-                xi = rolling_displacement(n1, n2, red_r)
-                a, c_ = rolling_torques(n1, n2, xi, red_r, prm[P_KR])
-                ti = (ti[0] + a[0], ti[1] + a[1], ti[2] + a[2])
-                tj = (tj[0] + c_[0], tj[1] + c_[1], tj[2] + c_[2])
-            if SLIDING:
-                z, wn = sliding_displacement(n1, n2, nc, r)
-                fs, a, c_ = sliding_force_torques(n1, n2, z, wn, dist, r, prm[P_KS])
-                fj = (fj[0] + fs[0], fj[1] + fs[1], fj[2] + fs[2])
-                ti = (ti[0] + a[0], ti[1] + a[1], ti[2] + a[2])
-                tj = (tj[0] + c_[0], tj[1] + c_[1], tj[2] + c_[2])
-            _put(pf, p, C_N1, n1)
-            _put(pf, p, C_N2, n2)
-        if TWISTING:
-            phic = prm[P_PHIC]
-            if phi > phic or phi < -phic:
-                lim = phic if phi > 0.0 else -phic
-                pf[p, C_DT] += prm[P_KT] * phic * (abs(phi) - phic)
-                phi = lim
-            pf[p, C_PHI] = phi
-            kp = prm[P_KT] * phi
-            ti = (ti[0] - kp * nc[0], ti[1] - kp * nc[1], ti[2] - kp * nc[2])
-            tj = (tj[0] + kp * nc[0], tj[1] + kp * nc[1], tj[2] + kp * nc[2])
-
-        # ---- Hertz tangential history spring with Coulomb limit (LIGGGHTS-like)
-        if HISTORY:
-            # velocity of j's contact point relative to i's: v_j - v_i - r (w_i + w_j) x n_c
-            wsum = (w[i, 0] + w[j, 0], w[i, 1] + w[j, 1], w[i, 2] + w[j, 2])
-            rc = cross(wsum, nc)
-            vc = (v[j, 0] - v[i, 0] - r * rc[0], v[j, 1] - v[i, 1] - r * rc[1],
-                  v[j, 2] - v[i, 2] - r * rc[2])
-            vcn = dot(vc, nc)
-            vt = (vc[0] - vcn * nc[0], vc[1] - vcn * nc[1], vc[2] - vcn * nc[2])
-            xi = _vec(pf, p, C_XI)
-            m0 = dot(xi, xi)
-            kt = 8.0 * prm[P_GSTAR] * math.sqrt(red_r * delta)
-            if advance_state and m0 > 0.0:
-                # k_t = 8 G* sqrt(R delta) follows the compression, so the spring energy changes
-                # by |xi|^2 (k_t,new - k_t,old)/2 without any work (the history spring is not a
-                # potential; LIGGGHTS has the same model). Booked in the sliding channel, with
-                # the compression of the previous evaluation recovered from x - dt v.
-                ox = dx - dt * (v[j, 0] - v[i, 0])
-                oy = dy - dt * (v[j, 1] - v[i, 1])
-                oz = dz - dt * (v[j, 2] - v[i, 2])
-                d_old = two_r - math.sqrt(ox * ox + oy * oy + oz * oz)
-                kt_old = 8.0 * prm[P_GSTAR] * math.sqrt(red_r * max(d_old, 0.0))
-                pf[p, C_DS] -= 0.5 * m0 * (kt - kt_old)
-            if m0 > 0.0:
-                # keep the history in the current tangent plane, preserving its length
-                xn = dot(xi, nc)
-                xi = (xi[0] - xn * nc[0], xi[1] - xn * nc[1], xi[2] - xn * nc[2])
-                m1 = dot(xi, xi)
-                if m1 > 0.0:
-                    sc = math.sqrt(m0 / m1)
-                    xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
-            if advance_state:
-                xi = (xi[0] + vt[0] * dt, xi[1] + vt[1] * dt, xi[2] + vt[2] * dt)
-            # LIGGGHTS' tangential_model_history: the spring alone is held to the Coulomb
-            # limit (eq. 3); a sliding contact has no tangential dashpot. (Capping spring plus
-            # dashpot, as LAMMPS' gran/hertz/history does, re-sets the spring to
-            # -(F_cap + gamma_t v_t)/k_t, which can store more energy than before without any
-            # work: in a settling pile that put 25 % of the dissipated energy out of balance.)
-            fmax = prm[P_MU] * abs(fn)
-            m_before = math.sqrt(dot(xi, xi))
-            ftd = (0.0, 0.0, 0.0)
-            if kt * m_before > fmax:
-                sc = fmax / (kt * m_before)
-                xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
-                m_after = math.sqrt(dot(xi, xi))
-                # work against the capped spring force (same reasoning as the JKR springs)
-                pf[p, C_DS] += kt * m_after * (m_before - m_after)
-            elif DAMPING:
-                gt = -2.0 * SQRT_5_6 * prm[P_BETA] * math.sqrt(kt * prm[P_RED_M])
-                ftd = (-gt * vt[0], -gt * vt[1], -gt * vt[2])
-            if DAMPING:
-                # its work is booked exactly one step later (see the normal dashpot)
-                _put(pf, p, C_FT, ftd)
-                q = cross(nc, ftd)
-                _put(pf, p, C_TT, (-r * q[0], -r * q[1], -r * q[2]))
-            ft = (-kt * xi[0] + ftd[0], -kt * xi[1] + ftd[1], -kt * xi[2] + ftd[2])
-            _put(pf, p, C_XI, xi)
-            fj = (fj[0] + ft[0], fj[1] + ft[1], fj[2] + ft[2])
-            tq = cross(nc, ft)
-            ti = (ti[0] - r * tq[0], ti[1] - r * tq[1], ti[2] - r * tq[2])
-            tj = (tj[0] - r * tq[0], tj[1] - r * tq[1], tj[2] - r * tq[2])
-
-        # ---- store: force on i (j gets the opposite), torques on i and j
-        pf[p, C_F] = -fj[0]
-        pf[p, C_F + 1] = -fj[1]
-        pf[p, C_F + 2] = -fj[2]
-        if TORQUES:
-            _put(pf, p, C_TI, ti)
-            _put(pf, p, C_TJ, tj)
-        if flag == FLAG_NEW and rotate:
+        if delta > params[P_MAX_OVERLAP] and first_overlap < 0:
+            first_overlap = p
+        advance_state = stepping and flag != FLAG_NEW
+        fj, ti, tj = _contact_forces(p, i, j, v, w, f, contact_state, params, sep, dist, delta,
+                                     stepping, advance_state)
+        _store_forces(p, fj, ti, tj, contact_state)
+        if flag == FLAG_NEW and stepping:
             # discrete-time formation: the contact is first seen at delta >= 0, not at 0
-            pf[p, C_DF] -= _normal_energy(delta, prm)
-            pint[p, 2] = FLAG_FRESH
+            contact_state[p, C_DF] -= _normal_energy(delta, params)
+            contact_pairs[p, 2] = FLAG_FRESH
         else:
-            pint[p, 2] = FLAG_LIVE
-    pstat[b, 0] = nbroken
-    pstat[b, 1] = first_ovl
+            contact_pairs[p, 2] = FLAG_LIVE
+    pair_status[b, 0] = nbroken
+    pair_status[b, 1] = first_overlap
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _pair_par(nb, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
+def _pair_par(nb, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+              pair_status):
     for b in prange(nb):
-        _pair_block(np.int64(b), npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
+        _pair_block(np.int64(b), npair, x, v, w, f, t, contact_pairs, contact_state, params,
+                    stepping, pair_status)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def pair_forces(npair, x, v, w, f, t, pint, pf, prm, rotate, pstat):
+def pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping, pair_status):
     """Evaluate all contacts; return (number broken, first over-compressed contact or -1).
 
-    ``rotate`` is True inside a time step (pointers rotate, bookkeeping runs) and False for a
+    ``stepping`` is True inside a time step (pointers rotate, bookkeeping runs) and False for a
     static evaluation of the current state."""
     nb = _nblocks(npair)
-    if _parallel(npair, prm):
-        _pair_par(nb, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
+    if _parallel(npair, params):
+        _pair_par(nb, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+                  pair_status)
     else:
         for b in range(nb):
-            _pair_block(b, npair, x, v, w, f, t, pint, pf, prm, rotate, pstat)
+            _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+                        pair_status)
     nbroken = 0
     ovl = -1
     for b in range(nb):
-        nbroken += pstat[b, 0]
-        if ovl < 0 and pstat[b, 1] >= 0:
-            ovl = pstat[b, 1]
+        nbroken += pair_status[b, 0]
+        if ovl < 0 and pair_status[b, 1] >= 0:
+            ovl = pair_status[b, 1]
     return nbroken, ovl
 
 
 # ============================================================================ plane walls
 @njit(cache=True, nogil=True, error_model="numpy")
-def _wall_tangential(i, c0, nrm, delta, fn, x, v, w, f, t, prm, kick, wst, wp, k):
-    """Tangential force and torque of wall ``wp[k]`` on grain i (LIGGGHTS' history model, see
-    walls.py); updates the wall state block ``c0`` of grain i and books its energies:
+def _wall_tangential(i, c0, nrm, delta, fn, x, v, w, f, t, params, kick, wall_state, wall_table,
+                     k):
+    """Tangential force and torque of wall ``wall_table[k]`` on grain i (LIGGGHTS' history
+    model, see walls.py); updates the wall state block ``c0`` of grain i and books its energies:
     the k_t change (the history spring is not a potential), the Coulomb cut-back and, at
     separation, the spring energy left (the stored energy at the last evaluation minus the
     work of its last half kick, as for a pair breaking)."""
-    r = prm[P_RADIUS]
-    dt = prm[P_DT]
-    hm = 0.5 * dt / prm[P_MASS]
-    hI = 0.5 * dt / prm[P_INERTIA]
-    was_in = wst[i, c0 + WS_IN] > 0.0
+    r = params[P_RADIUS]
+    dt = params[P_DT]
+    half_kick_v = 0.5 * dt / params[P_MASS]
+    half_kick_w = 0.5 * dt / params[P_INERTIA]
+    was_in = wall_state[i, c0 + WS_IN] > 0.0
     if delta <= 0.0 and not was_in:
         return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-    a = int(wp[k, W_AXIS])
-    side = wp[k, W_SIDE]
-    xi = (wst[i, c0 + WS_XI], wst[i, c0 + WS_XI + 1], wst[i, c0 + WS_XI + 2])
+    a = int(wall_table[k, W_AXIS])
+    side = wall_table[k, W_SIDE]
+    xi = (wall_state[i, c0 + WS_XI], wall_state[i, c0 + WS_XI + 1], wall_state[i, c0 + WS_XI + 2])
     kt_old = 0.0
     if kick and was_in:
         # compression of the previous evaluation, recovered from x - dt v_(k+1/2)
-        d_old = r - side * (x[i, a] - dt * v[i, a] - wp[k, W_POS])
-        kt_old = 8.0 * wp[k, W_GSTAR] * math.sqrt(r * max(d_old, 0.0))
+        d_old = r - side * (x[i, a] - dt * v[i, a] - wall_table[k, W_POS])
+        kt_old = 8.0 * wall_table[k, W_GSTAR] * math.sqrt(r * max(d_old, 0.0))
     if delta <= 0.0:
         if kick and was_in:
             fs = (-kt_old * xi[0], -kt_old * xi[1], -kt_old * xi[2])
             q = cross(nrm, fs)
             kw = 0.0
             for d in range(3):
-                kw += fs[d] * (2.0 * v[i, d] - hm * f[i, d])
-                kw += -r * q[d] * (2.0 * w[i, d] - hI * t[i, d])
-            wst[i, c0 + WS_EB] += 0.5 * kt_old * dot(xi, xi) - 0.25 * dt * kw
+                kw += fs[d] * (2.0 * v[i, d] - half_kick_v * f[i, d])
+                kw += -r * q[d] * (2.0 * w[i, d] - half_kick_w * t[i, d])
+            wall_state[i, c0 + WS_EB] += 0.5 * kt_old * dot(xi, xi) - 0.25 * dt * kw
         for d in range(3):
-            wst[i, c0 + WS_XI + d] = 0.0
-            wst[i, c0 + WS_FT + d] = 0.0
-            wst[i, c0 + WS_TT + d] = 0.0
-        wst[i, c0 + WS_IN] = 0.0
+            wall_state[i, c0 + WS_XI + d] = 0.0
+            wall_state[i, c0 + WS_FT + d] = 0.0
+            wall_state[i, c0 + WS_TT + d] = 0.0
+        wall_state[i, c0 + WS_IN] = 0.0
         return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     # velocity of the grain's contact point (x - r n) relative to the wall, tangential part
     vv = (v[i, 0], v[i, 1], v[i, 2])
@@ -620,7 +737,7 @@ def _wall_tangential(i, c0, nrm, delta, fn, x, v, w, f, t, prm, kick, wst, wp, k
     vn = dot(vv, nrm)
     vt = (vv[0] - vn * nrm[0] - r * wxn[0], vv[1] - vn * nrm[1] - r * wxn[1],
           vv[2] - vn * nrm[2] - r * wxn[2])
-    kt = 8.0 * wp[k, W_GSTAR] * math.sqrt(r * delta)
+    kt = 8.0 * wall_table[k, W_GSTAR] * math.sqrt(r * delta)
     xi_old = xi
     advance = kick and was_in
     if advance:
@@ -628,14 +745,14 @@ def _wall_tangential(i, c0, nrm, delta, fn, x, v, w, f, t, prm, kick, wst, wp, k
         xi = (xi[0] + vt[0] * dt, xi[1] + vt[1] * dt, xi[2] + vt[2] * dt)
     xi_adv = xi
     ftd = (0.0, 0.0, 0.0)
-    fmax = wp[k, W_MU] * abs(fn)
+    fmax = wall_table[k, W_MU] * abs(fn)
     m_before = math.sqrt(dot(xi, xi))
     if kt * m_before > fmax:
         # sliding: the spring is cut back to the Coulomb limit (eq. 3), no dashpot (LIGGGHTS)
         sc = fmax / (kt * m_before)
         xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
     elif DAMPING:
-        gt = -2.0 * SQRT_5_6 * wp[k, W_BETA] * math.sqrt(kt * prm[P_MASS])
+        gt = -2.0 * SQRT_5_6 * wall_table[k, W_BETA] * math.sqrt(kt * params[P_MASS])
         ftd = (-gt * vt[0], -gt * vt[1], -gt * vt[2])
     if advance:
         # The spring's energy balance over the drift: the kinetic work of its force (the
@@ -647,22 +764,22 @@ def _wall_tangential(i, c0, nrm, delta, fn, x, v, w, f, t, prm, kick, wst, wp, k
         for d in range(3):
             d_ += 0.5 * (kt_old * xi_old[d] + kt * xi[d]) * (xi_adv[d] - xi_old[d])
         d_ += 0.5 * kt_old * dot(xi_old, xi_old) - 0.5 * kt * dot(xi, xi)
-        wst[i, c0 + WS_DS] += d_
+        wall_state[i, c0 + WS_DS] += d_
     ft = (-kt * xi[0] + ftd[0], -kt * xi[1] + ftd[1], -kt * xi[2] + ftd[2])
     q = cross(nrm, ft)
     tq = (-r * q[0], -r * q[1], -r * q[2])
     qd = cross(nrm, ftd)
     for d in range(3):
-        wst[i, c0 + WS_XI + d] = xi[d]
-        wst[i, c0 + WS_FT + d] = ftd[d]
-        wst[i, c0 + WS_TT + d] = -r * qd[d]
-    wst[i, c0 + WS_IN] = 1.0
+        wall_state[i, c0 + WS_XI + d] = xi[d]
+        wall_state[i, c0 + WS_FT + d] = ftd[d]
+        wall_state[i, c0 + WS_TT + d] = -r * qd[d]
+    wall_state[i, c0 + WS_IN] = 1.0
     return ft, tq
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _wall_force(i, x, v, w, f, t, prm, kick, wst, wp):
-    """Force and torque of all plane walls (rows of ``wp``, see walls.py) on grain i, as
+def _wall_force(i, x, v, w, f, t, params, kick, wall_state, wall_table):
+    """Force and torque of all plane walls (rows of ``wall_table``, see walls.py) on grain i, as
     ((fx, fy, fz), (tx, ty, tz)).
 
     Each wall is a flat body of infinite radius and mass: R = r, m* = m. Its elastic energy
@@ -672,54 +789,55 @@ def _wall_force(i, x, v, w, f, t, prm, kick, wst, wp):
     the next evaluation. Called with f[i], t[i] still holding F_k, T_k and v[i], w[i] the
     half-step velocities when ``kick``.
     """
-    r = prm[P_RADIUS]
-    dt = prm[P_DT]
-    hm = 0.5 * dt / prm[P_MASS]
-    hI = 0.5 * dt / prm[P_INERTIA]
+    r = params[P_RADIUS]
+    dt = params[P_DT]
+    half_kick_v = 0.5 * dt / params[P_MASS]
+    half_kick_w = 0.5 * dt / params[P_INERTIA]
     fx = 0.0
     fy = 0.0
     fz = 0.0
     tx = 0.0
     ty = 0.0
     tz = 0.0
-    for k in range(wp.shape[0]):
+    for k in range(wall_table.shape[0]):
         c0 = k * WC
-        a = int(wp[k, W_AXIS])
-        side = wp[k, W_SIDE]
+        a = int(wall_table[k, W_AXIS])
+        side = wall_table[k, W_SIDE]
         nrm = (side if a == 0 else 0.0, side if a == 1 else 0.0, side if a == 2 else 0.0)
-        delta = r - side * (x[i, a] - wp[k, W_POS])
-        in_before = wst[i, c0 + WS_FD] != 0.0
+        delta = r - side * (x[i, a] - wall_table[k, W_POS])
+        in_before = wall_state[i, c0 + WS_FD] != 0.0
         if WALL_FRICTION:
-            in_before = in_before or wst[i, c0 + WS_IN] > 0.0
+            in_before = in_before or wall_state[i, c0 + WS_IN] > 0.0
         if DAMPING and kick and in_before:
             # the damping forces of evaluation k acted in two half kicks: work dt f_d . v_k
-            wkd = wst[i, c0 + WS_FD] * side * (v[i, a] - hm * f[i, a])
+            wkd = wall_state[i, c0 + WS_FD] * side * (v[i, a] - half_kick_v * f[i, a])
             if WALL_FRICTION:
                 for d in range(3):
-                    wkd += wst[i, c0 + WS_FT + d] * (v[i, d] - hm * f[i, d])
-                    wkd += wst[i, c0 + WS_TT + d] * (w[i, d] - hI * t[i, d])
-            wst[i, c0 + WS_DD] -= dt * wkd
+                    wkd += wall_state[i, c0 + WS_FT + d] * (v[i, d] - half_kick_v * f[i, d])
+                    wkd += wall_state[i, c0 + WS_TT + d] * (w[i, d] - half_kick_w * t[i, d])
+            wall_state[i, c0 + WS_DD] -= dt * wkd
         fn = 0.0
         fdn = 0.0
         if delta > 0.0:
-            fn = hertz_force(delta, wp[k, W_ESTAR], r)
+            fn = hertz_force(delta, wall_table[k, W_ESTAR], r)
             if DAMPING:
                 # velocity extrapolated to the force time (see the pair dashpot)
-                vn = side * (v[i, a] + hm * f[i, a] if kick else v[i, a])
-                s_n = 2.0 * wp[k, W_ESTAR] * math.sqrt(r * delta)
-                eta = -2.0 * SQRT_5_6 * wp[k, W_BETA] * math.sqrt(s_n * prm[P_MASS])
+                vn = side * (v[i, a] + half_kick_v * f[i, a] if kick else v[i, a])
+                s_n = 2.0 * wall_table[k, W_ESTAR] * math.sqrt(r * delta)
+                eta = -2.0 * SQRT_5_6 * wall_table[k, W_BETA] * math.sqrt(s_n * params[P_MASS])
                 fdn = -eta * vn
                 fn += fdn
             fx += fn * nrm[0]
             fy += fn * nrm[1]
             fz += fn * nrm[2]
         if DAMPING:
-            wst[i, c0 + WS_FD] = fdn
-        if WALL_FRICTION and (delta > 0.0 or wst[i, c0 + WS_IN] > 0.0):
+            wall_state[i, c0 + WS_FD] = fdn
+        if WALL_FRICTION and (delta > 0.0 or wall_state[i, c0 + WS_IN] > 0.0):
             # (tested here: a call with this many array arguments costs ~0.1 us in reference
             # counting even when it returns at once)
-            ft, tq = _wall_tangential(i, c0, nrm, delta, fn, x, v, w, f, t, prm, kick, wst,
-                                      wp, k)
+            ft, tq = _wall_tangential(i, c0, nrm, delta, fn, x, v, w, f, t, params, kick,
+                                      wall_state,
+                                      wall_table, k)
             fx += ft[0]
             fy += ft[1]
             fz += ft[2]
@@ -730,32 +848,34 @@ def _wall_force(i, x, v, w, f, t, prm, kick, wst, wp):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _wall_pending_damping(i, v, w, f, t, prm, wst, wp):
+def _wall_pending_damping(i, v, w, f, t, params, wall_state, wall_table):
     """(dt/4) f_d . (v_(k-1/2) + v_k) summed over grain i's wall dashpots: the work of the one
     half kick the last damping forces have acted in so far (v holds v_k, f F_k)."""
-    hm = 0.5 * prm[P_DT] / prm[P_MASS]
-    hI = 0.5 * prm[P_DT] / prm[P_INERTIA]
+    half_kick_v = 0.5 * params[P_DT] / params[P_MASS]
+    half_kick_w = 0.5 * params[P_DT] / params[P_INERTIA]
     s_ = 0.0
-    for k in range(wp.shape[0]):
+    for k in range(wall_table.shape[0]):
         c0 = k * WC
-        a = int(wp[k, W_AXIS])
-        s_ += wst[i, c0 + WS_FD] * wp[k, W_SIDE] * (2.0 * v[i, a] - hm * f[i, a])
+        a = int(wall_table[k, W_AXIS])
+        s_ += wall_state[i, c0 + WS_FD] * wall_table[k, W_SIDE] * (2.0 * v[i, a]
+                                                                   - half_kick_v * f[i, a])
         if WALL_FRICTION:
             for d in range(3):
-                s_ += wst[i, c0 + WS_FT + d] * (2.0 * v[i, d] - hm * f[i, d])
-                s_ += wst[i, c0 + WS_TT + d] * (2.0 * w[i, d] - hI * t[i, d])
-    return 0.25 * prm[P_DT] * s_
+                s_ += wall_state[i, c0 + WS_FT + d] * (2.0 * v[i, d] - half_kick_v * f[i, d])
+                s_ += wall_state[i, c0 + WS_TT + d] * (2.0 * w[i, d] - half_kick_w * t[i, d])
+    return 0.25 * params[P_DT] * s_
 
 
 # ============================================================================ grain sums
 @njit(cache=True, nogil=True, error_model="numpy")
-def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst, wp):
+def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+                  grain_status, wall_state, wall_table):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
-    m = prm[P_MASS]
-    hm = 0.5 * prm[P_DT] / m
-    hi_ = 0.5 * prm[P_DT] / prm[P_INERTIA]
+    m = params[P_MASS]
+    half_kick_v = 0.5 * params[P_DT] / m
+    half_kick_w = 0.5 * params[P_DT] / params[P_INERTIA]
     bad = -1
     for i in range(lo, hi):
         fx = 0.0
@@ -766,28 +886,28 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, ws
         tz = 0.0
         for k in range(nslot[i]):
             p = slots[i, k]
-            if pint[p, 0] == i:
-                fx += pf[p, C_F]
-                fy += pf[p, C_F + 1]
-                fz += pf[p, C_F + 2]
+            if contact_pairs[p, 0] == i:
+                fx += contact_state[p, C_F]
+                fy += contact_state[p, C_F + 1]
+                fz += contact_state[p, C_F + 2]
                 if TORQUES:
-                    tx += pf[p, C_TI]
-                    ty += pf[p, C_TI + 1]
-                    tz += pf[p, C_TI + 2]
+                    tx += contact_state[p, C_TI]
+                    ty += contact_state[p, C_TI + 1]
+                    tz += contact_state[p, C_TI + 2]
             else:
-                fx -= pf[p, C_F]
-                fy -= pf[p, C_F + 1]
-                fz -= pf[p, C_F + 2]
+                fx -= contact_state[p, C_F]
+                fy -= contact_state[p, C_F + 1]
+                fz -= contact_state[p, C_F + 2]
                 if TORQUES:
-                    tx += pf[p, C_TJ]
-                    ty += pf[p, C_TJ + 1]
-                    tz += pf[p, C_TJ + 2]
+                    tx += contact_state[p, C_TJ]
+                    ty += contact_state[p, C_TJ + 1]
+                    tz += contact_state[p, C_TJ + 2]
         if GRAVITY:
-            fx += m * prm[P_GX]
-            fy += m * prm[P_GY]
-            fz += m * prm[P_GZ]
+            fx += m * params[P_GX]
+            fy += m * params[P_GY]
+            fz += m * params[P_GZ]
         if WALL:
-            wf, wt = _wall_force(i, x, v, w, f, t, prm, kick, wst, wp)
+            wf, wt = _wall_force(i, x, v, w, f, t, params, kick, wall_state, wall_table)
             fx += wf[0]
             fy += wf[1]
             fz += wf[2]
@@ -803,56 +923,61 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, ws
             t[i, 1] = ty
             t[i, 2] = tz
         if kick:
-            v[i, 0] += hm * fx
-            v[i, 1] += hm * fy
-            v[i, 2] += hm * fz
+            v[i, 0] += half_kick_v * fx
+            v[i, 1] += half_kick_v * fy
+            v[i, 2] += half_kick_v * fz
             if TORQUES:
-                w[i, 0] += hi_ * tx
-                w[i, 1] += hi_ * ty
-                w[i, 2] += hi_ * tz
+                w[i, 0] += half_kick_w * tx
+                w[i, 1] += half_kick_w * ty
+                w[i, 2] += half_kick_w * tz
         s = (fx + fy + fz + tx + ty + tz + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1]
              + w[i, 2] + x[i, 0] + x[i, 1] + x[i, 2])
         if bad < 0 and not math.isfinite(s):
             bad = i
-    gstat[b] = bad
+    grain_status[b] = bad
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst, wp):
-    for b in prange(gstat.shape[0]):
-        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst,
-                      wp)
+def _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+                grain_status, wall_state, wall_table):
+    for b in prange(grain_status.shape[0]):
+        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, contact_pairs, contact_state,
+                      params, kick, grain_status, wall_state,
+                      wall_table)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst, wp):
+def reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+                grain_status, wall_state, wall_table):
     """Sum each grain's contacts (and gravity) into F, T; optionally the closing half kick.
 
     Returns the first grain index with a non-finite state, or -1.
     """
-    if _parallel(x.shape[0], prm):
-        _reduce_par(x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst, wp)
+    if _parallel(x.shape[0], params):
+        _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+                    grain_status, wall_state, wall_table)
     else:
-        for b in range(gstat.shape[0]):
-            _reduce_block(b, x, v, w, f, t, slots, nslot, pint, pf, prm, kick, gstat, wst, wp)
-    for b in range(gstat.shape[0]):
-        if gstat[b] >= 0:
-            return gstat[b]
+        for b in range(grain_status.shape[0]):
+            _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params,
+                          kick, grain_status, wall_state, wall_table)
+    for b in range(grain_status.shape[0]):
+        if grain_status[b] >= 0:
+            return grain_status[b]
     return -1
 
 
 # ============================================================================ contact tables
 @njit(cache=True, nogil=True, error_model="numpy")
-def _in_contact(i, j, slots, nslot, pint):
+def _in_contact(i, j, slots, nslot, contact_pairs):
     for k in range(nslot[i]):
         p = slots[i, k]
-        if pint[p, 0] == j or pint[p, 1] == j:
+        if contact_pairs[p, 0] == j or contact_pairs[p, 1] == j:
             return True
     return False
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _count_block(b, x, nbr, nnbr, slots, nslot, pint, form2, counts):
+def _count_block(b, x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
@@ -867,29 +992,29 @@ def _count_block(b, x, nbr, nnbr, slots, nslot, pint, form2, counts):
             touching = d2 <= form2
             if HERTZ:
                 touching = d2 < form2
-            if touching and not _in_contact(i, j, slots, nslot, pint):
+            if touching and not _in_contact(i, j, slots, nslot, contact_pairs):
                 c += 1
     counts[b] = c
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _count_par(x, nbr, nnbr, slots, nslot, pint, form2, counts):
+def _count_par(x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts):
     for b in prange(counts.shape[0]):
-        _count_block(np.int64(b), x, nbr, nnbr, slots, nslot, pint, form2, counts)
+        _count_block(np.int64(b), x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _grow_pairs(pint, pf, need):
-    cap = pint.shape[0]
+def _grow_pairs(contact_pairs, contact_state, need):
+    cap = contact_pairs.shape[0]
     new_cap = max(need, cap + cap // 2 + 1024)
-    pint2 = np.zeros((new_cap, 3), np.int32)
-    pf2 = np.zeros((new_cap, pf.shape[1]), np.float64)
+    contact_pairs2 = np.zeros((new_cap, 3), np.int32)
+    contact_state2 = np.zeros((new_cap, contact_state.shape[1]), np.float64)
     for p in range(cap):
         for c in range(3):
-            pint2[p, c] = pint[p, c]
-        for c in range(pf.shape[1]):
-            pf2[p, c] = pf[p, c]
-    return pint2, pf2
+            contact_pairs2[p, c] = contact_pairs[p, c]
+        for c in range(contact_state.shape[1]):
+            contact_state2[p, c] = contact_state[p, c]
+    return contact_pairs2, contact_state2
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -903,65 +1028,67 @@ def _grow_slots(slots):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def add_contact(i, j, x, pint, pf, slots, nslot, cnt, dtot, prm):
+def add_contact(i, j, x, contact_pairs, contact_state, slots, nslot, cnt, dtot, params):
     """Append contact (i, j), i < j, with fresh pointers; books the formation energy.
 
-    Returns the (possibly reallocated) pint, pf, slots.
+    Returns the (possibly reallocated) contact_pairs, contact_state, slots.
     """
     npair = cnt[K_NPAIR]
-    if npair >= pint.shape[0]:
-        pint, pf = _grow_pairs(pint, pf, npair + 1)
+    if npair >= contact_pairs.shape[0]:
+        contact_pairs, contact_state = _grow_pairs(contact_pairs, contact_state, npair + 1)
     if nslot[i] >= slots.shape[1] or nslot[j] >= slots.shape[1]:
         slots = _grow_slots(slots)
     p = npair
-    pint[p, 0] = i
-    pint[p, 1] = j
-    pint[p, 2] = FLAG_NEW
-    for c in range(pf.shape[1]):
-        pf[p, c] = 0.0
+    contact_pairs[p, 0] = i
+    contact_pairs[p, 1] = j
+    contact_pairs[p, 2] = FLAG_NEW
+    for c in range(contact_state.shape[1]):
+        contact_state[p, c] = 0.0
     dx = x[j, 0] - x[i, 0]
     dy = x[j, 1] - x[i, 1]
     dz = x[j, 2] - x[i, 2]
     dist = math.sqrt(dx * dx + dy * dy + dz * dz)
     if POINTERS:
         inv = 1.0 / dist
-        pf[p, C_N1] = dx * inv
-        pf[p, C_N1 + 1] = dy * inv
-        pf[p, C_N1 + 2] = dz * inv
-        pf[p, C_N2] = -dx * inv
-        pf[p, C_N2 + 1] = -dy * inv
-        pf[p, C_N2 + 2] = -dz * inv
+        contact_state[p, C_N1] = dx * inv
+        contact_state[p, C_N1 + 1] = dy * inv
+        contact_state[p, C_N1 + 2] = dz * inv
+        contact_state[p, C_N2] = -dx * inv
+        contact_state[p, C_N2 + 1] = -dy * inv
+        contact_state[p, C_N2 + 2] = -dz * inv
     slots[i, nslot[i]] = p
     nslot[i] += 1
     slots[j, nslot[j]] = p
     nslot[j] += 1
     cnt[K_NPAIR] = npair + 1
     cnt[K_FORMED] += 1
-    return pint, pf, slots
+    return contact_pairs, contact_state, slots
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def add_contacts(pairs, x, pint, pf, slots, nslot, cnt, prm):
+def add_contacts(pairs, x, contact_pairs, contact_state, slots, nslot, cnt, params):
     """Append the initial contacts ``pairs`` (M, 2), i < j; their stored energy is part of the
     initial state, so no formation energy is booked."""
     scratch = np.zeros(NCHAN)
     for q in range(pairs.shape[0]):
-        pint, pf, slots = add_contact(pairs[q, 0], pairs[q, 1], x, pint, pf, slots, nslot, cnt,
-                                      scratch, prm)
-    return pint, pf, slots
+        contact_pairs, contact_state, slots = add_contact(pairs[q, 0], pairs[q, 1], x,
+                                                          contact_pairs, contact_state, slots,
+                                                          nslot, cnt,
+                                      scratch, params)
+    return contact_pairs, contact_state, slots
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def detect_new(x, nbr, nnbr, slots, nslot, pint, pf, cnt, dtot, prm, counts):
+def detect_new(x, nbr, nnbr, slots, nslot, contact_pairs, contact_state, cnt, dtot, params, counts):
     """Make contacts for touching pairs of the neighbour list that are not yet in contact."""
-    form = prm[P_FORM]
+    form = params[P_FORM]
     form2 = form * form
     nb = counts.shape[0]
-    if _parallel(x.shape[0], prm):
-        _count_par(x, nbr, nnbr, slots, nslot, pint, form2, counts)
+    if _parallel(x.shape[0], params):
+        _count_par(x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts)
     else:
         for b in range(nb):
-            _count_block(b, x, nbr, nnbr, slots, nslot, pint, form2, counts)
+            _count_block(b, x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts)
     for b in range(nb):
         if counts[b] == 0:
             continue
@@ -977,9 +1104,11 @@ def detect_new(x, nbr, nnbr, slots, nslot, pint, pf, cnt, dtot, prm, counts):
                 touching = d2 <= form2
                 if HERTZ:
                     touching = d2 < form2
-                if touching and not _in_contact(i, j, slots, nslot, pint):
-                    pint, pf, slots = add_contact(i, j, x, pint, pf, slots, nslot, cnt, dtot, prm)
-    return pint, pf, slots
+                if touching and not _in_contact(i, j, slots, nslot, contact_pairs):
+                    contact_pairs, contact_state, slots = add_contact(i, j, x, contact_pairs,
+                                                                      contact_state, slots, nslot,
+                                                                      cnt, dtot, params)
+    return contact_pairs, contact_state, slots
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1001,46 +1130,46 @@ def _rename_slot(g, old, new, slots, nslot):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _fold_dissipation(p, pf, dtot):
-    dtot[D_BREAK] += pf[p, C_EBRK]
-    dtot[D_FORM] += pf[p, C_DF]
+def _fold_dissipation(p, contact_state, dtot):
+    dtot[D_BREAK] += contact_state[p, C_EBRK]
+    dtot[D_FORM] += contact_state[p, C_DF]
     if ROLLING:
-        dtot[D_ROLL] += pf[p, C_DR]
+        dtot[D_ROLL] += contact_state[p, C_DR]
     if SLIDING:
-        dtot[D_SLIDE] += pf[p, C_DS]
+        dtot[D_SLIDE] += contact_state[p, C_DS]
     if TWISTING:
-        dtot[D_TWIST] += pf[p, C_DT]
+        dtot[D_TWIST] += contact_state[p, C_DT]
     if DAMPING:
-        dtot[D_DAMP] += pf[p, C_DD]
+        dtot[D_DAMP] += contact_state[p, C_DD]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat):
+def remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status):
     """Remove contacts flagged broken (highest index first, swap with last); fold their
     dissipation accumulators into the global totals."""
     npair = cnt[K_NPAIR]
     nb = _nblocks(npair)
     for b in range(nb - 1, -1, -1):
-        if pstat[b, 0] == 0:
+        if pair_status[b, 0] == 0:
             continue
         lo = b * BLOCK
         hi = min(npair, lo + BLOCK)
         for p in range(hi - 1, lo - 1, -1):
-            if pint[p, 2] != FLAG_BROKEN:
+            if contact_pairs[p, 2] != FLAG_BROKEN:
                 continue
-            _fold_dissipation(p, pf, dtot)
-            i = pint[p, 0]
-            j = pint[p, 1]
+            _fold_dissipation(p, contact_state, dtot)
+            i = contact_pairs[p, 0]
+            j = contact_pairs[p, 1]
             _drop_slot(i, p, slots, nslot)
             _drop_slot(j, p, slots, nslot)
             last = cnt[K_NPAIR] - 1
             if p != last:
-                li = pint[last, 0]
-                lj = pint[last, 1]
+                li = contact_pairs[last, 0]
+                lj = contact_pairs[last, 1]
                 for c in range(3):
-                    pint[p, c] = pint[last, c]
-                for c in range(pf.shape[1]):
-                    pf[p, c] = pf[last, c]
+                    contact_pairs[p, c] = contact_pairs[last, c]
+                for c in range(contact_state.shape[1]):
+                    contact_state[p, c] = contact_state[last, c]
                 _rename_slot(li, last, p, slots, nslot)
                 _rename_slot(lj, last, p, slots, nslot)
             cnt[K_NPAIR] = last
@@ -1049,8 +1178,9 @@ def remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat):
 
 # ============================================================================ step loop
 @njit(cache=True, nogil=True, error_model="numpy")
-def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, moving, gstat_out,
-                   wst, wp):
+def compute_forces(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, cnt, dtot, params,
+                   init, moving, grain_status_out,
+                   wall_state, wall_table):
     """Forces/torques of the current state without moving anything.
 
     With ``init`` the damping bookkeeping is primed: the first evaluation's damping force acts
@@ -1058,99 +1188,108 @@ def compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, init, 
     removed from the total here.
     """
     npair = cnt[K_NPAIR]
-    pstat = np.zeros((_nblocks(npair) + 1, 2), np.int64)
+    pair_status = np.zeros((_nblocks(npair) + 1, 2), np.int64)
     # ``moving`` is False here; it is passed in (not written as a literal) so that numba
     # compiles one version of the contact and grain loops for both the static and the
     # time-stepping call sites
-    pair_forces(npair, x, v, w, f, t, pint, pf, prm, moving, pstat)
-    gstat = np.zeros(_nblocks(x.shape[0]), np.int64)
-    gstat_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat, wst,
-                               wp)
+    pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params, moving, pair_status)
+    grain_status = np.zeros(_nblocks(x.shape[0]), np.int64)
+    grain_status_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state,
+                                      params, moving, grain_status, wall_state,
+                               wall_table)
     if WALL and DAMPING and init:
         # as for the pairs below: the first wall damping forces act in one half kick only
         for i in range(x.shape[0]):
-            dtot[D_DAMP] += _wall_pending_damping(i, v, w, f, t, prm, wst, wp)
+            dtot[D_DAMP] += _wall_pending_damping(i, v, w, f, t, params, wall_state, wall_table)
     if DAMPING and init:
-        hm = 0.5 * prm[P_DT] / prm[P_MASS]
+        half_kick_v = 0.5 * params[P_DT] / params[P_MASS]
         for p in range(npair):
-            i = pint[p, 0]
-            j = pint[p, 1]
-            hI = 0.5 * prm[P_DT] / prm[P_INERTIA]
+            i = contact_pairs[p, 0]
+            j = contact_pairs[p, 1]
+            half_kick_w = 0.5 * params[P_DT] / params[P_INERTIA]
             s_ = 0.0
             for d in range(3):
-                s_ += pf[p, C_FD + d] * ((2.0 * v[i, d] - hm * f[i, d]) - (2.0 * v[j, d] - hm * f[j, d]))
+                s_ += contact_state[p, C_FD + d] * ((2.0 * v[i, d] - half_kick_v * f[i, d])
+                                                    - (2.0 * v[j, d] - half_kick_v * f[j, d]))
                 if HISTORY:
-                    s_ -= pf[p, C_FT + d] * ((2.0 * v[i, d] - hm * f[i, d]) - (2.0 * v[j, d] - hm * f[j, d]))
-                    s_ += pf[p, C_TT + d] * ((2.0 * w[i, d] - hI * t[i, d]) + (2.0 * w[j, d] - hI * t[j, d]))
-            dtot[D_DAMP] += 0.25 * prm[P_DT] * s_
+                    s_ -= contact_state[p, C_FT + d] * ((2.0 * v[i, d] - half_kick_v * f[i, d])
+                                                        - (2.0 * v[j, d] - half_kick_v * f[j, d]))
+                    s_ += contact_state[p, C_TT + d] * ((2.0 * w[i, d] - half_kick_w * t[i, d])
+                                                        + (2.0 * w[j, d] - half_kick_w * t[j, d]))
+            dtot[D_DAMP] += 0.25 * params[P_DT] * s_
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
-            nsteps, status, moving, wst, wp):
+def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact_state, cnt, dtot,
+            params,
+            nsteps, status, moving, wall_state, wall_table):
     """Advance ``nsteps`` velocity-Verlet steps; stop early on a numerical problem.
 
-    Returns the (possibly reallocated) tables (slots, nbr, pint, pf); ``status`` receives the
-    code (params.ST_*), the offending grain/contact indices and the number of steps done.
+    Returns the (possibly reallocated) tables (slots, nbr, contact_pairs, contact_state);
+    ``status`` receives the code (params.ST_*), the offending grain/contact indices and the
+    number of steps done.
     """
     n = x.shape[0]
     ngb = _nblocks(n)
     blkmax = np.zeros(ngb)
     blkbad = np.zeros(ngb, np.int64)
-    gstat = np.zeros(ngb, np.int64)
+    grain_status = np.zeros(ngb, np.int64)
     counts = np.zeros(ngb, np.int64)
-    pstat = np.zeros((_nblocks(pint.shape[0]) + 1, 2), np.int64)
-    half_skin2 = prm[P_HALF_SKIN2]
+    pair_status = np.zeros((_nblocks(contact_pairs.shape[0]) + 1, 2), np.int64)
+    half_skin2 = params[P_HALF_SKIN2]
     status[S_CODE] = ST_OK
     status[S_INDEX] = -1
     status[S_INDEX2] = -1
     status[S_DONE] = 0
     for s in range(nsteps):
-        most, bad = kick_drift(x, v, w, f, t, xref, blkmax, blkbad, prm)
+        most, bad = kick_drift(x, v, w, f, t, xref, blkmax, blkbad, params)
         if bad >= 0:
             cnt[K_STEP] += 1
             status[S_DONE] = s + 1
             status[S_CODE] = ST_NAN
             status[S_INDEX] = bad
-            return slots, nbr, pint, pf
+            return slots, nbr, contact_pairs, contact_state
         if most > half_skin2:
-            nbr = build_half_list(x, prm[P_CUTOFF], nbr, nnbr, prm[P_PAR] > 0.0)
+            nbr = build_half_list(x, params[P_CUTOFF], nbr, nnbr, params[P_PAR] > 0.0)
             for i in range(n):
                 for d in range(3):
                     xref[i, d] = x[i, d]
             cnt[K_REBUILDS] += 1
-        pint, pf, slots = detect_new(x, nbr, nnbr, slots, nslot, pint, pf, cnt, dtot, prm,
+        contact_pairs, contact_state, slots = detect_new(x, nbr, nnbr, slots, nslot, contact_pairs,
+                                                         contact_state, cnt, dtot, params,
                                      counts)
-        if pstat.shape[0] < _nblocks(pint.shape[0]) + 1:
-            pstat = np.zeros((_nblocks(pint.shape[0]) + 1, 2), np.int64)
+        if pair_status.shape[0] < _nblocks(contact_pairs.shape[0]) + 1:
+            pair_status = np.zeros((_nblocks(contact_pairs.shape[0]) + 1, 2), np.int64)
         npair = cnt[K_NPAIR]
-        nbroken, ovl = pair_forces(npair, x, v, w, f, t, pint, pf, prm, moving, pstat)
+        nbroken, ovl = pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params,
+                                   moving, pair_status)
         if nbroken > 0:
-            remove_broken(pint, pf, slots, nslot, cnt, dtot, pstat)
-        bad = reduce_kick(x, v, w, f, t, slots, nslot, pint, pf, prm, moving, gstat, wst, wp)
+            remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status)
+        bad = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params,
+                          moving, grain_status, wall_state, wall_table)
         cnt[K_STEP] += 1
         status[S_DONE] = s + 1
         if bad >= 0:
             status[S_CODE] = ST_NAN
             status[S_INDEX] = bad
-            return slots, nbr, pint, pf
+            return slots, nbr, contact_pairs, contact_state
         if ovl >= 0:
             status[S_CODE] = ST_OVERLAP
-            status[S_INDEX] = pint[ovl, 0]
-            status[S_INDEX2] = pint[ovl, 1]
-            return slots, nbr, pint, pf
-    return slots, nbr, pint, pf
+            status[S_INDEX] = contact_pairs[ovl, 0]
+            status[S_INDEX2] = contact_pairs[ovl, 1]
+            return slots, nbr, contact_pairs, contact_state
+    return slots, nbr, contact_pairs, contact_state
 
 
 # ============================================================================ energies
 @njit(cache=True, nogil=True, error_model="numpy")
-def _energy_grain_block(b, x, v, w, f, t, prm, out, wst, wp):
+def _energy_grain_block(b, x, v, w, f, t, params, out, wall_state, wall_table):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
-    m = prm[P_MASS]
-    inertia = prm[P_INERTIA]
-    r = prm[P_RADIUS]
+    m = params[P_MASS]
+    inertia = params[P_INERTIA]
+    r = params[P_RADIUS]
     kt = 0.0
     kr = 0.0
     ug = 0.0
@@ -1163,25 +1302,25 @@ def _energy_grain_block(b, x, v, w, f, t, prm, out, wst, wp):
         kt += 0.5 * m * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1] + v[i, 2] * v[i, 2])
         kr += 0.5 * inertia * (w[i, 0] * w[i, 0] + w[i, 1] * w[i, 1] + w[i, 2] * w[i, 2])
         if GRAVITY:
-            ug -= m * (prm[P_GX] * x[i, 0] + prm[P_GY] * x[i, 1] + prm[P_GZ] * x[i, 2])
+            ug -= m * (params[P_GX] * x[i, 0] + params[P_GY] * x[i, 1] + params[P_GZ] * x[i, 2])
         if WALL:
-            for k in range(wp.shape[0]):
+            for k in range(wall_table.shape[0]):
                 c0 = k * WC
-                a = int(wp[k, W_AXIS])
-                delta = r - wp[k, W_SIDE] * (x[i, a] - wp[k, W_POS])
-                uw += hertz_energy(delta, wp[k, W_ESTAR], r)
+                a = int(wall_table[k, W_AXIS])
+                delta = r - wall_table[k, W_SIDE] * (x[i, a] - wall_table[k, W_POS])
+                uw += hertz_energy(delta, wall_table[k, W_ESTAR], r)
                 if DAMPING:
-                    dw += wst[i, c0 + WS_DD]
+                    dw += wall_state[i, c0 + WS_DD]
                 if WALL_FRICTION:
-                    ds += wst[i, c0 + WS_DS]
-                    eb += wst[i, c0 + WS_EB]
-                    if wst[i, c0 + WS_IN] > 0.0 and delta > 0.0:
-                        x2 = (wst[i, c0 + WS_XI] ** 2 + wst[i, c0 + WS_XI + 1] ** 2
-                              + wst[i, c0 + WS_XI + 2] ** 2)
-                        us += 0.5 * 8.0 * wp[k, W_GSTAR] * math.sqrt(r * delta) * x2
+                    ds += wall_state[i, c0 + WS_DS]
+                    eb += wall_state[i, c0 + WS_EB]
+                    if wall_state[i, c0 + WS_IN] > 0.0 and delta > 0.0:
+                        x2 = (wall_state[i, c0 + WS_XI] ** 2 + wall_state[i, c0 + WS_XI + 1] ** 2
+                              + wall_state[i, c0 + WS_XI + 2] ** 2)
+                        us += 0.5 * 8.0 * wall_table[k, W_GSTAR] * math.sqrt(r * delta) * x2
             if DAMPING:
                 # booked work plus the pending half kick of the last damping forces
-                dw -= _wall_pending_damping(i, v, w, f, t, prm, wst, wp)
+                dw -= _wall_pending_damping(i, v, w, f, t, params, wall_state, wall_table)
     out[b, 0] = kt
     out[b, 1] = kr
     out[b, 2] = ug
@@ -1193,68 +1332,73 @@ def _energy_grain_block(b, x, v, w, f, t, prm, out, wst, wp):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, out):
+def _energy_pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, out):
     lo = b * BLOCK
     hi = min(npair, lo + BLOCK)
-    r = prm[P_RADIUS]
-    red_r = prm[P_RED_R]
-    dt = prm[P_DT]
-    hm = 0.5 * dt / prm[P_MASS]
-    hI = 0.5 * dt / prm[P_INERTIA]
+    r = params[P_RADIUS]
+    red_r = params[P_RED_R]
+    dt = params[P_DT]
+    half_kick_v = 0.5 * dt / params[P_MASS]
+    half_kick_w = 0.5 * dt / params[P_INERTIA]
     acc = np.zeros(9)
     for p in range(lo, hi):
-        i = pint[p, 0]
-        j = pint[p, 1]
+        i = contact_pairs[p, 0]
+        j = contact_pairs[p, 1]
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
         dz = x[j, 2] - x[i, 2]
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         nc = (dx / dist, dy / dist, dz / dist)
         delta = 2.0 * r - dist
-        acc[0] += _normal_energy(delta, prm)
+        acc[0] += _normal_energy(delta, params)
         if POINTERS:
-            n1 = _vec(pf, p, C_N1)
-            n2 = _vec(pf, p, C_N2)
+            n1 = _vec(contact_state, p, C_N1)
+            n2 = _vec(contact_state, p, C_N2)
             if SLIDING:
                 z, _wn = sliding_displacement(n1, n2, nc, r)
-                acc[1] += 0.5 * prm[P_KS] * dot(z, z)
+                acc[1] += 0.5 * params[P_KS] * dot(z, z)
             if ROLLING:
                 xi = rolling_displacement(n1, n2, red_r)
-                acc[2] += 0.5 * prm[P_KR] * dot(xi, xi)
+                acc[2] += 0.5 * params[P_KR] * dot(xi, xi)
         if TWISTING:
-            acc[3] += 0.5 * prm[P_KT] * pf[p, C_PHI] * pf[p, C_PHI]
+            acc[3] += 0.5 * params[P_KT] * contact_state[p, C_PHI] * contact_state[p, C_PHI]
         if HISTORY:
             if delta > 0.0:
-                xi = _vec(pf, p, C_XI)
-                acc[1] += 0.5 * 8.0 * prm[P_GSTAR] * math.sqrt(red_r * delta) * dot(xi, xi)
+                xi = _vec(contact_state, p, C_XI)
+                acc[1] += 0.5 * 8.0 * params[P_GSTAR] * math.sqrt(red_r * delta) * dot(xi, xi)
         if ROLLING:
-            acc[4] += pf[p, C_DR]
+            acc[4] += contact_state[p, C_DR]
         if SLIDING:
-            acc[5] += pf[p, C_DS]
+            acc[5] += contact_state[p, C_DS]
         if TWISTING:
-            acc[6] += pf[p, C_DT]
+            acc[6] += contact_state[p, C_DT]
         if DAMPING:
-            acc[7] += pf[p, C_DD]
+            acc[7] += contact_state[p, C_DD]
             # pending: the last damping force has acted in one half kick so far,
             # work (dt/4) f_d . (v_(k-1/2) + v_k) with v_(k-1/2) = v_k - h F_k
             s_ = 0.0
             for d in range(3):
-                s_ += pf[p, C_FD + d] * ((2.0 * v[i, d] - hm * f[i, d]) - (2.0 * v[j, d] - hm * f[j, d]))
+                s_ += contact_state[p, C_FD + d] * ((2.0 * v[i, d] - half_kick_v * f[i, d])
+                                                    - (2.0 * v[j, d] - half_kick_v * f[j, d]))
             if HISTORY:
                 for d in range(3):
-                    s_ -= pf[p, C_FT + d] * ((2.0 * v[i, d] - hm * f[i, d]) - (2.0 * v[j, d] - hm * f[j, d]))
-                    s_ += pf[p, C_TT + d] * ((2.0 * w[i, d] - hI * t[i, d]) + (2.0 * w[j, d] - hI * t[j, d]))
+                    s_ -= contact_state[p, C_FT + d] * ((2.0 * v[i, d] - half_kick_v * f[i, d])
+                                                        - (2.0 * v[j, d] - half_kick_v * f[j, d]))
+                    s_ += contact_state[p, C_TT + d] * ((2.0 * w[i, d] - half_kick_w * t[i, d])
+                                                        + (2.0 * w[j, d] - half_kick_w * t[j, d]))
             acc[7] -= 0.25 * dt * s_
-        acc[8] += pf[p, C_DF]
-        if pint[p, 2] == FLAG_FRESH:
+        acc[8] += contact_state[p, C_DF]
+        if contact_pairs[p, 2] == FLAG_FRESH:
             # pending: kinetic work of the formation step's half kick
-            acc[8] -= 0.25 * dt * _kick_work(p, i, j, v, w, f, t, pf, hm, hI, 1.0)
+            acc[8] -= 0.25 * dt * _kick_work(p, i, j, v, w, f, t, contact_state, half_kick_v,
+                                             half_kick_w, 1.0)
     for c in range(9):
         out[b, c] = acc[c]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm, wst, wp):
+def energies(x, v, w, f, t, contact_pairs, contact_state, cnt, dtot, params, wall_state,
+             wall_table):
     """Energy bookkeeping of the synchronised state [J]: array of
     (K_trans, K_rot, U_gravity, U_normal, U_sliding, U_rolling, U_twisting,
      D_breaking, D_formation, D_rolling, D_sliding, D_twisting, D_damping)."""
@@ -1263,9 +1407,9 @@ def energies(x, v, w, f, t, pint, pf, cnt, dtot, prm, wst, wp):
     op = np.zeros((_nblocks(npair), 9))
     # serial: energies are evaluated every energy_check_every steps only
     for b in range(og.shape[0]):
-        _energy_grain_block(b, x, v, w, f, t, prm, og, wst, wp)
+        _energy_grain_block(b, x, v, w, f, t, params, og, wall_state, wall_table)
     for b in range(op.shape[0]):
-        _energy_pair_block(b, npair, x, v, w, f, t, pint, pf, prm, op)
+        _energy_pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, op)
     g = np.zeros(8)
     q = np.zeros(9)
     for b in range(og.shape[0]):
@@ -1299,27 +1443,32 @@ MODE_ENERGIES = 3     # energy vector into ``eout``
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def call(mode, nsteps, x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
-         status, pairs, eout, wst, wp):
+def call(mode, nsteps, x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact_state,
+         cnt, dtot, params,
+         status, pairs, eout, wall_state, wall_table):
     """The one compiled entry point of an effect set (a single entry point means the whole
     call tree is compiled and optimised once, not once per Python-facing function).
 
-    Returns the possibly reallocated tables (slots, nbr, pint, pf).
+    Returns the possibly reallocated tables (slots, nbr, contact_pairs, contact_state).
     """
     moving = mode == MODE_RUN          # a runtime bool (see compute_forces)
     if moving:
-        return advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, pint, pf, cnt, dtot, prm,
-                       nsteps, status, moving, wst, wp)
+        return advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact_state,
+                       cnt, dtot, params,
+                       nsteps, status, moving, wall_state, wall_table)
     if mode == MODE_INIT:
-        pint, pf, slots = add_contacts(pairs, x, pint, pf, slots, nslot, cnt, prm)
+        contact_pairs, contact_state, slots = add_contacts(pairs, x, contact_pairs, contact_state,
+                                                           slots, nslot, cnt, params)
     if mode == MODE_ENERGIES:
-        e = energies(x, v, w, f, t, pint, pf, cnt, dtot, prm, wst, wp)
+        e = energies(x, v, w, f, t, contact_pairs, contact_state, cnt, dtot, params, wall_state,
+                     wall_table)
         for c in range(e.shape[0]):
             eout[c] = e[c]
-        return slots, nbr, pint, pf
+        return slots, nbr, contact_pairs, contact_state
     gs = np.zeros(1, np.int64)
-    compute_forces(x, v, w, f, t, slots, nslot, pint, pf, cnt, dtot, prm, mode == MODE_INIT,
-                   moving, gs, wst, wp)
+    compute_forces(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, cnt, dtot, params,
+                   mode == MODE_INIT,
+                   moving, gs, wall_state, wall_table)
     status[S_CODE] = ST_OK if gs[0] < 0 else ST_NAN
     status[S_INDEX] = gs[0]
-    return slots, nbr, pint, pf
+    return slots, nbr, contact_pairs, contact_state

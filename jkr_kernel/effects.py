@@ -37,8 +37,8 @@ class Effects:
     restitution : float or None
         Hertz mode only: coefficient of restitution e in (0, 1]; the LIGGGHTS damping form
         gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R delta),
-        beta = ln e / sqrt(ln^2 e + pi^2) (PHYSICS.md s1), which reproduces e independently
-        of the impact speed (eq. 5 with the Hertz k would not). The same beta damps the
+        beta = ln e / sqrt(ln^2 e + pi^2) (docs/physics.md, the Hertz form beside eq. 5), which
+        reproduces e independently of the impact speed (eq. 5 with the Hertz k would not). The same beta damps the
         tangential spring (S_t = 8 G* sqrt(R delta)), as LIGGGHTS does. None or 1 -> no damping.
     friction : float
         Hertz mode: Coulomb coefficient mu (eq. 3), >= 0.
@@ -113,7 +113,7 @@ class Effects:
         their dashpot, which needs the damping code even when grain pairs are elastic)."""
         hertz = self.resolve_hertz(material)
         if wall and not hertz:
-            raise ValueError("wall_z: a plane wall is offered in Hertz mode only (JKR walls are "
+            raise ValueError("walls: plane walls are offered in Hertz mode only (JKR walls are "
                              "not implemented)")
         if (wall_friction or wall_damping) and not wall:
             raise ValueError("wall_friction/wall_damping: the scene has no wall")

@@ -17,36 +17,26 @@ import numpy as np
 
 from . import params as P
 from .codegen import kernel_for
-from .contact_jkr import jkr_equilibrium_stiffness
 from .effects import Effects, KernelSpec
 from .energy import energy_dict
 from .errors import NumericalInstabilityError, OverlapError, TimeStepError
 from .material import Material
+from .model import ContactModel
 from .neighbors import build_half_list
+from .state import GrainState
 from .timestep import max_dt as _max_dt
 from .timestep import recommended_dt as _recommended_dt
-from .walls import PlaneWall, wall_e_star, wall_table
+from .walls import Walls
 
 Callback = Callable[["Simulation"], Any]
 
 
-def _vectors(name: str, arr: Any, n: int | None) -> np.ndarray:
-    try:
-        a = np.array(arr, dtype=np.float64, copy=True, order="C")
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: cannot be converted to a float64 array") from None
-    if a.ndim != 2 or a.shape[1] != 3 or (n is not None and a.shape[0] != n):
-        want = f"({n}, 3)" if n is not None else "(N, 3)"
-        raise ValueError(f"{name}: shape {a.shape}, expected {want}")
-    bad = ~np.isfinite(a).all(axis=1)
-    if bad.any():
-        k = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"{name}: row {k} is not finite ({a[k].tolist()})")
-    return a
-
-
 class Simulation:
     """A JKR (or Hertz) discrete-element simulation of identical spherical grains.
+
+    Built from validated parts: the grains' :class:`~jkr_kernel.state.GrainState`, the
+    :class:`~jkr_kernel.model.ContactModel` (material, effects, gravity) and the optional
+    :class:`~jkr_kernel.walls.Walls`.
 
     Parameters
     ----------
@@ -60,6 +50,14 @@ class Simulation:
         TimeStepError unless ``allow_large_dt``.
     ids : (N,) int array, default 0..N-1; used in every message and in :meth:`state`.
     gravity : (3,) array [m/s^2] or None
+    walls : Walls or None
+        Hertz mode only: axis-aligned plane walls (``Walls(box_walls(lo, hi), material=...,
+        restitution=..., friction=...)``), each a flat body of infinite radius and mass with
+        the contact law of walls.py (LIGGGHTS' ``fix wall/gran model hertz tangential history
+        primitive``). Their elastic energy is booked in ``stored_normal``, their dashpots'
+        work in ``dissipated_damping``, their tangential spring energy in ``stored_sliding``,
+        the Coulomb cut-backs in ``dissipated_sliding``, the spring energy left at separation
+        in ``dissipated_breaking``. None (default) compiles no wall code.
     allow_large_dt : bool
     skin : float [m], default 0.2 r. Verlet-list skin; the list is rebuilt when a grain moved
         more than skin/2.
@@ -69,7 +67,8 @@ class Simulation:
         An energy-total change between two checks above ``energy_tolerance * scale`` (scale =
         sum of the absolute values of all energy terms) raises NumericalInstabilityError.
     max_initial_overlap : float [m] or None
-        Largest accepted initial compression 2 r - d; default delta_0 (JKR) or 1e-3 r (Hertz).
+        Largest accepted initial compression 2 r - d (also against a wall); default delta_0
+        (JKR) or 1e-3 r (Hertz).
     contact_tolerance : float
         Initial pairs with d <= 2 r (1 + contact_tolerance) start in contact (JKR), so touching
         aggregates built to round-off are bonded.
@@ -78,112 +77,65 @@ class Simulation:
     max_overlap : float [m] or None
         Compression at which grains count as interpenetrated (NumericalInstabilityError);
         default 0.5 r.
-    wall_z : float [m] or None
-        Hertz mode only: one frictionless plane wall z = wall_z with normal +z (grains live
-        above it), a flat body of infinite radius and mass: F = (4/3) E* sqrt(r) delta^(3/2),
-        delta = wall_z + r - z, 1/E* = (1 - nu^2)/E + (1 - nu_w^2)/E_w, damped with
-        ``Effects.restitution`` in LIGGGHTS' form (m* = m, S_n = 2 E* sqrt(r delta)); as
-        LIGGGHTS' ``fix wall/gran model hertz tangential no_history primitive zplane``.
-        Its elastic energy is booked in ``stored_normal``, its damping work in
-        ``dissipated_damping``. None (default) compiles no wall code. Shorthand for
-        ``walls=[PlaneWall("z", wall_z, +1)]``.
-    walls : sequence of PlaneWall or None
-        Hertz mode only: axis-aligned plane walls (a box: ``walls.box_walls(lo, hi)``), each a
-        flat body of infinite radius and mass with the contact law of walls.py (LIGGGHTS'
-        ``fix wall/gran model hertz tangential history primitive``). Not with ``wall_z``.
-    wall_material : Material or None
-        Elastic constants (E_w, nu_w) of the walls; default the grain material.
-    wall_restitution : float or None
-        Grain-wall coefficient of restitution e_w in (0, 1] (LIGGGHTS' damping form, PHYSICS.md
-        s1; it also damps the wall's tangential spring); default ``effects.restitution``.
-    wall_friction : float or None
-        Grain-wall Coulomb coefficient mu_w >= 0 (eq. 3). None or 0: frictionless walls, and
-        the kernel compiles no wall-friction code. Its tangential spring energy is booked in
-        ``stored_sliding``, the Coulomb cut-backs in ``dissipated_sliding``, the spring energy
-        left at separation in ``dissipated_breaking``.
     """
 
     def __init__(self, positions: Any, velocities: Any = None, omegas: Any = None,
                  material: Material | None = None, effects: Effects | None = None,
                  dt: float | None = None, *, ids: Any = None, gravity: Any = None,
-                 allow_large_dt: bool = False, skin: float | None = None,
-                 energy_check_every: int = 1000, energy_tolerance: float = 1e-2,
-                 max_initial_overlap: float | None = None, contact_tolerance: float = 1e-9,
-                 v_ref: float | None = None, max_overlap: float | None = None,
-                 wall_z: float | None = None, wall_material: Material | None = None,
-                 walls: Any = None, wall_restitution: float | None = None,
-                 wall_friction: float | None = None) -> None:
-        if not isinstance(material, Material):
-            raise ValueError(f"material = {material!r}: a jkr_kernel.Material is required")
-        effects = Effects() if effects is None else effects
-        if not isinstance(effects, Effects):
-            raise ValueError(f"effects = {effects!r}: a jkr_kernel.Effects is required")
-        self.material = material
-        self.effects = effects
-        x = _vectors("positions", positions, None)
-        n = x.shape[0]
-        if n < 1:
-            raise ValueError("positions: at least one grain is required")
-        v = np.zeros((n, 3)) if velocities is None else _vectors("velocities", velocities, n)
-        w = np.zeros((n, 3)) if omegas is None else _vectors("omegas", omegas, n)
-        if ids is None:
-            self.ids = np.arange(n, dtype=np.int64)
-        else:
-            self.ids = np.array(ids, dtype=np.int64).reshape(-1)
-            if self.ids.shape[0] != n:
-                raise ValueError(f"ids: {self.ids.shape[0]} ids for {n} grains")
-            if np.unique(self.ids).size != n:
-                raise ValueError("ids: ids must be unique")
-        g = None
-        if gravity is not None:
-            g = np.array(gravity, dtype=np.float64).reshape(-1)
-            if g.shape != (3,) or not np.isfinite(g).all():
-                raise ValueError(f"gravity = {gravity!r}: a finite 3-vector [m/s^2] is required")
-            if not g.any():
-                g = None
-        self.gravity = g
-        self.hertz = effects.resolve_hertz(material)
-        self.walls = self._walls(wall_z, walls)
-        self.wall_z = float(wall_z) if wall_z is not None else None
-        has_wall = bool(self.walls)
-        if has_wall and not self.hertz:
-            raise ValueError("wall_z/walls: plane walls are offered in Hertz mode only (JKR walls "
-                             "are not implemented)")
-        if wall_material is not None and not isinstance(wall_material, Material):
-            raise ValueError(f"wall_material = {wall_material!r}: a jkr_kernel.Material is required")
-        for name, value in (("wall_material", wall_material), ("wall_restitution", wall_restitution),
-                            ("wall_friction", wall_friction)):
-            if value is not None and not has_wall:
-                raise ValueError(f"{name} given without wall_z or walls")
-        self.wall_material = (wall_material or material) if has_wall else None
-        self.wall_restitution = self._wall_restitution(wall_restitution) if has_wall else None
-        self.wall_friction = self._wall_friction(wall_friction) if has_wall else 0.0
-        self.wall_e_star = wall_e_star(material, self.wall_material) if has_wall else 0.0
-        self._wp = (wall_table(self.walls, material, self.wall_material, self.wall_restitution,
-                               self.wall_friction) if has_wall else np.zeros((0, P.NWPARAM)))
-        wall_damping = self.wall_restitution is not None and self.wall_restitution < 1.0
-        self.spec: KernelSpec = effects.kernel_key(material, gravity=g is not None,
-                                                   wall=has_wall,
-                                                   wall_friction=self.wall_friction > 0.0,
-                                                   wall_damping=wall_damping)
-        r = material.radius
+                 walls: Walls | None = None, allow_large_dt: bool = False,
+                 skin: float | None = None, energy_check_every: int = 1000,
+                 energy_tolerance: float = 1e-2, max_initial_overlap: float | None = None,
+                 contact_tolerance: float = 1e-9, v_ref: float | None = None,
+                 max_overlap: float | None = None) -> None:
+        model = ContactModel.build(material, effects, gravity)
+        grains = GrainState.from_arrays(positions, velocities, omegas, ids)
+        self.model = model
+        self.material = model.material
+        self.effects = model.effects
+        self.hertz = model.hertz
+        self.gravity = model.gravity
+        self.ids = grains.ids
+        self.walls = self._resolve_walls(walls)
+        self.spec: KernelSpec = model.kernel_spec(self.walls)
+        self.v_ref = self._reference_speed(grains, v_ref)
+        self.dt = self._time_step(dt, allow_large_dt)
+        self._set_tolerances(skin, energy_check_every, energy_tolerance, max_overlap)
+        r = self.material.radius
+        if max_initial_overlap is None:
+            max_initial_overlap = 1e-3 * r if self.hertz else self.material.delta_0
+        self._check_overlaps(grains.positions, float(max_initial_overlap))
+        self._check_wall_overlaps(grains.positions, float(max_initial_overlap))
+        self._params = model.kernel_params(self.dt, self.skin, self.max_overlap)
+        self._allocate(grains)
+        self.kernel = kernel_for(self.spec)
+        self._start(self._initial_pairs(grains.positions, contact_tolerance))
 
-        # ---- time step
+    # ------------------------------------------------------------------ setup helpers
+    def _resolve_walls(self, walls: Any) -> Walls | None:
+        if walls is None:
+            return None
+        if not isinstance(walls, Walls):
+            raise ValueError(f"walls = {walls!r}: a jkr_kernel.Walls is required "
+                             "(Walls(planes, material=None, restitution=None, friction=0.0))")
+        if not self.hertz:
+            raise ValueError("walls: plane walls are offered in Hertz mode only (JKR walls "
+                             "are not implemented)")
+        return walls.resolved(self.material, self.effects.restitution)
+
+    def _reference_speed(self, grains: GrainState, v_ref: float | None) -> float | None:
+        """Hertz mode: the speed of the contact-time bound (default 2 max|v|, at least 1 mm/s)."""
         if self.hertz:
-            vmax = float(np.sqrt((v * v).sum(axis=1)).max()) if n else 0.0
-            self.v_ref = float(v_ref) if v_ref else max(2.0 * vmax, 1e-3)
-        else:
-            self.v_ref = float(v_ref) if v_ref else None
-        bound = _max_dt(material, effects, self.v_ref)
-        tau_wall = None
-        if self.walls:
-            # grain-wall contact time, eq. 1 with R = r, M = m, at the grain speed v_ref
-            tau_wall = self.wall_contact_time(self.v_ref)
-            bound = min(bound, tau_wall / 20.0)
+            return float(v_ref) if v_ref else max(2.0 * grains.max_speed(), 1e-3)
+        return float(v_ref) if v_ref else None
+
+    def _time_step(self, dt: float | None, allow_large_dt: bool) -> float:
+        """The validated time step [s]; None picks the recommended one."""
+        material, effects = self.material, self.effects
+        bound = self.max_dt()
         if dt is None:
             dt = _recommended_dt(material, effects, self.v_ref)
-            if tau_wall is not None:
-                dt = min(dt, tau_wall / 50.0)
+            if self.walls is not None:
+                dt = min(dt, self.wall_contact_time(self.v_ref) / 50.0)
         dt = float(dt)
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt = {dt!r}: the time step must be a finite value > 0 s")
@@ -192,14 +144,17 @@ class Simulation:
                     if not self.hertz else f"v_ref = {self.v_ref:.3g} m/s")
             raise TimeStepError(f"dt = {dt:.4e} s exceeds max_dt = {bound:.4e} s ({unit}); "
                                 "pass allow_large_dt=True to run anyway")
-        self.dt = dt
+        return dt
 
-        # ---- skin, tolerances
+    def _set_tolerances(self, skin: float | None, energy_check_every: int,
+                        energy_tolerance: float, max_overlap: float | None) -> None:
+        r = self.material.radius
         skin = 0.2 * r if skin is None else float(skin)
         if not (math.isfinite(skin) and skin > 0):
             raise ValueError(f"skin = {skin!r}: must be > 0 m")
-        if not self.hertz and skin <= material.delta_c:
-            raise ValueError(f"skin = {skin!r}: must exceed delta_c = {material.delta_c:.3e} m")
+        if not self.hertz and skin <= self.material.delta_c:
+            raise ValueError(f"skin = {skin!r}: must exceed delta_c = "
+                             f"{self.material.delta_c:.3e} m")
         self.skin = skin
         if int(energy_check_every) < 1:
             raise ValueError(f"energy_check_every = {energy_check_every!r}: must be >= 1")
@@ -207,32 +162,28 @@ class Simulation:
         if not (energy_tolerance > 0):
             raise ValueError(f"energy_tolerance = {energy_tolerance!r}: must be > 0")
         self.energy_tolerance = float(energy_tolerance)
-        if max_initial_overlap is None:
-            max_initial_overlap = 1e-3 * r if self.hertz else material.delta_0
         self.max_overlap = 0.5 * r if max_overlap is None else float(max_overlap)
 
-        self._check_overlaps(x, float(max_initial_overlap))
-        for wall in self.walls:
-            ovl = wall.overlap(x, r)
-            bad = np.flatnonzero(ovl > float(max_initial_overlap))
+    def _check_wall_overlaps(self, x: np.ndarray, tol: float) -> None:
+        if self.walls is None:
+            return
+        for wall in self.walls.planes:
+            ovl = wall.overlap(x, self.material.radius)
+            bad = np.flatnonzero(ovl > tol)
             if bad.size:
                 k = int(bad[np.argmax(ovl[bad])])
-                where = (f"z = {wall.position}" if self.wall_z is not None
-                         else f"{wall.name}")
-                raise OverlapError(f"{bad.size} grains overlap the wall {where} by more "
-                                   f"than {float(max_initial_overlap):.3e} m; largest "
-                                   f"{ovl[k]:.3e} m (grain {self.ids[k]})",
-                                   [(int(self.ids[k]), -1, float(ovl[k]))])
+                raise OverlapError(f"{bad.size} grains overlap the wall {wall.name} by more "
+                                   f"than {tol:.3e} m; largest {ovl[k]:.3e} m (grain "
+                                   f"{self.ids[k]})", [(int(self.ids[k]), -1, float(ovl[k]))])
 
-        # ---- parameter vector
-        self._prm = self._params(dt, skin, g)
-
-        # ---- state arrays (tables for disabled effects are not allocated)
+    def _allocate(self, grains: GrainState) -> None:
+        """The kernel's state arrays; tables of disabled effects get no columns."""
         spec = self.spec
-        self._x, self._v, self._w = x, v, w
+        n = grains.n
+        self._x, self._v, self._w = grains.positions, grains.velocities, grains.omegas
         self._f = np.zeros((n, 3))
         self._t = np.zeros((n, 3)) if spec.torques else np.zeros((0, 3))
-        self._xref = x.copy()
+        self._xref = self._x.copy()
         self._nslot = np.zeros(n, np.int32)
         self._slots = np.zeros((n, 8), np.int32)
         self._nnbr = np.zeros(n, np.int32)
@@ -240,21 +191,23 @@ class Simulation:
         self._cnt = np.zeros(P.NCOUNT, np.int64)
         self._dtot = np.zeros(P.NCHAN)
         self._status = np.zeros(P.NSTATUS, np.int64)
-        # per-grain wall state: damping force of the last evaluation, booked damping work
-        # (one block of spec.wall_layout()["WC"] columns per wall, see effects.py)
+        # per grain and wall: one block of spec.wall_layout()["WC"] columns (see effects.py)
         wc = spec.wall_layout()["WC"]
-        self._wst = np.zeros((n, wc * len(self.walls))) if spec.wall else np.zeros((0, wc))
+        n_walls = len(self.walls.planes) if self.walls is not None else 0
+        self._wall_state = np.zeros((n, wc * n_walls)) if spec.wall else np.zeros((0, wc))
+        self._wall_table = (self.walls.table(self.material) if self.walls is not None
+                            else np.zeros((0, P.NWPARAM)))
         self.layout = spec.layout()
-        pairs = self._initial_pairs(x, contact_tolerance)
-        cap = max(1024, int(1.5 * len(pairs)) + n // 4)
-        self._pint = np.zeros((cap, 3), np.int32)
-        self._pf = np.zeros((cap, self.layout["NC"]))
-
-        self.kernel = kernel_for(spec)
         self._eout = np.zeros(13)
+
+    def _start(self, pairs: np.ndarray) -> None:
+        """Make the initial contacts ``pairs``, evaluate the forces, record the energies."""
+        cap = max(1024, int(1.5 * len(pairs)) + self._x.shape[0] // 4)
+        self._contact_pairs = np.zeros((cap, 3), np.int32)
+        self._contact_state = np.zeros((cap, self.layout["NC"]))
         self._sync_threads()
-        self._nbr = build_half_list(self._x, self._prm[P.P_CUTOFF], self._nbr, self._nnbr,
-                                    self._prm[P.P_PAR] > 0.0)
+        self._nbr = build_half_list(self._x, self._params[P.P_CUTOFF], self._nbr, self._nnbr,
+                                    self._params[P.P_PAR] > 0.0)
         self._call(self.kernel.MODE_INIT, 0, pairs)
         self._cnt[P.K_FORMED] = 0   # count only contacts made during the run
         if self._status[P.S_CODE] != P.ST_OK:
@@ -264,89 +217,6 @@ class Simulation:
         self._last = self.energies()
         self._ke_last = self._grain_ke()
         self._record(self._last)
-
-    # ------------------------------------------------------------------ setup helpers
-    def _params(self, dt: float, skin: float, g: np.ndarray | None) -> np.ndarray:
-        m = self.material
-        prm = np.zeros(P.NPARAM)
-        prm[P.P_RADIUS] = m.radius
-        prm[P.P_MASS] = m.mass
-        prm[P.P_INERTIA] = m.moment_of_inertia
-        prm[P.P_DT] = dt
-        prm[P.P_RED_R] = m.reduced_radius
-        prm[P.P_RED_M] = m.reduced_mass
-        prm[P.P_ESTAR] = m.e_star
-        prm[P.P_GSTAR] = m.g_star
-        prm[P.P_MU] = self.effects.friction
-        if not self.hertz:
-            prm[P.P_FC] = m.f_c
-            prm[P.P_DELTA0] = m.delta_0
-            prm[P.P_DELTAC] = m.delta_c
-            prm[P.P_KR] = m.k_roll
-            prm[P.P_KS] = m.k_slide
-            prm[P.P_KT] = m.k_twist
-            prm[P.P_XIR2] = m.xi_crit**2
-            prm[P.P_XIS2] = m.xi_slide_crit**2
-            prm[P.P_PHIC] = m.phi_twist_crit
-            if self.effects.normal_damping:
-                k_n0 = jkr_equilibrium_stiffness(m.f_c, m.delta_0)
-                prm[P.P_ETA] = 2.0 * self.effects.normal_damping * math.sqrt(m.reduced_mass * k_n0)
-        elif self.effects.restitution is not None and self.effects.restitution < 1.0:
-            le = math.log(self.effects.restitution)
-            prm[P.P_BETA] = le / math.sqrt(le * le + math.pi**2)
-        if g is not None:
-            prm[P.P_GX], prm[P.P_GY], prm[P.P_GZ] = g
-        prm[P.P_HALF_SKIN2] = (0.5 * skin) ** 2
-        prm[P.P_CUTOFF] = 2.0 * m.radius + skin
-        prm[P.P_FORM] = 2.0 * m.radius
-        prm[P.P_MAX_OVERLAP] = self.max_overlap
-        return prm
-
-    @staticmethod
-    def _walls(wall_z: Any, walls: Any) -> tuple[PlaneWall, ...]:
-        if wall_z is not None and walls is not None:
-            raise ValueError("wall_z and walls: give one of them (wall_z is the floor "
-                             "walls=[PlaneWall('z', wall_z, +1)])")
-        if wall_z is not None:
-            try:
-                wz = float(wall_z)
-            except (TypeError, ValueError):
-                raise ValueError(f"wall_z = {wall_z!r}: a finite height [m] is required") from None
-            if not math.isfinite(wz):
-                raise ValueError(f"wall_z = {wall_z!r}: a finite height [m] is required")
-            return (PlaneWall("z", wz, 1),)
-        if walls is None:
-            return ()
-        out = tuple(walls)
-        for k, wl in enumerate(out):
-            if not isinstance(wl, PlaneWall):
-                raise ValueError(f"walls[{k}] = {wl!r}: a jkr_kernel.walls.PlaneWall is required")
-        if not out:
-            raise ValueError("walls = []: give at least one wall, or None for no walls")
-        return out
-
-    def _wall_restitution(self, e: Any) -> float | None:
-        if e is None:
-            return self.effects.restitution
-        try:
-            ev = float(e)
-        except (TypeError, ValueError):
-            raise ValueError(f"wall_restitution = {e!r}: a number in (0, 1] is required") from None
-        if not (math.isfinite(ev) and 0.0 < ev <= 1.0):
-            raise ValueError(f"wall_restitution = {e!r}: must lie in (0, 1]")
-        return ev
-
-    @staticmethod
-    def _wall_friction(mu: Any) -> float:
-        if mu is None:
-            return 0.0
-        try:
-            mv = float(mu)
-        except (TypeError, ValueError):
-            raise ValueError(f"wall_friction = {mu!r}: a number >= 0 is required") from None
-        if not (math.isfinite(mv) and mv >= 0.0):
-            raise ValueError(f"wall_friction = {mu!r}: must be a finite value >= 0")
-        return mv
 
     def _check_overlaps(self, x: np.ndarray, tol: float) -> None:
         from scipy.spatial import cKDTree
@@ -398,19 +268,16 @@ class Simulation:
         """Largest accepted dt for this scene [s] (see timestep.py; with a wall also
         tau_wall/20)."""
         bound = _max_dt(self.material, self.effects, self.v_ref)
-        if self.walls:
+        if self.walls is not None:
             bound = min(bound, self.wall_contact_time(self.v_ref) / 20.0)
         return bound
 
     def wall_contact_time(self, v: float) -> float:
         """Hertz grain-wall contact duration at impact speed v [s]: eq. 1 with R = r, M = m,
         tau = 2.87 (m^2 / (r E*^2 v))^(1/5), E* the grain-wall modulus."""
-        if not self.walls:
+        if self.walls is None:
             raise ValueError("wall_contact_time: this simulation has no wall")
-        if not (v > 0):
-            raise ValueError(f"v = {v!r}: the contact time needs an impact speed > 0 m/s")
-        m = self.material
-        return 2.87 * (m.mass**2 / (m.radius * self.wall_e_star**2 * v)) ** 0.2
+        return self.walls.contact_time(self.material, v)
 
     @property
     def time(self) -> float:
@@ -466,17 +333,18 @@ class Simulation:
         return self
 
     def _sync_threads(self) -> None:
-        self._prm[P.P_PAR] = 1.0 if numba.get_num_threads() > 1 else 0.0
+        self._params[P.P_PAR] = 1.0 if numba.get_num_threads() > 1 else 0.0
 
     _NO_PAIRS = np.zeros((0, 2), np.int64)
 
     def _call(self, mode: int, nsteps: int = 0, pairs: np.ndarray | None = None) -> None:
         self._sync_threads()
-        self._slots, self._nbr, self._pint, self._pf = self.kernel.call(
+        self._slots, self._nbr, self._contact_pairs, self._contact_state = self.kernel.call(
             mode, nsteps, self._x, self._v, self._w, self._f, self._t, self._xref, self._slots,
-            self._nslot, self._nbr, self._nnbr, self._pint, self._pf, self._cnt, self._dtot,
-            self._prm, self._status, self._NO_PAIRS if pairs is None else pairs, self._eout,
-            self._wst, self._wp)
+            self._nslot, self._nbr, self._nnbr, self._contact_pairs, self._contact_state,
+            self._cnt, self._dtot, self._params, self._status,
+            self._NO_PAIRS if pairs is None else pairs, self._eout, self._wall_state,
+            self._wall_table)
 
     def _advance(self, nsteps: int) -> None:
         st = self._status
@@ -498,7 +366,7 @@ class Simulation:
         out = []
         for k in range(int(self._nslot[i])):
             p = int(self._slots[i, k])
-            a, b = int(self._pint[p, 0]), int(self._pint[p, 1])
+            a, b = int(self._contact_pairs[p, 0]), int(self._contact_pairs[p, 1])
             out.append(b if a == i else a)
         return out
 
@@ -554,14 +422,14 @@ class Simulation:
     def contacts(self) -> dict[str, np.ndarray]:
         """Live contacts: grain ids (P, 2), indices (P, 2), and the contact-state columns."""
         npair = self.n_contacts
-        idx = self._pint[:npair, :2].astype(np.int64)
+        idx = self._contact_pairs[:npair, :2].astype(np.int64)
         out = {"ids": self.ids[idx], "index": idx}
         lay = self.layout
         for name, key in (("n1", "N1"), ("n2", "N2"), ("shear_history", "XI")):
             if key in lay:
-                out[name] = self._pf[:npair, lay[key]:lay[key] + 3].copy()
+                out[name] = self._contact_state[:npair, lay[key]:lay[key] + 3].copy()
         if "PHI" in lay:
-            out["twist"] = self._pf[:npair, lay["PHI"]].copy()
+            out["twist"] = self._contact_state[:npair, lay["PHI"]].copy()
         return out
 
     def state(self) -> dict[str, np.ndarray]:

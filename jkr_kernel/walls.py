@@ -2,7 +2,7 @@
 
 A wall is a flat body of infinite radius and mass, LIGGGHTS' ``fix wall/gran model hertz
 tangential history primitive type T xplane|yplane|zplane C``. The grain-wall contact is the
-Hertz contact with R = r, m* = m (PHYSICS.md eq. 4, section 1):
+Hertz contact with R = r, m* = m (docs/physics.md eq. 4 and its Hertz damping form):
 
 * normal: F_n = (4/3) E* sqrt(r) delta^(3/2), delta = r - s (x_a - c) for a wall at x_a = c with
   grains on its side s = +1 (normal +e_a) or s = -1 (normal -e_a); 1/E* = (1 - nu^2)/E +
@@ -76,6 +76,101 @@ class PlaneWall:
         return r - self.side * (x[:, self.axis] - self.position)
 
 
+
+def _restitution(value: Any) -> float | None:
+    if value is None:
+        return None
+    try:
+        e = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"Walls.restitution = {value!r}: a number in (0, 1] is required") from None
+    if not (math.isfinite(e) and 0.0 < e <= 1.0):
+        raise ValueError(f"Walls.restitution = {value!r}: must lie in (0, 1]")
+    return e
+
+
+def _friction(value: Any) -> float:
+    if value is None:
+        return 0.0
+    try:
+        mu = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"Walls.friction = {value!r}: a number >= 0 is required") from None
+    if not (math.isfinite(mu) and mu >= 0.0):
+        raise ValueError(f"Walls.friction = {value!r}: must be a finite value >= 0")
+    return mu
+
+
+@dataclass(frozen=True)
+class Walls:
+    """The plane walls of a (Hertz-mode) simulation and their contact with the grains.
+
+    Parameters
+    ----------
+    planes : sequence of PlaneWall
+        At least one wall (a box: :func:`box_walls`).
+    material : Material or None
+        Elastic constants (E_w, nu_w) of the walls; None: the grain material.
+    restitution : float or None
+        Grain-wall coefficient of restitution e_w in (0, 1] (LIGGGHTS' damping form beside eq. 5 of
+        docs/physics.md; it also damps the wall's tangential spring); None: ``Effects.restitution``.
+    friction : float or None
+        Grain-wall Coulomb coefficient mu_w >= 0 (eq. 3). None or 0: frictionless walls, and
+        the kernel compiles no wall-friction code.
+    """
+
+    planes: Sequence[PlaneWall]
+    material: Material | None = None
+    restitution: float | None = None
+    friction: float | None = 0.0
+
+    def __post_init__(self) -> None:
+        try:
+            planes = tuple(self.planes)
+        except TypeError:
+            raise ValueError(f"Walls.planes = {self.planes!r}: a sequence of PlaneWall is "
+                             "required") from None
+        if not planes:
+            raise ValueError("Walls.planes = (): give at least one wall (or no Walls at all)")
+        for k, plane in enumerate(planes):
+            if not isinstance(plane, PlaneWall):
+                raise ValueError(f"Walls.planes[{k}] = {plane!r}: a jkr_kernel.walls.PlaneWall "
+                                 "is required")
+        object.__setattr__(self, "planes", planes)
+        if self.material is not None and not isinstance(self.material, Material):
+            raise ValueError(f"Walls.material = {self.material!r}: a jkr_kernel.Material is "
+                             "required")
+        object.__setattr__(self, "restitution", _restitution(self.restitution))
+        object.__setattr__(self, "friction", _friction(self.friction))
+
+    def resolved(self, grain: Material, restitution: float | None) -> "Walls":
+        """These walls with the defaults filled in: the grain material and the grain-grain
+        ``restitution`` where none was given."""
+        return Walls(self.planes, self.material or grain,
+                     self.restitution if self.restitution is not None else restitution,
+                     self.friction)
+
+    @property
+    def damped(self) -> bool:
+        """Whether the grain-wall contacts have dashpots (e_w < 1)."""
+        return self.restitution is not None and self.restitution < 1.0
+
+    def e_star(self, grain: Material) -> float:
+        """Grain-wall E* [Pa] (the walls' material, else the grain's)."""
+        return wall_e_star(grain, self.material or grain)
+
+    def contact_time(self, grain: Material, v: float) -> float:
+        """Hertz grain-wall contact duration at impact speed v [s]: eq. 1 with R = r, M = m,
+        tau = 2.87 (m^2 / (r E*^2 v))^(1/5), E* the grain-wall modulus."""
+        if not (v > 0):
+            raise ValueError(f"v = {v!r}: the contact time needs an impact speed > 0 m/s")
+        return 2.87 * (grain.mass**2 / (grain.radius * self.e_star(grain)**2 * v)) ** 0.2
+
+    def table(self, grain: Material) -> np.ndarray:
+        """The kernel's wall table (see :func:`wall_table`)."""
+        return wall_table(self.planes, grain, self.material or grain, self.restitution,
+                          self.friction)
+
 def box_walls(lo: Sequence[float], hi: Sequence[float],
               faces: Iterable[str] = ("floor", "x", "y")) -> tuple[PlaneWall, ...]:
     """Walls of an axis-aligned box [m]: ``faces`` from "floor" (z = lo_z), "ceiling"
@@ -96,7 +191,7 @@ def box_walls(lo: Sequence[float], hi: Sequence[float],
 
 
 def wall_e_star(grain: Material, wall: Material) -> float:
-    """Grain-wall E* [Pa]: 1/E* = (1 - nu^2)/E + (1 - nu_w^2)/E_w (PHYSICS.md eq. 4)."""
+    """Grain-wall E* [Pa]: 1/E* = (1 - nu^2)/E + (1 - nu_w^2)/E_w (docs/physics.md eq. 4)."""
     return 1.0 / ((1.0 - grain.poisson**2) / grain.youngs_modulus
                   + (1.0 - wall.poisson**2) / wall.youngs_modulus)
 
@@ -109,7 +204,8 @@ def wall_g_star(grain: Material, wall: Material) -> float:
 
 
 def damping_beta(e: float | None) -> float:
-    """beta = ln e / sqrt(ln^2 e + pi^2) (PHYSICS.md section 1); 0 for e = None or 1."""
+    """beta = ln e / sqrt(ln^2 e + pi^2) (docs/physics.md, the Hertz form beside eq. 5); 0 for
+    e = None or 1."""
     if e is None or e >= 1.0:
         return 0.0
     le = math.log(e)

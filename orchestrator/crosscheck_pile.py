@@ -251,8 +251,8 @@ def kernel_simulation(spec: PileSpec, plan: Any, x: np.ndarray):
     g = plan.scene.gravity
     return jkr_kernel.Simulation(
         x, None, None, mat, eff, dt=plan.timestep.dt, gravity=[0.0, 0.0, -g.magnitude],
-        walls=box_walls(spec.box_lo, spec.box_hi, spec.walls), wall_material=wmat,
-        wall_restitution=spec.wall_restitution, wall_friction=spec.wall_friction,
+        walls=jkr_kernel.Walls(box_walls(spec.box_lo, spec.box_hi, spec.walls), material=wmat,
+                               restitution=spec.wall_restitution, friction=spec.wall_friction),
         v_ref=plan.timestep.speed, energy_check_every=spec.sample_every,
         skin=plan.max_radius * plan.scene.numerics.skin_fraction,   # LIGGGHTS' neighbor skin
         ids=np.arange(1, len(x) + 1))

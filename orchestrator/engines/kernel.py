@@ -126,7 +126,8 @@ def make_simulation(plan: Plan, st: dict[str, Any]):
     if s.has("gravity"):
         g = np.array(s.gravity.direction, float)
         gravity = s.gravity.magnitude * g / np.linalg.norm(g)
-    wall = {"wall_z": 0.0, "wall_material": _wall_material(plan)} \
+    wall = {"walls": jkr_kernel.Walls([jkr_kernel.PlaneWall("z", 0.0, 1)],
+                                      material=_wall_material(plan))} \
         if isinstance(s, DropScene) else {}
     try:
         return jkr_kernel.Simulation(st["positions"], st["velocities"], st["omegas"],

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from jkr_kernel import Effects, Material, PlaneWall, Simulation, box_walls
+from jkr_kernel import Effects, Material, PlaneWall, Simulation, Walls, box_walls
 from jkr_kernel.codegen import generated_source
 
 ELASTIC = Effects.hertz(restitution=None, sliding=False)
@@ -46,8 +46,8 @@ def test_wall_force_is_minus_dU_dx_on_every_face(glass, steel, axis, side):
     def at(delta):
         x = np.zeros((1, 3))
         x[0, axis] = pos + side * (r - delta)
-        sim = Simulation(x, None, None, m, ELASTIC, dt=1e-7, walls=[PlaneWall("xyz"[axis], pos, side)],
-                         wall_material=steel, max_initial_overlap=1e-2 * r)
+        sim = Simulation(x, None, None, m, ELASTIC, dt=1e-7, walls=Walls([PlaneWall("xyz"[axis], pos, side)], material=steel),
+                         max_initial_overlap=1e-2 * r)
         return sim.state()["forces"][0], sim.energies()["stored_normal"], x[0, axis]
 
     for delta in (1e-7, 5e-7, 1e-6):
@@ -68,8 +68,8 @@ def test_sphere_sliding_on_a_frictional_floor_decelerates_at_mu_g(glass, steel):
     d_static = (m.mass * G / (4 / 3 * _e_star(m, steel) * math.sqrt(r))) ** (2 / 3)
     sim = Simulation(np.array([[0.0, 0.0, r - d_static]]), np.array([[v0, 0.0, 0.0]]), None, m,
                      _frictional(), dt=2e-6, gravity=[0.0, 0.0, -G],
-                     walls=[PlaneWall("z", 0.0, 1)], wall_material=steel, wall_restitution=0.5,
-                     wall_friction=mu, energy_check_every=100, max_initial_overlap=1e-2 * r)
+                     walls=Walls([PlaneWall("z", 0.0, 1)], material=steel, restitution=0.5,
+                                 friction=mu), energy_check_every=100, max_initial_overlap=1e-2 * r)
     e0 = sim.energies()
     t, v, w = [], [], []
     for _ in range(150):   # 30 ms, 1.5 x the sliding time
@@ -105,8 +105,8 @@ def test_grain_comes_to_rest_in_a_corner(glass, steel):
     g = np.array([-2.0, -1.0, -G])
     walls = box_walls([0.0, 0.0, 0.0], [0.01, 0.01, 0.01], ("floor", "x", "y"))
     x = np.array([[r + 1e-7, r + 1e-7, r + 1e-7]])
-    sim = Simulation(x, None, None, m, _frictional(), dt=5e-6, gravity=g, walls=walls,
-                     wall_material=steel, wall_restitution=0.3, wall_friction=mu,
+    sim = Simulation(x, None, None, m, _frictional(), dt=5e-6, gravity=g,
+                     walls=Walls(walls, material=steel, restitution=0.3, friction=mu),
                      energy_check_every=200)
     e0 = sim.energies()
     sim.run(10_000)   # 50 ms
@@ -137,8 +137,8 @@ def test_energy_closure_with_wall_friction(glass, steel):
 
     def closure(dt):
         sim = Simulation([[1.5e-3, 1.5e-3, 1.5e-3]], [[0.3, 0.2, -0.25]], [[60.0, -40.0, 30.0]],
-                         m, _frictional(), dt=dt, gravity=[0.0, 0.0, -G], walls=walls,
-                         wall_material=steel, wall_restitution=0.6, wall_friction=0.4,
+                         m, _frictional(), dt=dt, gravity=[0.0, 0.0, -G],
+                         walls=Walls(walls, material=steel, restitution=0.6, friction=0.4),
                          energy_check_every=500)
         e0 = sim.energies()
         sim.run(round(0.05 / dt))
@@ -161,16 +161,16 @@ def test_energy_closure_with_wall_friction(glass, steel):
 def test_box_wall_validation(glass, steel):
     x = np.array([[2e-3, 2e-3, 2e-3]])
     floor = [PlaneWall("z", 0.0, 1)]
-    with pytest.raises(ValueError, match="give one of them"):
-        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, wall_z=0.0, walls=floor)
-    with pytest.raises(ValueError, match="wall_friction = -0.1"):
-        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, walls=floor, wall_friction=-0.1)
-    with pytest.raises(ValueError, match=r"wall_restitution = 0.0: must lie in \(0, 1\]"):
-        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, walls=floor, wall_restitution=0.0)
-    with pytest.raises(ValueError, match="wall_friction given without wall_z or walls"):
-        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, wall_friction=0.3)
+    with pytest.raises(ValueError, match="a jkr_kernel.Walls is required"):
+        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, walls=floor)
+    with pytest.raises(ValueError, match="Walls.friction = -0.1"):
+        Walls(floor, friction=-0.1)
+    with pytest.raises(ValueError, match=r"Walls.restitution = 0.0: must lie in \(0, 1\]"):
+        Walls(floor, restitution=0.0)
+    with pytest.raises(ValueError, match=r"Walls.planes = \(\): give at least one wall"):
+        Walls([])
     with pytest.raises(ValueError, match="PlaneWall"):
-        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, walls=[("z", 0.0, 1)])
+        Walls([("z", 0.0, 1)])
     with pytest.raises(ValueError, match="PlaneWall.axis = 'w'"):
         PlaneWall("w", 0.0)
     with pytest.raises(ValueError, match="PlaneWall.side = 0"):
@@ -178,21 +178,22 @@ def test_box_wall_validation(glass, steel):
     with pytest.raises(ValueError, match="face 'top'"):
         box_walls([0, 0, 0], [1, 1, 1], ("top",))
     with pytest.raises(Exception, match=r"overlap the wall x <= 0.0025"):
-        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, walls=[PlaneWall("x", 2.5e-3, -1)])
+        Simulation(x, None, None, glass, ELASTIC, dt=1e-7,
+                   walls=Walls([PlaneWall("x", 2.5e-3, -1)]))
 
 
 def test_wall_friction_is_compiled_only_when_present(glass, steel):
     x = np.array([[2e-3, 2e-3, 2e-3]])
     walls = box_walls([0.0, 0.0, 0.0], [4e-3, 4e-3, 4e-3])
-    smooth = Simulation(x, None, None, glass, ELASTIC, dt=1e-7, walls=walls)
+    smooth = Simulation(x, None, None, glass, ELASTIC, dt=1e-7, walls=Walls(walls))
     rough = Simulation(x, None, None, glass, _frictional(), dt=1e-7, gravity=[0, 0, -G],
-                       walls=walls, wall_material=steel, wall_friction=0.3)
+                       walls=Walls(walls, material=steel, friction=0.3))
     assert smooth.spec.key == "hertz_r0s0t0d0g0_w1" and not smooth.spec.wall_friction
     assert rough.spec.key == "hertz_r0s1t0d1g1_w1f1"
     assert "WALL_FRICTION = False" in generated_source(smooth.spec)
     assert "WALL_FRICTION = True" in generated_source(rough.spec)
-    assert smooth._wst.shape == (1, 2 * 5) and rough._wst.shape == (1, 14 * 5)
-    assert smooth._wp.shape == (5, 7)
+    assert smooth._wall_state.shape == (1, 2 * 5) and rough._wall_state.shape == (1, 14 * 5)
+    assert smooth._wall_table.shape == (5, 7)
     smooth.run(10)
     # numba prunes the dead ``if WALL_FRICTION:`` branch: the tangential helper is never compiled
     assert smooth.kernel._wall_tangential.signatures == []

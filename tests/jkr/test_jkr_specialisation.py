@@ -31,7 +31,7 @@ def test_disabled_effects_have_no_storage(ice):
     s_none = Simulation(x, None, None, ice, Effects.normal_only(), dt=0.01 * ice.jkr_time)
     s_full = Simulation(x, None, None, ice, Effects(), dt=0.01 * ice.jkr_time)
     assert set(s_none.layout) == {"F", "Y", "EBRK", "DF", "NC"}
-    assert s_none._pf.shape[1] == 6 and s_none._t.size == 0
+    assert s_none._contact_state.shape[1] == 6 and s_none._t.size == 0
     assert {"N1", "N2", "PHI", "DR", "DS", "DT", "TI", "TJ"} <= set(s_full.layout)
     s_roll = Simulation(x, None, None, ice, Effects(sliding=False, twisting=False),
                         dt=0.01 * ice.jkr_time)

@@ -180,7 +180,7 @@ def test_compiled_force_law_matches_numpy_reference(ice):
                      contact_tolerance=m.delta_c / (2 * r), max_initial_overlap=5 * m.delta_0)
     assert sim.n_contacts == n_c
     lay = sim.layout
-    pf, pint = sim._pf, sim._pint
+    pf, pint = sim._contact_state, sim._contact_pairs
     refs = []
     for p in range(n_c):
         i, j = pint[p, 0], pint[p, 1]
@@ -223,8 +223,8 @@ def test_static_corrections_book_linear_overshoot(ice):
     n1 = np.array([math.cos(t), math.sin(t), 0.0])
     n2 = np.array([-math.cos(t), math.sin(t) * -1.0, 0.0])
     # n1 - n2 = 2 (cos t, sin t, 0): zeta = 2 r sin t; n1 + n2 = 0 (no rolling)
-    sim._pf[0, lay["N1"]:lay["N1"] + 3] = n1
-    sim._pf[0, lay["N2"]:lay["N2"] + 3] = n2
+    sim._contact_state[0, lay["N1"]:lay["N1"] + 3] = n1
+    sim._contact_state[0, lay["N2"]:lay["N2"] + 3] = n2
     z0 = 2 * r * math.sin(t)
     sim.evaluate_forces()
     c = sim.contacts()

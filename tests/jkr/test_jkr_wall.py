@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from jkr_kernel import Effects, Material, Simulation
+from jkr_kernel import Effects, Material, PlaneWall, Simulation, Walls
 from jkr_kernel.codegen import generated_source
 
 ELASTIC = Effects.hertz(restitution=None, sliding=False)
@@ -25,14 +25,20 @@ def _e_star(m, w):
     return 1.0 / ((1 - m.poisson**2) / m.youngs_modulus + (1 - w.poisson**2) / w.youngs_modulus)
 
 
+
+def _floor(material=None):
+    """The plane z = WALL_Z with the grains above it."""
+    return Walls([PlaneWall("z", WALL_Z, 1)], material=material)
+
+
 def _drop(m, v, eff, frac=0.01, gravity=None, gap=1e-6, wall_material=None):
     x = np.array([[0.0, 0.0, WALL_Z + m.radius + gap]])
     vel = np.array([[0.0, 0.0, -v]])
     e_star = _e_star(m, wall_material or m)
     tau = 2.87 * (m.mass**2 / (m.radius * e_star**2 * v)) ** 0.2 if v > 0 else None
     dt = frac * tau if tau else None
-    sim = Simulation(x, vel, None, m, eff, dt=dt, gravity=gravity, wall_z=WALL_Z,
-                     wall_material=wall_material, energy_check_every=50)
+    sim = Simulation(x, vel, None, m, eff, dt=dt, gravity=gravity,
+                     walls=_floor(material=wall_material), energy_check_every=50)
     return sim, tau, e_star
 
 
@@ -43,7 +49,7 @@ def test_wall_force_is_minus_dU_ddelta(glass, steel):
 
     def at(delta):
         x = np.array([[0.0, 0.0, WALL_Z + r - delta]])
-        sim = Simulation(x, None, None, m, ELASTIC, dt=1e-7, wall_z=WALL_Z, wall_material=steel,
+        sim = Simulation(x, None, None, m, ELASTIC, dt=1e-7, walls=_floor(material=steel),
                          max_initial_overlap=1e-2 * r)
         return sim.state()["forces"][0, 2], sim.energies()["stored_normal"]
 
@@ -103,7 +109,7 @@ def test_settles_on_wall_under_gravity(glass):
     x = np.array([[0.0, 0.0, WALL_Z + m.radius + 1e-6]])
     sim = Simulation(x, None, None, m,
                      Effects.hertz(restitution=0.5, sliding=False), dt=5e-6,
-                     gravity=[0.0, 0.0, -g], wall_z=WALL_Z, energy_check_every=100)
+                     gravity=[0.0, 0.0, -g], walls=_floor(), energy_check_every=100)
     e0 = sim.energies()
     drop = m.mass * g * 1e-6
     sim.run(8000)   # 40 ms
@@ -122,27 +128,28 @@ def test_settles_on_wall_under_gravity(glass):
 def test_wall_validation(glass, ice):
     x = np.array([[0.0, 0.0, 2e-3]])
     with pytest.raises(ValueError, match="Hertz mode only"):
-        Simulation(np.array([[0.0, 0.0, 1.0]]), None, None, ice, Effects(), wall_z=0.0)
-    with pytest.raises(ValueError, match="without wall_z"):
-        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, wall_material=glass)
+        Simulation(np.array([[0.0, 0.0, 1.0]]), None, None, ice, Effects(), walls=_floor())
+    with pytest.raises(ValueError, match="Walls.material = 'glass'"):
+        Walls([PlaneWall("z", 0.0, 1)], material="glass")
     with pytest.raises(ValueError):
-        Simulation(x, None, None, glass, ELASTIC, dt=1e-7, wall_z=float("nan"))
+        Simulation(x, None, None, glass, ELASTIC, dt=1e-7,
+                   walls=Walls([PlaneWall("z", float("nan"), 1)]))
     with pytest.raises(ValueError, match="overlap the wall"):
         Simulation(np.array([[0.0, 0.0, 0.5e-3]]), None, None, glass, ELASTIC, dt=1e-7,
-                   wall_z=0.0)
+                   walls=_floor())
 
 
 def test_no_wall_compiles_no_wall_code(glass):
     x = np.array([[0.0, 0.0, 2e-3]])
     plain = Simulation(x, None, None, glass, ELASTIC, dt=1e-7)
-    walled = Simulation(x, None, None, glass, ELASTIC, dt=1e-7, wall_z=0.0)
+    walled = Simulation(x, None, None, glass, ELASTIC, dt=1e-7, walls=_floor())
     assert not plain.spec.wall and walled.spec.wall
     assert plain.spec.key == "hertz_r0s0t0d0g0" and walled.spec.key == "hertz_r0s0t0d0g0_w1"
     assert plain.kernel is not walled.kernel
     assert "WALL = False" in generated_source(plain.spec)
     assert "WALL = True" in generated_source(walled.spec)
     assert plain.kernel.WALL is False and walled.kernel.WALL is True
-    assert plain._wst.size == 0 and walled._wst.shape == (1, 2)
+    assert plain._wall_state.size == 0 and walled._wall_state.shape == (1, 2)
     plain.run(10)
     # numba prunes the dead ``if WALL:`` branch: the wall helper is never compiled for it
     assert plain.kernel._wall_force.signatures == []
