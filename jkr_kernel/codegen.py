@@ -7,12 +7,15 @@ branches of disabled effects before typing, so e.g. a no-rolling kernel contains
 (its rolling helpers are never even compiled) and its contact table has no rolling columns.
 
 The generated files live in a cache directory (``$JKR_KERNEL_CACHE_DIR``, else
-``~/.cache/jkr_kernel``, else the system temp dir); their names carry a hash of the template
-and of the helper modules, so editing the kernel never reuses a stale copy, and numba's
-``cache=True`` stores the machine code beside them (``__pycache__``) for later processes.
+``~/.cache/jkr_kernel``, else the system temp dir); numba's ``cache=True`` stores the machine
+code beside them (``__pycache__``) for later processes. Their names carry a hash of the
+generated source and of every ``jkr_kernel`` module it imports, directly or through other
+package modules (found by parsing the imports, see :func:`kernel_dependencies`), so editing
+the kernel or any helper it reaches, or adding a new helper module, never reuses a stale copy.
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib.util
 import os
@@ -26,7 +29,7 @@ from .effects import KernelSpec
 
 _HERE = Path(__file__).resolve().parent
 _TEMPLATE = _HERE / "_kernel_template.py"
-_DEPENDS = ("contact_jkr.py", "tangential.py", "neighbors.py", "params.py")
+_PACKAGE = "jkr_kernel"
 _BEGIN = "# <<spec>>"
 _END = "# <</spec>>"
 _LOCK = threading.Lock()
@@ -84,10 +87,57 @@ def generated_source(spec: KernelSpec) -> str:
     return text[:a] + spec_block(spec) + text[b:]
 
 
-def _digest(source: str) -> str:
+def _imported_modules(source: str, package_dir: Path) -> set[str]:
+    """Names of the package modules (files ``package_dir/<name>.py``) that ``source`` imports:
+    ``from jkr_kernel.X import ...``, ``import jkr_kernel.X``, ``from jkr_kernel import X``
+    and the relative forms ``from .X import ...``, ``from . import X``; imports inside
+    functions included."""
+    found: set[str] = set()
+
+    def add(dotted: str) -> None:
+        head = dotted.split(".")[0]
+        if head and (package_dir / f"{head}.py").exists():
+            found.add(head)
+
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.startswith(_PACKAGE + "."):
+                    add(alias.name[len(_PACKAGE) + 1:])
+        elif isinstance(node, ast.ImportFrom):
+            module = node.module or ""
+            if node.level == 0 and module.startswith(_PACKAGE + "."):
+                add(module[len(_PACKAGE) + 1:])
+            elif node.level == 1 and module:
+                add(module)
+            elif (node.level == 0 and module == _PACKAGE) or (node.level == 1 and not module):
+                for alias in node.names:
+                    add(alias.name)
+    return found
+
+
+def kernel_dependencies(source: str, package_dir: Path = _HERE) -> list[Path]:
+    """The package modules that kernel ``source`` depends on: those it imports and,
+    transitively, those they import (sorted by name)."""
+    seen: set[str] = set()
+    todo = sorted(_imported_modules(source, package_dir))
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        todo += sorted(_imported_modules((package_dir / f"{name}.py").read_text(), package_dir)
+                       - seen)
+    return [package_dir / f"{name}.py" for name in sorted(seen)]
+
+
+def source_digest(source: str, package_dir: Path = _HERE) -> str:
+    """Cache key of a generated kernel: a hash of its source and of the name and text of
+    every package module it depends on (:func:`kernel_dependencies`)."""
     h = hashlib.sha256(source.encode())
-    for name in _DEPENDS:
-        h.update((_HERE / name).read_bytes())
+    for path in kernel_dependencies(source, package_dir):
+        h.update(b"\0" + path.name.encode() + b"\0")
+        h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
 
@@ -98,7 +148,7 @@ def kernel_for(spec: KernelSpec) -> ModuleType:
         if mod is not None:
             return mod
         src = generated_source(spec)
-        tag = _digest(src)
+        tag = source_digest(src)
         d = cache_dir()
         path = d / f"jkrk_{spec.key}_{tag}.py"
         if not path.exists():
