@@ -4,7 +4,7 @@ Sign conventions: delta is the compression (2 r - distance; > 0 overlapping, < 0
 F is the normal force, positive when repulsive, and U(delta) the stored normal energy with
 F = dU/d(delta) = -dU/d(distance).
 
-JKR (PHYSICS.md s3). With x = a/a0 and y = sqrt(x):
+JKR (docs/physics.md, JKR constants). With x = a/a0 and y = sqrt(x):
 
 * eq. 8:  F/F_c = 4 (x^3 - x^(3/2)) = 4 (y^6 - y^3)
 * eq. 9:  delta/delta_0 = 3 x^2 - 2 x^(1/2) = 3 y^4 - 2 y

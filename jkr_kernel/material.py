@@ -4,8 +4,9 @@ All grains of a simulation share one material (monodisperse spheres). Reduced qu
 are those of two identical grains: R = r/2 (reduced radius), m* = m/2 (reduced mass),
 1/E* = 2 (1 - nu^2)/E, G* = G / (2 (2 - nu)) with G = E / (2 (1 + nu)).
 
-Equation numbers ("eq. N") refer to /work/shared/reference/PHYSICS.md (the review's numbering).
-Constants follow PHYSICS.md section 3 "as both public Wada-model codes implement them"
+Equation numbers ("eq. N") are those of the project's physics reference, docs/physics.md (the
+review's numbering). Constants are those of its JKR section, "as both public Wada-model codes
+implement them"
 (Seizinger's DustSimulation `Simulation::setMaterialConstants`, Wada et al. 2007 ApJ 661, 320).
 """
 from __future__ import annotations
@@ -17,7 +18,7 @@ from typing import Any
 # Normalised JKR constants (see contact_jkr.py for the derivation).
 #: sqrt(a/a0) at the pull-off edge, a = a0 (1/6)^(2/3)
 Y_CRIT: float = 6.0 ** (-1.0 / 3.0)
-#: delta_c / delta_0 = 3 / (2 * 6^(1/3)) = 0.8255 (PHYSICS.md s3: delta_c = 0.825 delta_0)
+#: delta_c / delta_0 = 3 / (2 * 6^(1/3)) = 0.8255 (docs/physics.md, JKR constants: 0.825)
 DELTA_C_OVER_DELTA_0: float = 1.5 * Y_CRIT
 
 
@@ -71,7 +72,7 @@ class Material:
 
     Notes
     -----
-    Derived constants (PHYSICS.md s3, R reduced radius):
+    Derived constants (docs/physics.md, JKR constants, R reduced radius):
     a0 = (9 pi gamma R^2 / E*)^(1/3); F_c = 3 pi gamma R; delta_0 = a0^2/(3R);
     delta_c = a0^2 / (2 6^(1/3) R); k_r = 4 F_c / R; k_s = 8 G* a0; k_t = (16/3)(G/2) a0^3;
     critical sliding displacement (2 - nu) a0 / (16 pi); critical twisting angle 1/(16 pi).
@@ -106,13 +107,13 @@ class Material:
     # ------------------------------------------------------------------ presets
     @classmethod
     def ice(cls, radius: float = 1e-7, **kw: Any) -> "Material":
-        """Water ice, PHYSICS.md s3: E = 7 GPa, gamma = 0.1 J/m^2, rho = 1000, nu = 0.25."""
+        """Water ice (docs/physics.md): E = 7 GPa, gamma = 0.1 J/m^2, rho = 1000, nu = 0.25."""
         return cls(radius=radius, density=1000.0, youngs_modulus=7e9, poisson=0.25,
                    surface_energy=0.1, name=kw.pop("name", "ice"), **kw)
 
     @classmethod
     def silicate(cls, radius: float = 1e-7, **kw: Any) -> "Material":
-        """Silicate, PHYSICS.md s3: E = 54 GPa, gamma = 0.025 J/m^2, rho = 2650, nu = 0.17."""
+        """Silicate (docs/physics.md): E = 54 GPa, gamma = 0.025 J/m^2, rho = 2650, nu = 0.17."""
         return cls(radius=radius, density=2650.0, youngs_modulus=54e9, poisson=0.17,
                    surface_energy=0.025, name=kw.pop("name", "silicate"), **kw)
 
@@ -144,7 +145,7 @@ class Material:
 
     @property
     def e_star(self) -> float:
-        """E* with 1/E* = (1-nu^2)/E + (1-nu^2)/E [Pa] (PHYSICS.md s1)."""
+        """E* with 1/E* = (1-nu^2)/E + (1-nu^2)/E [Pa] (docs/physics.md eq. 4)."""
         return self.youngs_modulus / (2.0 * (1.0 - self.poisson**2))
 
     @property
@@ -154,7 +155,8 @@ class Material:
 
     @property
     def g_star(self) -> float:
-        """G* = G / (2 (2 - nu)) [Pa] (PHYSICS.md s3; LIGGGHTS' 1/G* = 2 (2-nu)(1+nu)/E summed)."""
+        """G* = G / (2 (2 - nu)) [Pa] (docs/physics.md, JKR constants; LIGGGHTS' 1/G* =
+        2 (2-nu)(1+nu)/E summed)."""
         return self.shear_modulus / (2.0 * (2.0 - self.poisson))
 
     # ------------------------------------------------------------------ JKR
@@ -234,7 +236,8 @@ class Material:
 
     @property
     def jkr_time(self) -> float:
-        """JKR time t_c = sqrt(m delta_c / F_c) [s], m the grain mass (PHYSICS.md s3, Wada 2007)."""
+        """JKR time t_c = sqrt(m delta_c / F_c) [s], m the grain mass (docs/physics.md, Wada
+        2007)."""
         return math.sqrt(self.mass * self.delta_c / self.f_c)
 
     def summary(self) -> dict[str, float]:

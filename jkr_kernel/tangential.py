@@ -6,7 +6,7 @@ i and j, n_c = (x_j - x_i)/|x_j - x_i| points from i to j. The contact pointers 
 grain i) and n2 (fixed in grain j) are unit vectors set to n1 = n_c, n2 = -n_c when the
 contact is made, and afterwards rotate with their grains.
 
-Displacements and potentials (PHYSICS.md s3; Wada et al. 2007 s2.2):
+Displacements and potentials (docs/physics.md, JKR constants; Wada et al. 2007 s2.2):
 
 * rolling   xi   = R (n1 + n2),                          U_r = k_r |xi|^2 / 2
 * sliding   zeta = w - (w.n_c) n_c,  w = r (n1 - n2),     U_s = k_s |zeta|^2 / 2

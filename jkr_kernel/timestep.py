@@ -1,6 +1,6 @@
 """Time-step rules.
 
-JKR mode. The natural time unit is the JKR time t_c = sqrt(m delta_c / F_c) (PHYSICS.md s3,
+JKR mode. The natural time unit is the JKR time t_c = sqrt(m delta_c / F_c) (docs/physics.md,
 m the grain mass). In these units the stiffest oscillations of a contact are material-independent
 to within ~10 %: the normal equilibrium oscillation of a pair has omega t_c = sqrt(2.4 delta_c /
 delta_0) = 1.41, the coupled sliding/rotation mode omega t_c ~ 3.2 (ice and silicate). The kernel
@@ -8,7 +8,7 @@ refuses
 
     dt > max_dt = min(DT_MAX_FRACTION * t_c, 0.05 * 2 pi sqrt(m / k_s))
 
-(the second term is Seizinger's guard, PHYSICS.md s3) unless ``allow_large_dt=True``;
+(the second term is Seizinger's guard, docs/physics.md) unless ``allow_large_dt=True``;
 DT_MAX_FRACTION = 0.1 keeps omega dt <= 0.32 for every mode (velocity Verlet is stable up to 2).
 The recommended step is RECOMMENDED_FRACTION * t_c = 0.02 t_c, for which the energy total of a
 collision stays closed to ~1e-4 (see README for the measured numbers); DustCollider uses
