@@ -19,6 +19,7 @@ which is the exact flow of the free rotation of a sphere, so the scheme stays se
 time reversible.
 """
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -267,12 +268,30 @@ def _previous_energy(p, i, j, x, v, contact_state, params):
     return e
 
 
-# The contact loop body is split into the helpers below. They are inlined into
-# ``_pair_block`` at numba-IR level (``inline="always"``), after numba has pruned their
-# disabled ``if FLAG:`` branches, so the split costs no calls and compiles no code for
-# disabled effects. Each helper keeps the arithmetic of the loop body it replaces, term by
-# term, so results are bit-for-bit those of a single loop body.
-@njit(inline="always", nogil=True, error_model="numpy")
+# The contact loop body is split into the helpers below. The hot ones (``inline="always"``)
+# are inlined into ``_pair_block`` at numba-IR level after numba has pruned their disabled
+# ``if FLAG:`` branches, so they compile no code for disabled effects and cost no calls. They
+# take and return only scalars and tuples (the loop reads and writes the tables): an array
+# passed into an inlined function is a new reference, and its reference counting would cost
+# more than the contact law itself. Each helper keeps the arithmetic of the loop body it
+# replaces term by term, so results are bit-for-bit those of a single loop body.
+PairConstants = namedtuple("PairConstants", (
+    "radius", "red_radius", "red_mass", "dt", "half_kick_v", "e_star", "g_star", "beta", "eta",
+    "f_c", "delta_0", "k_slide", "k_roll", "k_twist", "xi_slide2", "xi_roll2", "phi_crit", "mu"))
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _pair_constants(params):
+    """The contact-law constants of the parameter vector, by name (see params.py)."""
+    dt = params[P_DT]
+    return PairConstants(params[P_RADIUS], params[P_RED_R], params[P_RED_M], dt,
+                         0.5 * dt / params[P_MASS], params[P_ESTAR], params[P_GSTAR],
+                         params[P_BETA], params[P_ETA], params[P_FC], params[P_DELTA0],
+                         params[P_KS], params[P_KR], params[P_KT], params[P_XIS2],
+                         params[P_XIR2], params[P_PHIC], params[P_MU])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _book_dashpot_work(p, i, j, v, w, f, t, contact_state, params):
     """Book the work dt f_d . v_k of the dashpot forces of the previous evaluation k: they
     acted in two half kicks (v holds v_(k+1/2), f holds F_k)."""
@@ -294,7 +313,7 @@ def _book_dashpot_work(p, i, j, v, w, f, t, contact_state, params):
         contact_state[p, C_DD] -= dt * wk
 
 
-@njit(inline="always", nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _book_breaking(p, i, j, x, v, w, f, t, contact_state, params):
     """Eq. 10: a breaking contact dissipates everything it stored. Booked as the stored energy
     at the last evaluation minus the kinetic work of its last half kick
@@ -309,42 +328,34 @@ def _book_breaking(p, i, j, x, v, w, f, t, contact_state, params):
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
-def _rotated_pointers(p, i, j, w, contact_state, dt, advance_state):
-    """Contact pointers n1 (on i), n2 (on j); during a step they turn with their grains by the
-    exact rotation of the drift, omega_g dt (omega is constant during the drift)."""
-    n1 = _vec(contact_state, p, C_N1)
-    n2 = _vec(contact_state, p, C_N2)
-    if advance_state:
-        n1 = renormalized(rotate_vector(n1, w[i, 0] * dt, w[i, 1] * dt, w[i, 2] * dt))
-        n2 = renormalized(rotate_vector(n2, w[j, 0] * dt, w[j, 1] * dt, w[j, 2] * dt))
-    return n1, n2
+def _rotated_pointers(n1, n2, wi, wj, dt):
+    """Contact pointers n1 (on i) and n2 (on j) turned with their grains by the exact rotation
+    of the drift, omega_g dt (omega is constant during the drift)."""
+    return (renormalized(rotate_vector(n1, wi[0] * dt, wi[1] * dt, wi[2] * dt)),
+            renormalized(rotate_vector(n2, wj[0] * dt, wj[1] * dt, wj[2] * dt)))
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
-def _advanced_twist(p, i, j, v, w, contact_state, nc, inv_dist, dt, advance_state):
-    """Twist angle phi [rad]; during a step phi += dt (omega_i - omega_j) . n_mid with the
-    normal at the middle of the drift, n_mid = n_c - dt/(2d) (I - n_c n_c) v_rel + O(dt^2)
-    (the normal moved by dt (I - n_c n_c) v_rel / d; second order like the rest of the step,
-    no sqrt needed)."""
-    phi = contact_state[p, C_PHI]
-    if advance_state:
-        rvx = v[j, 0] - v[i, 0]
-        rvy = v[j, 1] - v[i, 1]
-        rvz = v[j, 2] - v[i, 2]
-        rvn = rvx * nc[0] + rvy * nc[1] + rvz * nc[2]
-        hd = 0.5 * dt * inv_dist
-        mx = nc[0] - hd * (rvx - rvn * nc[0])
-        my = nc[1] - hd * (rvy - rvn * nc[1])
-        mz = nc[2] - hd * (rvz - rvn * nc[2])
-        phi += dt * ((w[i, 0] - w[j, 0]) * mx + (w[i, 1] - w[j, 1]) * my
-                     + (w[i, 2] - w[j, 2]) * mz)
-    return phi
+def _advanced_twist(phi, vi, vj, wi, wj, nc, inv_dist, dt):
+    """Twist angle [rad] after the drift: phi + dt (omega_i - omega_j) . n_mid with the normal
+    at the middle of the drift, n_mid = n_c - dt/(2d) (I - n_c n_c) v_rel + O(dt^2) (the
+    normal moved by dt (I - n_c n_c) v_rel / d; second order like the rest of the step, no
+    sqrt needed)."""
+    rvx = vj[0] - vi[0]
+    rvy = vj[1] - vi[1]
+    rvz = vj[2] - vi[2]
+    rvn = rvx * nc[0] + rvy * nc[1] + rvz * nc[2]
+    hd = 0.5 * dt * inv_dist
+    mx = nc[0] - hd * (rvx - rvn * nc[0])
+    my = nc[1] - hd * (rvy - rvn * nc[1])
+    mz = nc[2] - hd * (rvz - rvn * nc[2])
+    return phi + dt * ((wi[0] - wj[0]) * mx + (wi[1] - wj[1]) * my + (wi[2] - wj[2]) * mz)
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
-def _normal_dashpot(p, i, j, v, f, contact_state, params, nc, delta, stepping):
+def _normal_dashpot(vi, vj, fi, fj, nc, delta, stepping, c):
     """Normal dashpot force f_dn = eta v_n [N] (on i along +n_c; subtracted from the normal
-    force); kept in the contact state for the exact work bookkeeping.
+    force).
 
     v_n is the normal velocity at the time of the force, v_(k+1) ~ v_(k+1/2) + dt F_k/(2m):
     using the half-step velocity itself (as LAMMPS/LIGGGHTS do) lags by dt/2 and biases the
@@ -352,45 +363,26 @@ def _normal_dashpot(p, i, j, v, f, contact_state, params, nc, delta, stepping):
     whatever force was applied, so it stays exact either way. Hertz: LIGGGHTS' eta =
     -2 sqrt(5/6) beta sqrt(S_n m*), S_n = 2 E* sqrt(R delta); JKR: the constant eta.
     """
-    half_kick_v = 0.5 * params[P_DT] / params[P_MASS]
     if stepping:
+        h = c.half_kick_v
         vn = 0.0
-        for d in range(3):
-            vn += ((v[j, d] + half_kick_v * f[j, d]) - (v[i, d] + half_kick_v * f[i, d])) * nc[d]
+        vn += ((vj[0] + h * fj[0]) - (vi[0] + h * fi[0])) * nc[0]
+        vn += ((vj[1] + h * fj[1]) - (vi[1] + h * fi[1])) * nc[1]
+        vn += ((vj[2] + h * fj[2]) - (vi[2] + h * fi[2])) * nc[2]
     else:
-        vn = ((v[j, 0] - v[i, 0]) * nc[0] + (v[j, 1] - v[i, 1]) * nc[1]
-              + (v[j, 2] - v[i, 2]) * nc[2])
+        vn = (vj[0] - vi[0]) * nc[0] + (vj[1] - vi[1]) * nc[1] + (vj[2] - vi[2]) * nc[2]
     if HERTZ:
-        s_n = 2.0 * params[P_ESTAR] * math.sqrt(params[P_RED_R] * delta)
-        eta = -2.0 * SQRT_5_6 * params[P_BETA] * math.sqrt(s_n * params[P_RED_M])
+        s_n = 2.0 * c.e_star * math.sqrt(c.red_radius * delta)
+        eta = -2.0 * SQRT_5_6 * c.beta * math.sqrt(s_n * c.red_mass)
     else:
-        eta = params[P_ETA]
-    fdn = eta * vn
-    contact_state[p, C_FD] = fdn * nc[0]
-    contact_state[p, C_FD + 1] = fdn * nc[1]
-    contact_state[p, C_FD + 2] = fdn * nc[2]
-    return fdn
+        eta = c.eta
+    return eta * vn
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
-def _normal_force(p, i, j, v, f, contact_state, params, nc, delta, stepping):
-    """Normal force [N] (eq. 6 JKR, eq. 4 Hertz; positive = repulsive), damped if DAMPING.
-    JKR: the contact radius is solved from the previous step's root (kept in the state)."""
-    if HERTZ:
-        fn = hertz_force(delta, params[P_ESTAR], params[P_RED_R])
-    else:
-        y = jkr_y_warm(delta / params[P_DELTA0], contact_state[p, C_Y])
-        contact_state[p, C_Y] = y
-        fn = jkr_force_y(y, params[P_FC])
-    if DAMPING:
-        fn -= _normal_dashpot(p, i, j, v, f, contact_state, params, nc, delta, stepping)
-    return fn
-
-
-@njit(inline="always", nogil=True, error_model="numpy")
-def _limit_sliding(p, n1, n2, nc, contact_state, params):
-    """Move the pointers back to the sliding limit if the drift carried the sliding spring
-    beyond it, and book the plastic step.
+def _limit_sliding(n1, n2, nc, c):
+    """Pointers moved back to the sliding limit if the drift carried the sliding spring beyond
+    it, and the energy the plastic step dissipated [J] (0 if none).
 
     Verlet applies the force at the limit at both ends of the step, so the kinetic energy it
     removed is k d_c (|d| - d_c) (the work against the capped force), which is what is booked
@@ -398,121 +390,123 @@ def _limit_sliding(p, n1, n2, nc, contact_state, params):
     in every plastic step, an O(dt) drift of the total. The small change the correction makes
     in the rolling spring is booked exactly.
     """
-    z, _wn = sliding_displacement(n1, n2, nc, params[P_RADIUS])
+    z, _wn = sliding_displacement(n1, n2, nc, c.radius)
     z2 = dot(z, z)
-    if z2 > params[P_XIS2]:
-        zc = math.sqrt(params[P_XIS2])
+    booked = 0.0
+    if z2 > c.xi_slide2:
+        zc = math.sqrt(c.xi_slide2)
         zm = math.sqrt(z2)
         e_other = 0.0
         if ROLLING:
-            q = rolling_displacement(n1, n2, params[P_RED_R])
-            e_other = 0.5 * params[P_KR] * dot(q, q)
+            q = rolling_displacement(n1, n2, c.red_radius)
+            e_other = 0.5 * c.k_roll * dot(q, q)
         n1, n2 = slide_correct(n1, n2, nc, zc / zm)
         if ROLLING:
-            q = rolling_displacement(n1, n2, params[P_RED_R])
-            e_other -= 0.5 * params[P_KR] * dot(q, q)
-        contact_state[p, C_DS] += params[P_KS] * zc * (zm - zc) + e_other
-    return n1, n2
+            q = rolling_displacement(n1, n2, c.red_radius)
+            e_other -= 0.5 * c.k_roll * dot(q, q)
+        booked = c.k_slide * zc * (zm - zc) + e_other
+    return n1, n2, booked
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
-def _limit_rolling(p, n1, n2, nc, contact_state, params):
+def _limit_rolling(n1, n2, nc, c):
     """The rolling counterpart of :func:`_limit_sliding` (same plastic-step booking)."""
-    xi = rolling_displacement(n1, n2, params[P_RED_R])
+    xi = rolling_displacement(n1, n2, c.red_radius)
     x2 = dot(xi, xi)
-    if x2 > params[P_XIR2]:
-        xc = math.sqrt(params[P_XIR2])
+    booked = 0.0
+    if x2 > c.xi_roll2:
+        xc = math.sqrt(c.xi_roll2)
         xm = math.sqrt(x2)
         e_other = 0.0
         if SLIDING:
-            q, _wn = sliding_displacement(n1, n2, nc, params[P_RADIUS])
-            e_other = 0.5 * params[P_KS] * dot(q, q)
+            q, _wn = sliding_displacement(n1, n2, nc, c.radius)
+            e_other = 0.5 * c.k_slide * dot(q, q)
         n1, n2 = roll_correct(n1, n2, xc / xm)
         if SLIDING:
-            q, _wn = sliding_displacement(n1, n2, nc, params[P_RADIUS])
-            e_other -= 0.5 * params[P_KS] * dot(q, q)
-        contact_state[p, C_DR] += params[P_KR] * xc * (xm - xc) + e_other
-    return n1, n2
+            q, _wn = sliding_displacement(n1, n2, nc, c.radius)
+            e_other -= 0.5 * c.k_slide * dot(q, q)
+        booked = c.k_roll * xc * (xm - xc) + e_other
+    return n1, n2, booked
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
-def _pointer_springs(p, n1, n2, nc, dist, fj, ti, tj, contact_state, params):
-    """Wada et al. (2007) rolling and sliding springs of a JKR contact: pointer corrections at
-    their limits, then their force on j and torques on i and j added to (fj, ti, tj); stores
-    the corrected pointers. With only one of the two springs enabled the pointers are
-    re-anchored every step (free rolling / free sliding)."""
+def _pointer_springs(n1, n2, nc, dist, fj, ti, tj, c):
+    """Wada et al. (2007) rolling and sliding springs of a JKR contact: the pointers corrected
+    at the springs' limits, their force on j and torques on i and j added to (fj, ti, tj), and
+    the energies the sliding and rolling plastic steps dissipated [J]. With only one of the two
+    springs enabled the pointers are re-anchored every step (free rolling / free sliding)."""
+    slid = 0.0
+    rolled = 0.0
     if SLIDING and not ROLLING:
         n1, n2 = reanchor_free_rolling(n1, n2, nc)
     if ROLLING and not SLIDING:
         n1, n2 = reanchor_free_sliding(n1, n2, nc)
     if SLIDING:
-        n1, n2 = _limit_sliding(p, n1, n2, nc, contact_state, params)
+        n1, n2, slid = _limit_sliding(n1, n2, nc, c)
     if ROLLING:
-        n1, n2 = _limit_rolling(p, n1, n2, nc, contact_state, params)
-        xi = rolling_displacement(n1, n2, params[P_RED_R])
-        a, c_ = rolling_torques(n1, n2, xi, params[P_RED_R], params[P_KR])
+        n1, n2, rolled = _limit_rolling(n1, n2, nc, c)
+        xi = rolling_displacement(n1, n2, c.red_radius)
+        a, c_ = rolling_torques(n1, n2, xi, c.red_radius, c.k_roll)
         ti = (ti[0] + a[0], ti[1] + a[1], ti[2] + a[2])
         tj = (tj[0] + c_[0], tj[1] + c_[1], tj[2] + c_[2])
     if SLIDING:
-        r = params[P_RADIUS]
-        z, wn = sliding_displacement(n1, n2, nc, r)
-        fs, a, c_ = sliding_force_torques(n1, n2, z, wn, dist, r, params[P_KS])
+        z, wn = sliding_displacement(n1, n2, nc, c.radius)
+        fs, a, c_ = sliding_force_torques(n1, n2, z, wn, dist, c.radius, c.k_slide)
         fj = (fj[0] + fs[0], fj[1] + fs[1], fj[2] + fs[2])
         ti = (ti[0] + a[0], ti[1] + a[1], ti[2] + a[2])
         tj = (tj[0] + c_[0], tj[1] + c_[1], tj[2] + c_[2])
-    _put(contact_state, p, C_N1, n1)
-    _put(contact_state, p, C_N2, n2)
-    return fj, ti, tj
+    return n1, n2, fj, ti, tj, slid, rolled
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
-def _twisting_spring(p, phi, nc, ti, tj, contact_state, params):
-    """Twisting spring: phi held to its limit (the plastic step booked as for the pointer
-    springs), stored, and its torques -/+ k_t phi n_c on i/j added to (ti, tj)."""
-    phic = params[P_PHIC]
+def _twisting_spring(phi, nc, ti, tj, c):
+    """Twisting spring: phi held to its limit, its torques -/+ k_t phi n_c on i/j added to
+    (ti, tj), and the energy the plastic step dissipated [J] (booked as for the pointer
+    springs; 0 if none)."""
+    booked = 0.0
+    phic = c.phi_crit
     if phi > phic or phi < -phic:
         lim = phic if phi > 0.0 else -phic
-        contact_state[p, C_DT] += params[P_KT] * phic * (abs(phi) - phic)
+        booked = c.k_twist * phic * (abs(phi) - phic)
         phi = lim
-    contact_state[p, C_PHI] = phi
-    kp = params[P_KT] * phi
+    kp = c.k_twist * phi
     ti = (ti[0] - kp * nc[0], ti[1] - kp * nc[1], ti[2] - kp * nc[2])
     tj = (tj[0] + kp * nc[0], tj[1] + kp * nc[1], tj[2] + kp * nc[2])
-    return ti, tj
+    return phi, ti, tj, booked
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
-def _contact_point_velocity(i, j, v, w, nc, r):
+def _contact_point_velocity(vi, vj, wi, wj, nc, r):
     """Tangential velocity of j's contact point relative to i's [m/s]:
     v_j - v_i - r (w_i + w_j) x n_c, less its normal part."""
-    wsum = (w[i, 0] + w[j, 0], w[i, 1] + w[j, 1], w[i, 2] + w[j, 2])
+    wsum = (wi[0] + wj[0], wi[1] + wj[1], wi[2] + wj[2])
     rc = cross(wsum, nc)
-    vc = (v[j, 0] - v[i, 0] - r * rc[0], v[j, 1] - v[i, 1] - r * rc[1],
-          v[j, 2] - v[i, 2] - r * rc[2])
+    vc = (vj[0] - vi[0] - r * rc[0], vj[1] - vi[1] - r * rc[1], vj[2] - vi[2] - r * rc[2])
     vcn = dot(vc, nc)
     return (vc[0] - vcn * nc[0], vc[1] - vcn * nc[1], vc[2] - vcn * nc[2])
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
-def _transported_history(p, i, j, v, contact_state, params, nc, sep, kt, vt, advance_state):
+def _transported_history(xi, vi, vj, nc, sep, kt, vt, advance_state, c):
     """The history displacement xi [m] carried into the current tangent plane (its length
-    kept) and, during a step, advanced by v_t dt.
+    kept) and, during a step, advanced by v_t dt; with the spring energy it lost without work
+    [J] (0 if none).
 
     k_t = 8 G* sqrt(R delta) follows the compression, so the spring energy changes by
     |xi|^2 (k_t,new - k_t,old)/2 without any work (the history spring is not a potential;
-    LIGGGHTS has the same model). That change is booked in the sliding channel, with the
+    LIGGGHTS has the same model); that change is booked in the sliding channel, with the
     compression of the previous evaluation recovered from x - dt v.
     """
-    dt = params[P_DT]
-    xi = _vec(contact_state, p, C_XI)
+    dt = c.dt
+    lost = 0.0
     m0 = dot(xi, xi)
     if advance_state and m0 > 0.0:
-        ox = sep[0] - dt * (v[j, 0] - v[i, 0])
-        oy = sep[1] - dt * (v[j, 1] - v[i, 1])
-        oz = sep[2] - dt * (v[j, 2] - v[i, 2])
-        d_old = 2.0 * params[P_RADIUS] - math.sqrt(ox * ox + oy * oy + oz * oz)
-        kt_old = 8.0 * params[P_GSTAR] * math.sqrt(params[P_RED_R] * max(d_old, 0.0))
-        contact_state[p, C_DS] -= 0.5 * m0 * (kt - kt_old)
+        ox = sep[0] - dt * (vj[0] - vi[0])
+        oy = sep[1] - dt * (vj[1] - vi[1])
+        oz = sep[2] - dt * (vj[2] - vi[2])
+        d_old = 2.0 * c.radius - math.sqrt(ox * ox + oy * oy + oz * oz)
+        kt_old = 8.0 * c.g_star * math.sqrt(c.red_radius * max(d_old, 0.0))
+        lost = 0.5 * m0 * (kt - kt_old)
     if m0 > 0.0:
         xn = dot(xi, nc)
         xi = (xi[0] - xn * nc[0], xi[1] - xn * nc[1], xi[2] - xn * nc[2])
@@ -522,14 +516,14 @@ def _transported_history(p, i, j, v, contact_state, params, nc, sep, kt, vt, adv
             xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
     if advance_state:
         xi = (xi[0] + vt[0] * dt, xi[1] + vt[1] * dt, xi[2] + vt[2] * dt)
-    return xi
+    return xi, lost
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
-def _history_spring(p, i, j, v, w, contact_state, params, nc, delta, sep, fn, advance_state,
-                    fj, ti, tj):
-    """Hertz tangential history spring with Coulomb limit (LIGGGHTS-like); adds its force on j
-    and torques to (fj, ti, tj) and stores xi and its dashpot force.
+def _history_spring(xi, vi, vj, wi, wj, nc, delta, sep, fn, advance_state, fj, ti, tj, c):
+    """Hertz tangential history spring with Coulomb limit (LIGGGHTS-like): the new history xi,
+    its dashpot force ftd on j, (fj, ti, tj) with its force and torques added, and the energies
+    booked in the sliding channel (lost as k_t follows delta; the Coulomb cut-back).
 
     As LIGGGHTS' tangential_model_history, the spring alone is held to the Coulomb limit
     (eq. 3) and a sliding contact has no tangential dashpot. (Capping spring plus dashpot, as
@@ -538,72 +532,28 @@ def _history_spring(p, i, j, v, w, contact_state, params, nc, delta, sep, fn, ad
     the dissipated energy out of balance.) The cut-back is booked as the work against the
     capped spring force (as for the JKR springs); the dashpot's work one step later.
     """
-    r = params[P_RADIUS]
-    vt = _contact_point_velocity(i, j, v, w, nc, r)
-    kt = 8.0 * params[P_GSTAR] * math.sqrt(params[P_RED_R] * delta)
-    xi = _transported_history(p, i, j, v, contact_state, params, nc, sep, kt, vt, advance_state)
-    fmax = params[P_MU] * abs(fn)
+    r = c.radius
+    vt = _contact_point_velocity(vi, vj, wi, wj, nc, r)
+    kt = 8.0 * c.g_star * math.sqrt(c.red_radius * delta)
+    xi, lost = _transported_history(xi, vi, vj, nc, sep, kt, vt, advance_state, c)
+    fmax = c.mu * abs(fn)
     m_before = math.sqrt(dot(xi, xi))
     ftd = (0.0, 0.0, 0.0)
+    cut = 0.0
     if kt * m_before > fmax:
         sc = fmax / (kt * m_before)
         xi = (xi[0] * sc, xi[1] * sc, xi[2] * sc)
         m_after = math.sqrt(dot(xi, xi))
-        contact_state[p, C_DS] += kt * m_after * (m_before - m_after)
+        cut = kt * m_after * (m_before - m_after)
     elif DAMPING:
-        gt = -2.0 * SQRT_5_6 * params[P_BETA] * math.sqrt(kt * params[P_RED_M])
+        gt = -2.0 * SQRT_5_6 * c.beta * math.sqrt(kt * c.red_mass)
         ftd = (-gt * vt[0], -gt * vt[1], -gt * vt[2])
-    if DAMPING:
-        _put(contact_state, p, C_FT, ftd)
-        q = cross(nc, ftd)
-        _put(contact_state, p, C_TT, (-r * q[0], -r * q[1], -r * q[2]))
     ft = (-kt * xi[0] + ftd[0], -kt * xi[1] + ftd[1], -kt * xi[2] + ftd[2])
-    _put(contact_state, p, C_XI, xi)
     fj = (fj[0] + ft[0], fj[1] + ft[1], fj[2] + ft[2])
     tq = cross(nc, ft)
     ti = (ti[0] - r * tq[0], ti[1] - r * tq[1], ti[2] - r * tq[2])
     tj = (tj[0] - r * tq[0], tj[1] - r * tq[1], tj[2] - r * tq[2])
-    return fj, ti, tj
-
-
-@njit(inline="always", nogil=True, error_model="numpy")
-def _contact_forces(p, i, j, v, w, f, contact_state, params, sep, dist, delta, stepping,
-                    advance_state):
-    """Force on j (fj; i gets -fj) and torques on i and j (ti, tj) of a live contact
-    [N, N m]; advances and stores its state (pointers, twist, history)."""
-    dt = params[P_DT]
-    inv = 1.0 / dist
-    nc = (sep[0] * inv, sep[1] * inv, sep[2] * inv)
-    n1 = (0.0, 0.0, 0.0)
-    n2 = (0.0, 0.0, 0.0)
-    if POINTERS:
-        n1, n2 = _rotated_pointers(p, i, j, w, contact_state, dt, advance_state)
-    phi = 0.0
-    if TWISTING:
-        phi = _advanced_twist(p, i, j, v, w, contact_state, nc, inv, dt, advance_state)
-    fn = _normal_force(p, i, j, v, f, contact_state, params, nc, delta, stepping)
-    fj = (fn * nc[0], fn * nc[1], fn * nc[2])
-    ti = (0.0, 0.0, 0.0)
-    tj = (0.0, 0.0, 0.0)
-    if POINTERS:
-        fj, ti, tj = _pointer_springs(p, n1, n2, nc, dist, fj, ti, tj, contact_state, params)
-    if TWISTING:
-        ti, tj = _twisting_spring(p, phi, nc, ti, tj, contact_state, params)
-    if HISTORY:
-        fj, ti, tj = _history_spring(p, i, j, v, w, contact_state, params, nc, delta, sep, fn,
-                                     advance_state, fj, ti, tj)
-    return fj, ti, tj
-
-
-@njit(inline="always", nogil=True, error_model="numpy")
-def _store_forces(p, fj, ti, tj, contact_state):
-    """Store the force on i (j gets the opposite) and the torques on i and j."""
-    contact_state[p, C_F] = -fj[0]
-    contact_state[p, C_F + 1] = -fj[1]
-    contact_state[p, C_F + 2] = -fj[2]
-    if TORQUES:
-        _put(contact_state, p, C_TI, ti)
-        _put(contact_state, p, C_TJ, tj)
+    return xi, ftd, fj, ti, tj, lost, cut
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -613,12 +563,13 @@ def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, s
 
     ``stepping``: inside a time step (v holds v_(k+1/2), f holds F_k; pointers rotate and the
     bookkeeping runs) or a static evaluation. Writes (number broken, first contact compressed
-    beyond max_overlap or -1) into ``pair_status[b]``.
+    beyond max_overlap or -1) into ``pair_status[b]``. Stores per contact the force on i (j
+    gets the opposite), the torques on i and j, and the contact's state.
     """
+    c = _pair_constants(params)
     lo = b * BLOCK
     hi = min(npair, lo + BLOCK)
-    dt = params[P_DT]
-    half_kick_v = 0.5 * dt / params[P_MASS]
+    dt = c.dt
     half_kick_w = 0.5 * dt / params[P_INERTIA]
     nbroken = 0
     first_overlap = -1
@@ -627,7 +578,9 @@ def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, s
         j = contact_pairs[p, 1]
         sep = (x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2])
         dist = math.sqrt(sep[0] * sep[0] + sep[1] * sep[1] + sep[2] * sep[2])
-        delta = 2.0 * params[P_RADIUS] - dist
+        inv = 1.0 / dist
+        nc = (sep[0] * inv, sep[1] * inv, sep[2] * inv)
+        delta = 2.0 * c.radius - dist
         flag = contact_pairs[p, 2] if stepping else FLAG_LIVE
         if stepping:
             if DAMPING:
@@ -635,11 +588,8 @@ def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, s
             if flag == FLAG_FRESH:
                 # kinetic work of the formation step's half kick, (dt/4) f.(v_(k-1/2) + v_k)
                 contact_state[p, C_DF] -= 0.25 * dt * _kick_work(
-                    p, i, j, v, w, f, t, contact_state, half_kick_v, half_kick_w, 3.0)
-        if HERTZ:
-            broken = delta <= 0.0
-        else:
-            broken = delta < -params[P_DELTAC]
+                    p, i, j, v, w, f, t, contact_state, c.half_kick_v, half_kick_w, 3.0)
+        broken = delta <= 0.0 if HERTZ else delta < -params[P_DELTAC]
         if broken:
             _book_breaking(p, i, j, x, v, w, f, t, contact_state, params)
             contact_pairs[p, 2] = FLAG_BROKEN
@@ -648,9 +598,68 @@ def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, s
         if delta > params[P_MAX_OVERLAP] and first_overlap < 0:
             first_overlap = p
         advance_state = stepping and flag != FLAG_NEW
-        fj, ti, tj = _contact_forces(p, i, j, v, w, f, contact_state, params, sep, dist, delta,
-                                     stepping, advance_state)
-        _store_forces(p, fj, ti, tj, contact_state)
+        vi = _vec(v, i, 0)
+        vj = _vec(v, j, 0)
+        wi = _vec(w, i, 0)
+        wj = _vec(w, j, 0)
+        n1 = (0.0, 0.0, 0.0)
+        n2 = (0.0, 0.0, 0.0)
+        if POINTERS:
+            n1 = _vec(contact_state, p, C_N1)
+            n2 = _vec(contact_state, p, C_N2)
+            if advance_state:
+                n1, n2 = _rotated_pointers(n1, n2, wi, wj, dt)
+        phi = 0.0
+        if TWISTING:
+            phi = contact_state[p, C_PHI]
+            if advance_state:
+                phi = _advanced_twist(phi, vi, vj, wi, wj, nc, inv, dt)
+        # normal force (eq. 6 JKR, warm-started from the last root; eq. 4 Hertz), repulsive > 0
+        if HERTZ:
+            fn = hertz_force(delta, c.e_star, c.red_radius)
+        else:
+            y = jkr_y_warm(delta / c.delta_0, contact_state[p, C_Y])
+            contact_state[p, C_Y] = y
+            fn = jkr_force_y(y, c.f_c)
+        if DAMPING:
+            fdn = _normal_dashpot(vi, vj, _vec(f, i, 0), _vec(f, j, 0), nc, delta, stepping, c)
+            fn -= fdn
+            # damping force on i, kept for the exact work bookkeeping
+            _put(contact_state, p, C_FD, (fdn * nc[0], fdn * nc[1], fdn * nc[2]))
+        fj = (fn * nc[0], fn * nc[1], fn * nc[2])
+        ti = (0.0, 0.0, 0.0)
+        tj = (0.0, 0.0, 0.0)
+        if POINTERS:
+            n1, n2, fj, ti, tj, slid, rolled = _pointer_springs(n1, n2, nc, dist, fj, ti, tj, c)
+            if SLIDING:
+                contact_state[p, C_DS] += slid
+            if ROLLING:
+                contact_state[p, C_DR] += rolled
+            _put(contact_state, p, C_N1, n1)
+            _put(contact_state, p, C_N2, n2)
+        if TWISTING:
+            phi, ti, tj, twisted = _twisting_spring(phi, nc, ti, tj, c)
+            contact_state[p, C_DT] += twisted
+            contact_state[p, C_PHI] = phi
+        if HISTORY:
+            xi, ftd, fj, ti, tj, lost, cut = _history_spring(
+                _vec(contact_state, p, C_XI), vi, vj, wi, wj, nc, delta, sep, fn, advance_state,
+                fj, ti, tj, c)
+            contact_state[p, C_DS] -= lost
+            contact_state[p, C_DS] += cut
+            if DAMPING:
+                # its work is booked one step later (as the normal dashpot's)
+                _put(contact_state, p, C_FT, ftd)
+                q = cross(nc, ftd)
+                _put(contact_state, p, C_TT, (-c.radius * q[0], -c.radius * q[1],
+                                              -c.radius * q[2]))
+            _put(contact_state, p, C_XI, xi)
+        contact_state[p, C_F] = -fj[0]
+        contact_state[p, C_F + 1] = -fj[1]
+        contact_state[p, C_F + 2] = -fj[2]
+        if TORQUES:
+            _put(contact_state, p, C_TI, ti)
+            _put(contact_state, p, C_TJ, tj)
         if flag == FLAG_NEW and stepping:
             # discrete-time formation: the contact is first seen at delta >= 0, not at 0
             contact_state[p, C_DF] -= _normal_energy(delta, params)
