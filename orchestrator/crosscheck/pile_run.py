@@ -100,8 +100,9 @@ def kernel_simulation(spec: PileSpec, inputs: PileInputs):
     eff = jkr_kernel.Effects.hertz(restitution=spec.restitution, friction=spec.friction)
     return jkr_kernel.Simulation(
         x, None, None, mat, eff, dt=plan.timestep.dt, gravity=s.gravity.vector,
-        walls=box_walls(s.container.lo, s.container.hi, s.container.walls), wall_material=wmat,
-        wall_restitution=spec.wall_restitution, wall_friction=spec.wall_friction,
+        walls=jkr_kernel.Walls(box_walls(s.container.lo, s.container.hi, s.container.walls),
+                               material=wmat, restitution=spec.wall_restitution,
+                               friction=spec.wall_friction),
         v_ref=plan.timestep.speed, energy_check_every=spec.sample_every,
         skin=plan.max_radius * s.numerics.skin_fraction,   # LIGGGHTS' neighbor skin
         ids=np.arange(1, len(x) + 1))

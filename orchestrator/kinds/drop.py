@@ -138,8 +138,12 @@ class DropKind(SceneKind):
         """The floor at z = 0, made of the wall material (Hertz, no adhesion)."""
         d = plan.scene.drop
         w = plan.type_of(d.wall)
-        return {"wall_z": 0.0, "wall_material": kernel_material(w.material, d.radius,
-                                                                 w.youngs_modulus, adhesive=False)}
+        import jkr_kernel
+
+        floor = jkr_kernel.Walls([jkr_kernel.PlaneWall("z", 0.0, 1)],
+                                 material=kernel_material(w.material, d.radius, w.youngs_modulus,
+                                                          adhesive=False))
+        return {"walls": floor}
 
     def kernel_metrics(self, plan: Any, record: Any, sim: Any) -> dict[str, Any]:
         from ..post.pair import wall_bounce_metrics
