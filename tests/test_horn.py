@@ -34,10 +34,10 @@ def test_horn_mesh_is_a_surface_of_revolution():
     r = np.hypot(v[:, 0], v[:, 1])
     # every vertex lies on the profile: r = R on the cylinder, linear in z on the cone
     on_cyl = v[:, 2] <= 0.6 + 1e-12
-    assert np.allclose(r[on_cyl], 0.1)
+    assert np.allclose(r[on_cyl], 0.1, rtol=1e-12, atol=0)
     cone = ~on_cyl
-    assert np.allclose(r[cone], 0.1 + (0.03 - 0.1) * (v[cone, 2] - 0.6) / 0.4)
-    assert np.allclose(m.bounds, [[-0.1, -0.1, 0.0], [0.1, 0.1, 1.0]])
+    assert np.allclose(r[cone], 0.1 + (0.03 - 0.1) * (v[cone, 2] - 0.6) / 0.4, rtol=1e-12, atol=0)
+    assert np.allclose(m.bounds, [[-0.1, -0.1, 0.0], [0.1, 0.1, 1.0]], rtol=1e-12, atol=0)
 
 
 def test_floor_layer_has_no_overlaps():

@@ -114,7 +114,7 @@ def test_penetration_fits_drag_and_dumps_nothing_else(impact_result):
     # the fit window starts fit_from_depth (default 0.5) projectile radii below first contact
     series = json.loads((res.path / "penetration.json").read_text())
     depth = np.array(series["depth_m"])[np.array(series["in_fit"], bool)]
-    assert depth.min() >= 0.5 * 4e-3 and m["fit_from_depth_m"] == pytest.approx(2e-3)
+    assert depth.min() >= 0.5 * 4e-3 and m["fit_from_depth_m"] == pytest.approx(2e-3, rel=1e-12, abs=0)
     assert m["speed_at_fit_depth_m_s"] < 4.0
 
 
@@ -131,8 +131,8 @@ def test_penetration_aim_moves_the_impact_point(impact_result):
     rows = [ln.split() for ln in data.strip().splitlines() if ln.strip()]
     projectile = max(rows, key=lambda r: int(r[0]))
     centre = [0.5 * (lo + hi) for lo, hi in zip(BED_LO, BED_HI)]
-    assert float(projectile[4]) == pytest.approx(centre[0] + 0.003)
-    assert float(projectile[5]) == pytest.approx(centre[1] - 0.002)
+    assert float(projectile[4]) == pytest.approx(centre[0] + 0.003, rel=1e-12, abs=0)
+    assert float(projectile[5]) == pytest.approx(centre[1] - 0.002, rel=1e-12, abs=0)
 
 
 @pytest.mark.parametrize("aim,walled,field", [([0.02, 0.0], True, "projectile.aim[0]"),

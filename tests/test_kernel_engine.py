@@ -37,7 +37,7 @@ def test_routing_follows_the_physics():
 
 def test_jkr_time_step_is_a_fraction_of_t_c():
     ts = make_plan(load_scene(DUST_PAIR)).timestep
-    assert ts.tau_kind == "jkr" and ts.dt_over_tau == pytest.approx(0.02)
+    assert ts.tau_kind == "jkr" and ts.dt_over_tau == pytest.approx(0.02, rel=1e-12, abs=0)
 
 
 def test_liggghts_refuses_jkr_physics(tmp_path):
@@ -85,12 +85,12 @@ def test_hertz_pair_agrees_between_kernel_and_liggghts(tmp_path):
     ker = api.run(scene, tmp_path, engine="jkr")
     assert lig.engine == "liggghts" and ker.engine == "jkr" and lig.case_id != ker.case_id
     for key in ("restitution_normal", "contact_time_s", "max_overlap_m"):
-        assert ker.metrics[key] == pytest.approx(lig.metrics[key], rel=1e-2), key
+        assert ker.metrics[key] == pytest.approx(lig.metrics[key], rel=1e-2, abs=0), key
     scene["contact"]["restitution"] = 1.0
     lig_el = api.run(scene, tmp_path)
     ker_el = api.run(scene, tmp_path, engine="jkr")
     for key in ("restitution_normal", "contact_time_s", "max_overlap_m"):
-        assert ker_el.metrics[key] == pytest.approx(lig_el.metrics[key], rel=1e-3), key
+        assert ker_el.metrics[key] == pytest.approx(lig_el.metrics[key], rel=1e-3, abs=0), key
 
 
 @needs_liggghts

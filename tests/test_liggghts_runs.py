@@ -38,14 +38,14 @@ def test_elastic_pair_matches_hertz_contact_time(tmp_path, pair_scene):
     assert abs(m["restitution_normal"] - 1.0) < 1e-3
     # eq. 1's prefactor 2.87 is the analytic 2.868 rounded; the crossing times are interpolated
     # between frames (dt/tau = 1.6 %), so 2 % is the honest tolerance
-    assert m["contact_time_over_tau"] == pytest.approx(1.0, rel=0.02)
+    assert m["contact_time_over_tau"] == pytest.approx(1.0, rel=0.02, abs=0)
 
 
 def test_damped_pair_reproduces_restitution(tmp_path, pair_scene):
     res = api.run(pair_scene, tmp_path)
     # LIGGGHTS' Hertz damping reproduces e independently of speed (PHYSICS.md section 1); the
     # remaining error is the time discretisation of the dashpot, ~dt/tau
-    assert res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.02)
+    assert res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.02, abs=0)
     assert res.metrics["contact_time_over_tau"] > 1.0  # damping lengthens the contact
 
 
@@ -57,7 +57,7 @@ def test_rayleigh_time_agrees_with_liggghts_check(tmp_path, pair_scene):
               for m in [re.search(r"time-step is ([\d.]+) % of rayleigh time", w)] if m]
     assert warned, res.warnings
     # LIGGGHTS prints the percentage with 6 decimals; our t_R formula is the same one
-    assert warned[0] / 100 == pytest.approx(res.timestep["dt_over_rayleigh"], rel=1e-5)
+    assert warned[0] / 100 == pytest.approx(res.timestep["dt_over_rayleigh"], rel=1e-5, abs=0)
 
 
 def test_small_bed_settles_and_reports(bed_result):
@@ -75,7 +75,7 @@ def test_small_bed_settles_and_reports(bed_result):
     for key in ("status", "engine", "engine_version", "wall_time_s", "dt_s", "dt_over_tau",
                 "steps", "metrics", "warnings"):
         assert key in data
-    assert data["dt_over_tau"] == pytest.approx(data["dt_s"] / data["timestep"]["tau_hertz"])
+    assert data["dt_over_tau"] == pytest.approx(data["dt_s"] / data["timestep"]["tau_hertz"], rel=1e-12, abs=0)
     for name in ("scene.toml", "in.deck", "log.lammps", "screen.txt", "final.dump",
                  "bed.restart", "trajectory.dump"):
         assert (res.path / name).exists(), name
@@ -185,9 +185,9 @@ def test_grain_on_a_wall_matches_eq1_with_a_flat_rigid_body(tmp_path):
     scene = load_scene("drop-quartz", ["contact.restitution=1.0"])
     elastic = api.run(scene, tmp_path)
     assert elastic.metrics["restitution_normal"] == pytest.approx(1.0, abs=1e-3)
-    assert elastic.metrics["contact_time_over_tau"] == pytest.approx(1.0, rel=0.02)
+    assert elastic.metrics["contact_time_over_tau"] == pytest.approx(1.0, rel=0.02, abs=0)
     damped = api.run("drop-quartz", tmp_path)
-    assert damped.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.02)
+    assert damped.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.02, abs=0)
     deck = (damped.path / "in.deck").read_text()
     assert "wall/gran model hertz tangential no_history primitive type 2 zplane 0.0" in deck
     assert "fix gravity" not in deck

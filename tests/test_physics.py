@@ -29,25 +29,25 @@ def test_general_form_equals_equal_sphere_form():
                              r, Q.density, Q.youngs_modulus, Q.poisson_ratio, v)
     tau_eq = 5.84 * (Q.density * (1 - Q.poisson_ratio**2) / Q.youngs_modulus) ** 0.4 * r * v**-0.2
     # 2.87 (32 pi^2/9)^(1/5) = 5.847: the two rounded prefactors differ by 0.11 %
-    assert tau == pytest.approx(tau_eq, rel=2e-3)
+    assert tau == pytest.approx(tau_eq, rel=2e-3, abs=0)
 
 
 def test_contact_time_scalings():
     base = hertz_contact_time(1e-3, 2650, 1e9, 0.2, 1e-3, 2650, 1e9, 0.2, 1.0)
-    assert hertz_contact_time(2e-3, 2650, 1e9, 0.2, 2e-3, 2650, 1e9, 0.2, 1.0) == pytest.approx(2 * base)
-    assert hertz_contact_time(1e-3, 2650, 1e9, 0.2, 1e-3, 2650, 1e9, 0.2, 32.0) == pytest.approx(base / 2)
+    assert hertz_contact_time(2e-3, 2650, 1e9, 0.2, 2e-3, 2650, 1e9, 0.2, 1.0) == pytest.approx(2 * base, rel=1e-12, abs=0)
+    assert hertz_contact_time(1e-3, 2650, 1e9, 0.2, 1e-3, 2650, 1e9, 0.2, 32.0) == pytest.approx(base / 2, rel=1e-12, abs=0)
     # a rigid, immovable wall: twice the reduced mass, twice the reduced radius, E* doubled
     wall = wall_hertz_contact_time(1e-3, 2650, 1e9, 0.2, 1e300, 0.2, 1.0)
-    assert wall == pytest.approx(base * (4.0 / (2.0 * 4.0)) ** 0.2, rel=1e-6)
+    assert wall == pytest.approx(base * (4.0 / (2.0 * 4.0)) ** 0.2, rel=1e-6, abs=0)
     with pytest.raises(ValueError):
         hertz_contact_time(1e-3, 2650, 1e9, 0.2, 1e-3, 2650, 1e9, 0.2, 0.0)
 
 
 def test_effective_modulus_and_rayleigh():
-    assert effective_modulus(1e9, 0.0, 1e9, 0.0) == pytest.approx(5e8)
+    assert effective_modulus(1e9, 0.0, 1e9, 0.0) == pytest.approx(5e8, rel=1e-12, abs=0)
     g = 1e9 / (2 * 1.2)
     assert rayleigh_time(1e-3, 2650, 1e9, 0.2) == pytest.approx(
-        math.pi * 1e-3 * math.sqrt(2650 / g) / (0.1631 * 0.2 + 0.8766))
+        math.pi * 1e-3 * math.sqrt(2650 / g) / (0.1631 * 0.2 + 0.8766), rel=1e-12, abs=0)
 
 
 def test_crater_radius_review_case():
@@ -57,7 +57,7 @@ def test_crater_radius_review_case():
     assert 0.03 < R < 0.06
     # R grows with U as U^(2 mu/(2+mu))
     R2 = crater_radius_gravity(3e-3, 600.0, 2650.0, 1500.0, 9.81)
-    assert R2 / R == pytest.approx(2 ** (2 * SAND.mu / (2 + SAND.mu)), rel=1e-12)
+    assert R2 / R == pytest.approx(2 ** (2 * SAND.mu / (2 + SAND.mu)), rel=1e-12, abs=0)
 
 
 def test_ejecta_curve_slope_and_prefactor():
@@ -69,7 +69,7 @@ def test_ejecta_curve_slope_and_prefactor():
     # PHYSICS.md's derived prefactor: V(>v)/R^3 ~ 0.172 (v/sqrt(gR))^-1.23
     v = 10.0
     V = np.interp(np.log(v), np.log(c.v_norm[::-1]), c.volume_norm[::-1])
-    assert V == pytest.approx(0.172 * v**-1.23, rel=0.15)
+    assert V == pytest.approx(0.172 * v**-1.23, rel=0.15, abs=0)
 
 
 def test_launch_speed_domain_and_mass():

@@ -133,4 +133,4 @@ def test_sticking_outcome_is_monotone_so_bisection_converges():
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if sticks(mid) else (lo, mid)
         assert lo < hi
-    assert 0.5 * (lo + hi) == pytest.approx(v_star, rel=0.02)
+    assert 0.5 * (lo + hi) == pytest.approx(v_star, rel=0.02, abs=0)

@@ -97,7 +97,7 @@ def _releasable_gravitational_energy(res) -> float:
 def test_300_m_s_impact_has_no_nan_and_no_lost_atoms(fast_impact):
     res, _ = fast_impact
     assert res.status == "finished"
-    assert res.dt_over_tau == pytest.approx(0.05, rel=0.3)  # the default rule, not a user dt
+    assert res.dt_over_tau == pytest.approx(0.05, rel=0.3, abs=0)  # the default rule, not a user dt
     assert res.info["lost_atoms"] == 0
     assert not any("lost" in w.lower() for w in res.warnings), res.warnings
     text = (res.path / "final.dump").read_text()
@@ -124,7 +124,7 @@ def test_300_m_s_impact_never_creates_kinetic_energy(fast_impact):
     mp = 4.0 / 3.0 * math.pi * scene["projectile"]["radius"] ** 3 * library()["quartz"].density
     e_imp = 0.5 * mp * scene["projectile"]["speed"] ** 2
     ke0 = float(ke[steps == steps.min()][0])
-    assert ke0 == pytest.approx(e_imp, rel=1e-3)  # the bed is at rest: KE(0) is the impact
+    assert ke0 == pytest.approx(e_imp, rel=1e-3, abs=0)  # the bed is at rest: KE(0) is the impact
     available = ke0 + pe_max
     assert pe_max < 1e-3 * e_imp  # gravity is a small term at 300 m/s
     assert ke.max() <= available * (1.0 + ENERGY_TOLERANCE), (ke.max(), available)
@@ -156,7 +156,7 @@ def test_pair_starting_a_hair_apart_is_fine(tmp_path):
     d = copy.deepcopy(PAIR)
     d["pair"]["gap"] = 1e-9  # the closest start the model allows: one step from contact
     res = api.run(d, tmp_path)
-    assert res.metrics["complete"] and res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.01)
+    assert res.metrics["complete"] and res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.01, abs=0)
 
 
 def test_overfull_bed_is_refused_before_a_run_directory(tmp_path):
@@ -210,7 +210,7 @@ def test_dt_above_the_guard_is_refused_with_the_bound(tmp_path):
     assert not any(tmp_path.iterdir())
     # just below the bound is accepted
     d["time"] = {"dt": 0.049 * tau}
-    assert make_plan(load_scene(d)).timestep.dt == pytest.approx(0.049 * tau)
+    assert make_plan(load_scene(d)).timestep.dt == pytest.approx(0.049 * tau, rel=1e-12, abs=0)
 
 
 def test_dt_above_the_guard_of_an_impact_is_refused(tmp_path):

@@ -58,10 +58,10 @@ def preset_result(tmp_path_factory):
 def test_bisection_converges_to_the_models_energy_balance(preset_result):
     m = preset_result.metrics
     assert preset_result.ok and preset_result.engine == "jkr"
-    assert preset_result.dt_over_tau == pytest.approx(0.02)
-    assert m["sticking_energy_balance_m_s"] == pytest.approx(V_MODEL, rel=1e-6)
-    assert m["sticking_eq10_m_s"] == pytest.approx(V_EQ10, rel=1e-6)
-    assert m["sticking_speed_m_s"] == pytest.approx(V_MODEL, rel=1e-3)  # see the docstring
+    assert preset_result.dt_over_tau == pytest.approx(0.02, rel=1e-12, abs=0)
+    assert m["sticking_energy_balance_m_s"] == pytest.approx(V_MODEL, rel=1e-6, abs=0)
+    assert m["sticking_eq10_m_s"] == pytest.approx(V_EQ10, rel=1e-6, abs=0)
+    assert m["sticking_speed_m_s"] == pytest.approx(V_MODEL, rel=1e-3, abs=0)  # see the docstring
     lo, hi = m["sticking_bracket_m_s"]
     assert lo < m["sticking_speed_m_s"] < hi and m["sticking_relative_half_width"] <= 1e-6
     # 4 m/s wide to a half width of 1e-6 x 5.95 m/s: ceil(log2(4 / 1.19e-5)) = 19 halvings
@@ -74,7 +74,7 @@ def test_bracket_halves_every_step_and_the_outcome_is_monotone(preset_result):
     widths = m["sticking_bracket_widths_m_s"]
     assert widths[0] == 4.0
     for before, after in zip(widths, widths[1:]):
-        assert after == pytest.approx(0.5 * before, rel=1e-12)
+        assert after == pytest.approx(0.5 * before, rel=1e-12, abs=0)
     rows = _rows(preset_result)
     outcomes = [Outcome(float(r["speed_m_s"]), r["stuck"] == "True", float(r["v_out_m_s"]),
                         int(r["steps"])) for r in rows]
@@ -86,13 +86,13 @@ def test_bracket_halves_every_step_and_the_outcome_is_monotone(preset_result):
             assert float(r["lo_m_s"]) <= lo and hi <= float(r["hi_m_s"])
     # a bounced pair leaves at sqrt(v^2 - v_s^2) (2 %; the break happens up to one step late)
     v = 7.416407864998739
-    fast = next(o for o in outcomes if o.speed == pytest.approx(v))
-    assert fast.v_out == pytest.approx(math.sqrt(v * v - V_MODEL**2), rel=0.02)
+    fast = next(o for o in outcomes if o.speed == pytest.approx(v, rel=1e-12, abs=0))
+    assert fast.v_out == pytest.approx(math.sqrt(v * v - V_MODEL**2), rel=0.02, abs=0)
 
 
 def test_scene_gap_phase_gives_the_threshold_within_one_percent(tmp_path):
     res = api.run(_scene(sticking={"align_touching": False, "tolerance": 1e-4}), tmp_path)
-    assert res.metrics["sticking_speed_m_s"] == pytest.approx(V_MODEL, rel=0.01)
+    assert res.metrics["sticking_speed_m_s"] == pytest.approx(V_MODEL, rel=0.01, abs=0)
 
 
 def test_non_monotone_outcome_and_bad_brackets_fail():
@@ -106,7 +106,7 @@ def test_non_monotone_outcome_and_bad_brackets_fail():
         bisect_sticking(island, 4.0, 8.0, 1e-3, 60, verify=3, rows=rows)
     assert rows[-1]["phase"] == "verify"  # kept for sticking.csv
     b = bisect_sticking(island, 4.0, 8.0, 1e-3, 60, verify=0)  # no verify: not seen
-    assert b.speed == pytest.approx(5.0, rel=1e-3)
+    assert b.speed == pytest.approx(5.0, rel=1e-3, abs=0)
     with pytest.raises(StickingSearchError, match=r"sticking.lo = 5.5: the grains bounce"):
         bisect_sticking(island, 5.5, 8.0, 1e-3, 60)
     with pytest.raises(StickingSearchError, match=r"sticking.hi = 4.5: the grains stick"):

@@ -37,7 +37,7 @@ def test_pair_and_floor_energy_match_hertz():
                               [False, False, False], ["floor"], E, NU)
     e_star = effective_modulus(E, NU, E, NU)
     expected = 8 / 15 * e_star * (math.sqrt(r / 2) * d_pair**2.5 + math.sqrt(r) * d_floor**2.5)
-    assert u == pytest.approx(expected, rel=1e-12)
+    assert u == pytest.approx(expected, rel=1e-12, abs=0)
 
 
 def test_periodic_image_contact_counts_once_and_side_walls_when_present():
@@ -46,17 +46,17 @@ def test_periodic_image_contact_counts_once_and_side_walls_when_present():
     periodic = stored_elastic_energy(x, np.full(2, r), E, NU, [0, 0, 0], [0.02, 0.02, 0.02],
                                      [True, True, False], [], E, NU)
     e_star = effective_modulus(E, NU, E, NU)
-    assert periodic == pytest.approx(8 / 15 * e_star * math.sqrt(r / 2) * d**2.5, rel=1e-9)
+    assert periodic == pytest.approx(8 / 15 * e_star * math.sqrt(r / 2) * d**2.5, rel=1e-9, abs=0)
     walled = stored_elastic_energy(x, np.full(2, r), E, NU, [0, 0, 0], [0.02, 0.02, 0.02],
                                    [False, False, False], ["x"], E, NU)
     assert walled == pytest.approx(2 * float(hertz_energy(e_star, r, np.array([d / 2]))[0]),
-                                   rel=1e-9)
+                                   rel=1e-9, abs=0)
 
 
 def test_bound_grows_with_the_switch_both_ways():
     assert switch_energy_bound(1.0, 1e-3, 1e-3) == 0.0
-    assert switch_energy_bound(1.0, 1e-3, 1e-2) == pytest.approx(9.0)
-    assert switch_energy_bound(1.0, 1e-2, 1e-3) == pytest.approx(2.5 * (10 ** (2 / 3) - 1))
+    assert switch_energy_bound(1.0, 1e-3, 1e-2) == pytest.approx(9.0, rel=1e-12, abs=0)
+    assert switch_energy_bound(1.0, 1e-2, 1e-3) == pytest.approx(2.5 * (10 ** (2 / 3) - 1), rel=1e-12, abs=0)
     assert switch_energy_bound(1.0, 1e-3, 1.0) > switch_energy_bound(1.0, 1e-3, 1e-1)
 
 

@@ -31,10 +31,10 @@ def test_pair_dt_map_reference_errors_and_costs(pair_dt):
     assert [v.value for v in sw.variants] == [0.01, 0.05, 0.2]
     assert sw.reference == 0 and all(v.ok for v in sw.variants)
     ref, mid, coarse = sw.variants
-    assert ref.dt_over_tau == pytest.approx(0.01)
+    assert ref.dt_over_tau == pytest.approx(0.01, rel=1e-12, abs=0)
     assert "time.allow_large_dt=true" in coarse.overrides and mid.overrides == [mid.overrides[0]]
     # tau/100 reproduces the input restitution; tau/5 is visibly off
-    assert ref.values["restitution"] == pytest.approx(0.5, rel=0.005)
+    assert ref.values["restitution"] == pytest.approx(0.5, rel=0.005, abs=0)
     assert ref.exact_errors["restitution"] < 0.005
     assert coarse.errors["restitution"] > 0.02 > mid.errors["restitution"]
     assert coarse.errors["contact_time"] > mid.errors["contact_time"]
@@ -83,7 +83,7 @@ def test_softening_map_re_runs_the_bed_and_counts_its_cost(tmp_path):
     assert len(list((tmp_path / "runs" / "bed-test").iterdir())) == 2
     for v in sw.variants:
         assert v.bed_wall_time_s > 0
-        assert v.cost_s == pytest.approx(v.wall_time_s + v.bed_wall_time_s)
+        assert v.cost_s == pytest.approx(v.wall_time_s + v.bed_wall_time_s, rel=1e-12, abs=0)
     assert stiff.dt_s < soft.dt_s  # softer grains: larger default dt
     assert "bed [s]" in format_table(sw)
 

@@ -51,13 +51,13 @@ def test_dt_knob_sets_dt_from_tau_and_allows_large_dt_only_above_the_bound():
     assert knob.overrides(sc, plan, 0.01) == [f"time.dt={0.01 * tau!r}"]
     # every override is accepted by the scene loader (the guard passes where it must)
     for f in (0.2, 0.05, 0.01):
-        assert load_scene(copy.deepcopy(PAIR), knob.overrides(sc, plan, f)).time.dt == pytest.approx(f * tau)
+        assert load_scene(copy.deepcopy(PAIR), knob.overrides(sc, plan, f)).time.dt == pytest.approx(f * tau, rel=1e-12, abs=0)
     settings = knob.settings(sc, plan)
     values = [s.value for s in settings]
     assert values == sorted(values)  # most accurate (smallest dt/tau) first
     own = [s for s in settings if s.is_scene_setting]
     # the default rule is capped by the Rayleigh time: dt/tau = 0.0156, not 1/20
-    assert len(own) == 1 and own[0].overrides == [] and own[0].value == pytest.approx(plan.timestep.dt_over_tau)
+    assert len(own) == 1 and own[0].overrides == [] and own[0].value == pytest.approx(plan.timestep.dt_over_tau, rel=1e-12, abs=0)
     assert own[0].value < 0.05
 
 
@@ -89,9 +89,9 @@ def test_observables_read_metrics_and_measure_errors():
     r = Result(status="finished", scene="s", case_id="c", run_dir="d", engine="liggghts",
                engine_version="v", metrics={"restitution_normal": 0.45, "porosity": float("nan")})
     e = get_observable("restitution")
-    assert e.value(r) == 0.45 and e.error_of(0.45, 0.5) == pytest.approx(0.1)
+    assert e.value(r) == 0.45 and e.error_of(0.45, 0.5) == pytest.approx(0.1, rel=1e-12, abs=0)
     assert get_observable("porosity").value(r) is None  # NaN is missing, not a number
-    assert get_observable("porosity").error_of(0.41, 0.40) == pytest.approx(0.01)
+    assert get_observable("porosity").error_of(0.41, 0.40) == pytest.approx(0.01, rel=1e-12, abs=0)
     assert math.isnan(e.error_of(None, 0.5))
     assert e.exact(load_scene(copy.deepcopy(PAIR))) == 0.5
     names = {o.name for o in observables_for("pair", "liggghts")}
@@ -150,8 +150,8 @@ def test_errors_speedups_and_recommendation():
     sw = _fake_sweep()
     assert sw.reference == 0
     v = sw.variants
-    assert v[0].errors["restitution"] == 0 and v[1].errors["restitution"] == pytest.approx(0.002)
-    assert v[2].speedup == pytest.approx(4.0)
+    assert v[0].errors["restitution"] == 0 and v[1].errors["restitution"] == pytest.approx(0.002, rel=1e-12, abs=0)
+    assert v[2].speedup == pytest.approx(4.0, rel=1e-12, abs=0)
     assert recommend(sw, {"restitution": 0.02}) is v[2]
     assert recommend(sw, {"restitution": 0.001}) is v[0]
     assert not v[4].errors and v[4].status == "failed"
@@ -203,7 +203,7 @@ def test_scene_value_stands_for_the_scene_setting():
     plan = make_plan(sc)
     settings = get_knob("dt", "liggghts").settings(sc, plan, ["scene", 0.2])
     assert [s.is_scene_setting for s in settings] == [True, False]
-    assert settings[0].overrides == [] and settings[0].value == pytest.approx(plan.timestep.dt_over_tau)
+    assert settings[0].overrides == [] and settings[0].value == pytest.approx(plan.timestep.dt_over_tau, rel=1e-12, abs=0)
 
 
 def test_jkr_knobs_and_observables_are_registered():
@@ -215,7 +215,7 @@ def test_jkr_knobs_and_observables_are_registered():
     scene = load_scene("dust-bpca-collision")
     plan = make_plan(scene)
     dt = get_knob("dt", "jkr")
-    assert dt.current(scene, plan) == pytest.approx(0.02)
+    assert dt.current(scene, plan) == pytest.approx(0.02, rel=1e-12, abs=0)
     assert dt.overrides(scene, plan, 0.2)[-1] == "time.allow_large_dt=true"
     off = get_knob("effect_off", "jkr")
     values = off.default_values(scene, plan)

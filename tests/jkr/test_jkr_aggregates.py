@@ -31,7 +31,7 @@ def test_bcca_structure(bcca_set):
         # every contact at 2r to round-off, no overlaps; a tree: N - 1 contacts
         assert A.contact_distance_error(q.positions, R) < 1e-12
         assert len(A.contact_pairs(q.positions, R)) == 1023
-    assert info["coordination_number"] == pytest.approx(2 * 1023 / 1024)
+    assert info["coordination_number"] == pytest.approx(2 * 1023 / 1024, rel=1e-12, abs=0)
 
 
 def test_bpca_structure(bpca4000):
@@ -43,9 +43,9 @@ def test_bpca_structure(bpca4000):
           f"phi(R_g) = {info['filling_factor_Rg']:.4f}, C = {info['coordination_number']:.4f}")
     assert 2.8 <= d <= 3.3                     # ~3 (homogeneous); 3.13 measured (finite size)
     assert 0.12 <= info["filling_factor_Rc"] <= 0.17   # Kozasa et al.: -> 0.15 for large N
-    assert info["filling_factor_Rg"] == pytest.approx((5 / 3) ** 1.5 * info["filling_factor_Rc"])
+    assert info["filling_factor_Rg"] == pytest.approx((5 / 3) ** 1.5 * info["filling_factor_Rc"], rel=1e-12, abs=0)
     assert info["contact_distance_error"] < 1e-12
-    assert info["coordination_number"] == pytest.approx(2 * 3999 / 4000)
+    assert info["coordination_number"] == pytest.approx(2 * 3999 / 4000, rel=1e-12, abs=0)
 
 
 def test_generators_are_reproducible():
@@ -68,10 +68,10 @@ def test_collision_setup():
     from scipy.spatial import cKDTree
     xa, xb = x[c.labels == 0], x[c.labels == 1]
     d, _ = cKDTree(xa).query(xb)
-    assert d.min() == pytest.approx(2.5 * R, rel=1e-6)       # closest pair 2r + gap apart
+    assert d.min() == pytest.approx(2.5 * R, rel=1e-6, abs=0)       # closest pair 2r + gap apart
     # centre of mass at rest, relative speed 10 m/s along x
     assert np.abs(v.sum(axis=0)).max() < 1e-9
-    assert v[c.labels == 0, 0].mean() - v[c.labels == 1, 0].mean() == pytest.approx(10.0)
+    assert v[c.labels == 0, 0].mean() - v[c.labels == 1, 0].mean() == pytest.approx(10.0, rel=1e-12, abs=0)
     # internal contacts preserved (rigid placement)
     assert A.contact_distance_error(xa, R) < 1e-12
     c2 = A.collision_setup(a, b, R, v_rel=10.0, impact_parameter=3 * R, seed=9, gap=0.5 * R)

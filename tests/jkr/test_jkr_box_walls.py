@@ -51,13 +51,20 @@ def test_wall_force_is_minus_dU_dx_on_every_face(glass, steel, axis, side):
         return sim.state()["forces"][0], sim.energies()["stored_normal"], x[0, axis]
 
     for delta in (1e-7, 5e-7, 1e-6):
-        f, u, _ = at(delta)
+        f, u, xa = at(delta)
+        # the overlap the kernel sees: x = pos + s (r - delta) is rounded to ulp(x) = 2e-18 m,
+        # i.e. 2e-11 of delta = 1e-7 m, so the expected values use the overlap of the stored x
+        seen = r - side * (xa - pos)
+        assert abs(seen - delta) < 4 * np.spacing(abs(xa))
         h = 1e-3 * delta
         up, um = at(delta + h), at(delta - h)
         dudx = (up[1] - um[1]) / (up[2] - um[2])
-        assert f[axis] == pytest.approx(side * _hertz(e_star, r, delta), rel=1e-12)
-        assert u == pytest.approx(8 / 15 * e_star * math.sqrt(r) * delta**2.5, rel=1e-12)
-        assert f[axis] == pytest.approx(-dudx, rel=1e-6)
+        # same overlap, closed forms: only the rounding of the powers remains (a few ulp)
+        assert f[axis] == pytest.approx(side * _hertz(e_star, r, seen), rel=1e-14, abs=0)
+        assert u == pytest.approx(8 / 15 * e_star * math.sqrt(r) * seen**2.5, rel=1e-14, abs=0)
+        # central difference: truncation (h/delta)^2 (3/2)(1/2)/6 = 1.25e-7 of F, x rounding
+        # 1e-8; 1e-6 leaves a margin of 7
+        assert f[axis] == pytest.approx(-dudx, rel=1e-6, abs=0)
         assert f[(axis + 1) % 3] == 0.0 and f[(axis + 2) % 3] == 0.0
 
 
@@ -86,12 +93,12 @@ def test_sphere_sliding_on_a_frictional_floor_decelerates_at_mu_g(glass, steel):
     e = sim.energies()
     print(f"deceleration {-slope:.6f} m/s^2 (mu g = {mu * G:.6f}), v_end/v0 = {v[-1] / v0:.6f}, "
           f"closure {(e['total'] - e0['total']) / e0['kinetic']:.2e} K0")
-    assert -slope == pytest.approx(mu * G, rel=1e-4)
+    assert -slope == pytest.approx(mu * G, rel=1e-4, abs=0)
     # a straight line; its intercept is v0 less the short stick phase that loads the spring
     assert np.abs(np.polyval(fit, t[sliding]) - v[sliding]).max() < 1e-6 * v0
-    assert fit[1] == pytest.approx(v0, rel=5e-3)
-    assert v[-1] == pytest.approx(5 / 7 * v0, rel=1e-4)
-    assert w[-1] * r == pytest.approx(v[-1], rel=1e-4)     # rolling without slip
+    assert fit[1] == pytest.approx(v0, rel=5e-3, abs=0)
+    assert v[-1] == pytest.approx(5 / 7 * v0, rel=1e-4, abs=0)
+    assert w[-1] * r == pytest.approx(v[-1], rel=1e-4, abs=0)     # rolling without slip
     # energy: the lost kinetic energy is booked (sliding + damping), the total is closed
     assert e["dissipated_sliding"] > 0.9 * (e0["kinetic"] - e["kinetic"])
     assert abs(e["total"] - e0["total"]) < 1e-3 * e0["kinetic"]

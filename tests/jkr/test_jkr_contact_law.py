@@ -28,8 +28,8 @@ def test_contact_radius_solves_eq9_on_stable_branch():
 
 def test_pull_off_edge():
     # at delta = -delta_c exactly: a = a0 (1/6)^(2/3) (the fold, d(delta)/da = 0)
-    assert jkr_y(-D_CRIT) == pytest.approx(Y_CRIT, rel=1e-15)
-    assert (jkr_y(-D_CRIT) ** 2) == pytest.approx((1 / 6) ** (2 / 3), rel=1e-14)
+    assert jkr_y(-D_CRIT) == pytest.approx(Y_CRIT, rel=1e-15, abs=0)
+    assert (jkr_y(-D_CRIT) ** 2) == pytest.approx((1 / 6) ** (2 / 3), rel=1e-14, abs=0)
     # just inside the edge the root is close to the fold value: y - y_c ~ sqrt(2 (d + d_c)/f'').
     # Tolerance 3 %: the cubic Taylor term contributes ~1.2 (y - y_c) relative (1.6 % at
     # eps = 1e-3), and at eps = 1e-14 the ulp of d (1.1e-16) makes eps itself uncertain by 1 %.
@@ -78,23 +78,23 @@ def test_equilibrium_and_constants(ice):
     fc, d0 = ice.f_c, ice.delta_0
     # zero force at delta_0 with a = a0 (eq. 8 at x = 1)
     assert abs(jkr_force(d0, fc, d0)) < 1e-14 * fc
-    assert jkr_contact_radius(d0, ice.a0, d0) == pytest.approx(ice.a0, rel=1e-14)
+    assert jkr_contact_radius(d0, ice.a0, d0) == pytest.approx(ice.a0, rel=1e-14, abs=0)
     # touching: F(0) = 4 (x^3 - x^1.5) F_c with x = (2/3)^(2/3) -> -8/9 F_c, and U(0) = 0
-    assert jkr_force(0.0, fc, d0) == pytest.approx(-8 / 9 * fc, rel=1e-13)
+    assert jkr_force(0.0, fc, d0) == pytest.approx(-8 / 9 * fc, rel=1e-13, abs=0)
     assert abs(jkr_energy(0.0, fc, d0)) < 1e-15 * fc * d0
     # maximum pull-off force is F_c (at x = (1/4)^(2/3)); the displacement-controlled break is at
     # delta_c = 0.8255 delta_0 (PHYSICS.md: 0.825) with F = -0.9623 F_c
     ds = np.linspace(-D_CRIT * d0, 0, 20001)
     fmin = min(jkr_force(q, fc, d0) for q in ds)
-    assert fmin == pytest.approx(-fc, rel=1e-6)
+    assert fmin == pytest.approx(-fc, rel=1e-6, abs=0)
     assert ice.delta_c / d0 == pytest.approx(0.8255, abs=1e-4)
     # eq. 10: E_break = 1.54 F_c delta_c is the well depth U(-delta_c) - U(delta_0) = 1.5426
     well = jkr_energy(-ice.delta_c, fc, d0) - jkr_energy(d0, fc, d0)
-    assert well / (fc * ice.delta_c) == pytest.approx(WELL_DEPTH_FC_DC, rel=1e-12)
-    assert WELL_DEPTH_FC_DC == pytest.approx(1.54, rel=2e-3)
+    assert well / (fc * ice.delta_c) == pytest.approx(WELL_DEPTH_FC_DC, rel=1e-12, abs=0)
+    assert WELL_DEPTH_FC_DC == pytest.approx(1.54, rel=2e-3, abs=0)
     # a contact made at touching and broken at -delta_c costs U(-delta_c) - U(0) = 0.9355 F_c delta_c
     cyc = jkr_energy(-ice.delta_c, fc, d0) - jkr_energy(0.0, fc, d0)
-    assert cyc / (fc * ice.delta_c) == pytest.approx(CYCLE_LOSS_FC_DC, rel=1e-12)
+    assert cyc / (fc * ice.delta_c) == pytest.approx(CYCLE_LOSS_FC_DC, rel=1e-12, abs=0)
     assert CYCLE_LOSS_FC_DC == pytest.approx(0.9355, abs=1e-4)
 
 
@@ -120,4 +120,4 @@ def test_gamma_to_zero_recovers_hertz():
     h = 1e-15
     fd = (hertz_energy(delta + h, m.e_star, m.reduced_radius)
           - hertz_energy(delta - h, m.e_star, m.reduced_radius)) / (2 * h)
-    assert fd == pytest.approx(hertz_force(delta, m.e_star, m.reduced_radius), rel=1e-6)
+    assert fd == pytest.approx(hertz_force(delta, m.e_star, m.reduced_radius), rel=1e-6, abs=0)

@@ -29,7 +29,7 @@ def test_restitution_reproduced(glass, e):
         st = sim.state()["velocities"]
         e_meas = (st[1, 0] - st[0, 0]) / v
         assert sim.n_contacts == 0
-        assert e_meas == pytest.approx(e, rel=0.01), (v, e_meas)
+        assert e_meas == pytest.approx(e, rel=0.01, abs=0), (v, e_meas)
 
 
 def test_hertz_force_is_eq4(glass):
@@ -40,8 +40,8 @@ def test_hertz_force_is_eq4(glass):
     sim = Simulation(x, None, None, m, Effects.hertz(), dt=1e-7, max_initial_overlap=2 * delta)
     f = sim.state()["forces"]
     expect = 4 / 3 * m.e_star * math.sqrt(m.reduced_radius) * delta**1.5
-    assert -f[0, 0] == pytest.approx(expect, rel=1e-12)
-    assert f[1, 0] == pytest.approx(expect, rel=1e-12)
+    assert -f[0, 0] == pytest.approx(expect, rel=1e-12, abs=0)
+    assert f[1, 0] == pytest.approx(expect, rel=1e-12, abs=0)
 
 
 def test_hertz_elastic_energy_and_friction_bookkeeping(glass):
@@ -49,7 +49,7 @@ def test_hertz_elastic_energy_and_friction_bookkeeping(glass):
     sim = _pair(glass, 1.0, Effects.hertz(restitution=None, sliding=False), frac=0.5)
     sim.run(int(4 * hertz_contact_time(glass, 1.0) / sim.dt))
     st = sim.state()["velocities"]
-    assert (st[1, 0] - st[0, 0]) == pytest.approx(1.0, rel=1e-4)
+    assert (st[1, 0] - st[0, 0]) == pytest.approx(1.0, rel=1e-4, abs=0)
     # during the contact velocity Verlet's energy error is ~(omega dt)^2/8 ~ 1.2e-4 at tau/100
     # (larger than for JKR: F'' ~ delta^(-1/2) at touching); after the contact the total is back
     # to within 1e-4
@@ -71,5 +71,5 @@ def test_hertz_time_step_rule(glass):
     eff = Effects.hertz()
     tau = hertz_contact_time(glass, 2.0)
     assert tau == pytest.approx(2.87 * (glass.reduced_mass**2 / (glass.reduced_radius
-                                        * glass.e_star**2 * 2.0)) ** 0.2)
-    assert max_dt(glass, eff, 2.0) == pytest.approx(tau / 20)
+                                        * glass.e_star**2 * 2.0)) ** 0.2, rel=1e-12, abs=0)
+    assert max_dt(glass, eff, 2.0) == pytest.approx(tau / 20, rel=1e-12, abs=0)

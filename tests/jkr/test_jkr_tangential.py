@@ -49,7 +49,7 @@ def test_rolling_by_90_degrees_dissipates_e_roll(ice):
     m = ice
     e_roll = m.e_roll
     assert e_roll == pytest.approx(12 * math.pi**2 * m.surface_energy * m.reduced_radius * m.xi_crit,
-                                   rel=1e-14)
+                                   rel=1e-14, abs=0)
     omega = math.sqrt(50 * e_roll / m.moment_of_inertia)   # rotational energy 50 E_roll
     sim = _spinning_pair(m, (0, 0, omega), (0, 0, -omega))
     rows = _run_tracking(sim, np.array([0.0, 0.0, 1.0]), int(1.2 * math.pi / (2 * omega * sim.dt)))
@@ -59,8 +59,8 @@ def test_rolling_by_90_degrees_dissipates_e_roll(ice):
     expect = e_roll * (1 - m.xi_crit / (math.pi * m.reduced_radius))
     print(f"\nD_roll(90 deg) = {d_at:.6e} J; E_roll = {e_roll:.6e} J (ratio {d_at / e_roll:.5f}); "
           f"with the elastic phase: {expect:.6e} J (ratio {d_at / expect:.6f})")
-    assert d_at == pytest.approx(e_roll, rel=0.01)
-    assert d_at == pytest.approx(expect, rel=2e-3)
+    assert d_at == pytest.approx(e_roll, rel=0.01, abs=0)
+    assert d_at == pytest.approx(expect, rel=2e-3, abs=0)
     # nothing else dissipates, the springs stay at their limits, and the total is closed
     assert np.all(rows[:, 2] == 0) and np.all(rows[:, 3] < 1e-6 * e_roll)
     c = sim.contacts()
@@ -80,7 +80,7 @@ def test_twisting_limit(ice):
     rows = _run_tracking(sim, np.array([1.0, 0.0, 0.0]), int(1.2 * math.pi / (2 * omega * sim.dt)))
     d_at = float(np.interp(math.pi, rows[:, 0], rows[:, 2]))
     expect = m.k_twist * m.phi_twist_crit * (math.pi - m.phi_twist_crit)
-    assert d_at == pytest.approx(expect, rel=2e-3)
+    assert d_at == pytest.approx(expect, rel=2e-3, abs=0)
     assert np.all(rows[:, 1] < 1e-6 * expect)
     assert abs(sim.contacts()["twist"][0]) <= m.phi_twist_crit * (1 + 1e-12)
     assert np.abs(rows[:, 4] - rows[0, 4]).max() < 1e-5 * rows[:, 5].max()
@@ -98,7 +98,7 @@ def test_sliding_by_co_rotation_stays_at_limit(ice):
     nc = (x[1] - x[0]) / np.linalg.norm(x[1] - x[0])
     w_ = m.radius * (c["n1"][0] - c["n2"][0])
     zeta = w_ - (w_ @ nc) * nc
-    assert np.linalg.norm(zeta) == pytest.approx(m.xi_slide_crit, rel=1e-6)
+    assert np.linalg.norm(zeta) == pytest.approx(m.xi_slide_crit, rel=1e-6, abs=0)
     assert rows[-1, 3] > 0
     assert np.abs(rows[:, 4] - rows[0, 4]).max() < 1e-5 * rows[:, 5].max()
 
@@ -230,6 +230,6 @@ def test_static_corrections_book_linear_overshoot(ice):
     c = sim.contacts()
     wv = r * (c["n1"][0] - c["n2"][0])
     z1 = np.linalg.norm(wv - wv[0] * np.array([1.0, 0, 0]))
-    assert z1 == pytest.approx(m.xi_slide_crit, rel=1e-12)
+    assert z1 == pytest.approx(m.xi_slide_crit, rel=1e-12, abs=0)
     d = sim.energies()["dissipated_sliding"]
-    assert d == pytest.approx(m.k_slide * m.xi_slide_crit * (z0 - m.xi_slide_crit), rel=1e-10)
+    assert d == pytest.approx(m.k_slide * m.xi_slide_crit * (z0 - m.xi_slide_crit), rel=1e-10, abs=0)

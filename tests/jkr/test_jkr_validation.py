@@ -65,7 +65,7 @@ def test_overlap_is_refused_with_grains_and_amount(ice):
     msg = str(err.value)
     assert "(7, 8)" in msg and "3 delta_0" in msg
     assert err.value.pairs[0][:2] == (7, 8)
-    assert err.value.pairs[0][2] == pytest.approx(3 * ice.delta_0, rel=1e-6)
+    assert err.value.pairs[0][2] == pytest.approx(3 * ice.delta_0, rel=1e-6, abs=0)
     # up to delta_0 (the equilibrium compression) is accepted by default
     Simulation(x + np.array([[0, 0, 0], [2 * ice.delta_0, 0, 0], [0, 0, 0]]), None, None, ice,
                dt=recommended_dt(ice))
@@ -73,14 +73,14 @@ def test_overlap_is_refused_with_grains_and_amount(ice):
 
 def test_time_step_bound(ice):
     tc = jkr_time(ice)
-    assert tc == pytest.approx(np.sqrt(ice.mass * ice.delta_c / ice.f_c))
+    assert tc == pytest.approx(np.sqrt(ice.mass * ice.delta_c / ice.f_c), rel=1e-12, abs=0)
     bound = max_dt(ice, Effects())
     assert bound <= 0.1 * tc and bound <= 0.05 * 2 * np.pi * np.sqrt(ice.mass / ice.k_slide)
-    assert recommended_dt(ice) == pytest.approx(0.02 * tc)
+    assert recommended_dt(ice) == pytest.approx(0.02 * tc, rel=1e-12, abs=0)
     r = ice.radius
     x = np.array([[0.0, 0, 0], [3 * r, 0, 0]])
     with pytest.raises(TimeStepError, match="allow_large_dt"):
         Simulation(x, None, None, ice, dt=1.01 * bound)
     sim = Simulation(x, None, None, ice, dt=1.01 * bound, allow_large_dt=True)
-    assert sim.dt == pytest.approx(1.01 * bound)
-    assert sim.max_dt() == pytest.approx(bound) and sim.jkr_time() == pytest.approx(tc)
+    assert sim.dt == pytest.approx(1.01 * bound, rel=1e-12, abs=0)
+    assert sim.max_dt() == pytest.approx(bound, rel=1e-12, abs=0) and sim.jkr_time() == pytest.approx(tc, rel=1e-12, abs=0)

@@ -45,16 +45,20 @@ def test_wall_force_is_minus_dU_ddelta(glass, steel):
         x = np.array([[0.0, 0.0, WALL_Z + r - delta]])
         sim = Simulation(x, None, None, m, ELASTIC, dt=1e-7, wall_z=WALL_Z, wall_material=steel,
                          max_initial_overlap=1e-2 * r)
-        return sim.state()["forces"][0, 2], sim.energies()["stored_normal"]
+        return sim.state()["forces"][0, 2], sim.energies()["stored_normal"], x[0, 2]
 
     for delta in (1e-7, 1e-6, 5e-7):
-        f, u = at(delta)
-        h = 1e-3 * delta
-        dudd = (at(delta + h)[1] - at(delta - h)[1]) / (2 * h)
-        assert f == pytest.approx(4 / 3 * e_star * math.sqrt(r) * delta**1.5, rel=1e-12)
-        assert u == pytest.approx(8 / 15 * e_star * math.sqrt(r) * delta**2.5, rel=1e-12)
-        # force on the grain is +z = -dU/dz = +dU/d(delta)
-        assert f == pytest.approx(dudd, rel=1e-6)
+        f, u, z = at(delta)
+        # the overlap of the stored, rounded z (ulp(z) is 1e-11 of delta = 1e-7 m)
+        seen = WALL_Z + r - z
+        up, um = at(delta + 1e-3 * delta), at(delta - 1e-3 * delta)
+        dudd = (up[1] - um[1]) / (um[2] - up[2])
+        # closed forms at the same overlap: the rounding of the powers only (a few ulp)
+        assert f == pytest.approx(4 / 3 * e_star * math.sqrt(r) * seen**1.5, rel=1e-14, abs=0)
+        assert u == pytest.approx(8 / 15 * e_star * math.sqrt(r) * seen**2.5, rel=1e-14, abs=0)
+        # force on the grain is +z = -dU/dz = +dU/d(delta); central difference truncation
+        # 1.25e-7 of F, 1e-6 leaves a margin of 8
+        assert f == pytest.approx(dudd, rel=1e-6, abs=0)
 
 
 def test_elastic_bounce_speed_and_contact_time(glass):
@@ -74,7 +78,7 @@ def test_elastic_bounce_speed_and_contact_time(glass):
     print(f"elastic: v_out = {vz:.6f} m/s, t_contact/tau = {t_contact / tau:.4f}, "
           f"max |dE|/K0 = {worst:.2e}")
     assert vz == pytest.approx(1.0, abs=1e-3)
-    assert t_contact == pytest.approx(tau, rel=0.02)
+    assert t_contact == pytest.approx(tau, rel=0.02, abs=0)
     assert worst < 1e-3
     assert sim.energies()["stored_normal"] == 0.0
 
@@ -89,9 +93,9 @@ def test_damped_bounce_restitution(glass, e):
     closure = abs(en["total"] - e0["total"]) / e0["kinetic"]
     print(f"e = {e}: rebound ratio {vz / 1.0:.5f}, energy closure {closure:.2e}, "
           f"damping {en['dissipated_damping'] / e0['kinetic']:.5f} K0")
-    assert vz / 1.0 == pytest.approx(e, rel=0.02)
+    assert vz / 1.0 == pytest.approx(e, rel=0.02, abs=0)
     # the dashpot's work is booked exactly: the dissipated energy is the lost kinetic energy
-    assert en["dissipated_damping"] == pytest.approx(e0["kinetic"] - en["kinetic"], rel=1e-3)
+    assert en["dissipated_damping"] == pytest.approx(e0["kinetic"] - en["kinetic"], rel=1e-3, abs=0)
     assert closure < 1e-3
 
 
@@ -114,7 +118,7 @@ def test_settles_on_wall_under_gravity(glass):
     vz = sim.state()["velocities"][0, 2]
     print(f"settled: delta/delta_static = {delta / expect:.6f}, v = {vz:.2e} m/s, "
           f"closure {closure:.2e} of m g h")
-    assert delta == pytest.approx(expect, rel=0.01)
+    assert delta == pytest.approx(expect, rel=0.01, abs=0)
     assert abs(vz) < 1e-5
     assert closure < 1e-2
 

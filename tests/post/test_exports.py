@@ -83,7 +83,7 @@ def test_summarize_and_format(tmp_path):
     assert s["frames"] == 3 and s["format"] == "dump"
     assert s["atoms"] == {"first": 0, "min": 0, "max": 2, "last": 2}
     assert s["timestep"] == {"first": 0, "last": 100, "span": 100, "interval": 50}
-    assert s["time"]["span"] == pytest.approx(1e-3)
+    assert s["time"]["span"] == pytest.approx(1e-3, rel=1e-12, abs=0)
     assert s["columns"][:3] == ["id", "type", "x"]
     assert s["box"]["boundary"] == ["ff", "ff", "ff"]
     json.dumps(s)

@@ -66,7 +66,7 @@ def test_spherical_cap(h):
     r = 0.002
     v = sphere_box_volumes([[0.0, 0.0, 0.0]], r, [-1, -1, r - h * r], [1, 1, 1])[0]
     cap = np.pi * (h * r) ** 2 * (3 * r - h * r) / 3
-    assert v == pytest.approx(cap, rel=1e-13)
+    assert v == pytest.approx(cap, rel=1e-13, abs=0)
 
 
 def _reference_volume(c, r, lo, hi) -> float:
@@ -122,7 +122,7 @@ def test_random_packing_against_monte_carlo():
     mc = count / m * vw
     sigma = np.sqrt(count) / m * vw
     assert abs(mc - exact) < 4 * sigma
-    assert porosity_in_window(centres, radii, lo, hi) == pytest.approx(1 - exact / vw, rel=1e-14)
+    assert porosity_in_window(centres, radii, lo, hi) == pytest.approx(1 - exact / vw, rel=1e-14, abs=0)
 
 
 def test_lattice_porosity_for_any_window_offset():
@@ -145,8 +145,8 @@ def test_solid_fraction_profile_is_exact_in_z():
     r = 0.5
     edges = np.linspace(-1, 1, 9)
     phi = solid_fraction_profile([[0.0, 0.0, 0.0]], [r], edges, area=1.0)
-    assert phi.sum() * 0.25 == pytest.approx(V1 * r**3, rel=1e-13)
-    assert phi[3] == pytest.approx(phi[4]) and phi[0] == 0.0
+    assert phi.sum() * 0.25 == pytest.approx(V1 * r**3, rel=1e-13, abs=0)
+    assert phi[3] == pytest.approx(phi[4], rel=1e-12, abs=0) and phi[0] == 0.0
 
 
 # ----------------------------------------------------------------------------- contacts
@@ -217,13 +217,13 @@ def test_bed_height_of_a_layered_bed():
     rad = np.full(len(pos), r)
     top = 12 * r
     assert bed_height(pos, rad) == pytest.approx(top, abs=0.05 * r)
-    assert bed_height(pos, rad, method="surface_median") == pytest.approx(top, rel=1e-12)
+    assert bed_height(pos, rad, method="surface_median") == pytest.approx(top, rel=1e-12, abs=0)
     # a few grains bouncing above the bed do not move it
     flyers = np.array([[0.005, 0.005, 0.05], [0.015, 0.012, 0.04], [0.01, 0.01, 0.03]])
     pos2 = np.vstack([pos, flyers])
     rad2 = np.full(len(pos2), r)
     assert bed_height(pos2, rad2) == pytest.approx(top, abs=0.05 * r)
-    assert bed_height(pos2, rad2, method="surface_median") == pytest.approx(top, rel=1e-12)
+    assert bed_height(pos2, rad2, method="surface_median") == pytest.approx(top, rel=1e-12, abs=0)
     with pytest.raises(ValueError, match="unknown method"):
         bed_height(pos, rad, method="max")
     assert np.isnan(bed_height(np.empty((0, 3)), np.empty(0)))
@@ -250,9 +250,9 @@ def test_kinetic_energy():
     w = np.array([[0, 0, 10.0], [0, 0, 0]])
     inertia = sphere_inertias(m, r)
     e = kinetic_energy(v, m, omegas=w, inertias=inertia)
-    assert e["translational"] == pytest.approx(0.5 * m[0] * 1 + 0.5 * m[1] * 25)
-    assert e["rotational"] == pytest.approx(0.5 * 0.4 * m[0] * r[0] ** 2 * 100)
-    assert e["total"] == pytest.approx(e["translational"] + e["rotational"])
+    assert e["translational"] == pytest.approx(0.5 * m[0] * 1 + 0.5 * m[1] * 25, rel=1e-12, abs=0)
+    assert e["rotational"] == pytest.approx(0.5 * 0.4 * m[0] * r[0] ** 2 * 100, rel=1e-12, abs=0)
+    assert e["total"] == pytest.approx(e["translational"] + e["rotational"], rel=1e-12, abs=0)
     assert kinetic_energy(v, m)["rotational"] == 0.0
     with pytest.raises(ValueError, match="inertias"):
         kinetic_energy(v, m, omegas=w)
