@@ -44,6 +44,10 @@ case "${1:-}" in
     test)
         shift
         ensure_system; ensure_venv
+        # compiled kernel variants (generated modules and numba's machine code beside them)
+        # in a git-ignored directory of the checkout that CI can keep between runs, so each
+        # variant is compiled once, not once per run; an explicit setting wins
+        export JKR_KERNEL_CACHE_DIR="${JKR_KERNEL_CACHE_DIR:-$PWD/.cache/jkr_kernel}"
         exec .venv/bin/python -m pytest "$@"
         ;;
     *)

@@ -7,6 +7,7 @@ once. Geometry comes from the kernel's own set-up helpers (``aggregates.bpca``,
 """
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -105,3 +106,118 @@ def angular_momentum(masses: np.ndarray, inertia: np.ndarray, positions: np.ndar
     """Total angular momentum about the origin, sum m x cross v + I omega [kg m^2/s]."""
     orbital = (masses[:, None] * np.cross(positions, velocities)).sum(axis=0)
     return orbital + (inertia[:, None] * omegas).sum(axis=0)
+
+
+# ----------------------------------------------------------------------------- every variant
+#: glass-like Hertz grains and the stiffer wall of the kernel tests (tests/jkr/conftest.py)
+GLASS = Material(radius=1e-3, density=2500.0, youngs_modulus=5e7, poisson=0.25,
+                 surface_energy=0.0, name="soft glass")
+STEEL = Material(radius=1e-3, density=7800.0, youngs_modulus=2e8, poisson=0.3,
+                 surface_energy=0.0, name="stiff wall")
+
+#: one effect set per compiled kernel variant the suite uses: (JKR?, effects, gravity?,
+#: walls?, wall friction)
+EFFECT_SETS: dict[str, tuple[bool, Effects, bool, bool, float | None]] = {
+    "jkr_r0s0t0d0g0": (True, Effects.normal_only(), False, False, None),
+    "jkr_r1s0t0d0g0": (True, Effects(rolling=True, sliding=False, twisting=False), False, False, None),
+    "jkr_r0s1t0d0g0": (True, Effects(rolling=False, sliding=True, twisting=False), False, False, None),
+    "jkr_r0s0t1d1g0": (True, Effects(rolling=False, sliding=False, twisting=True, normal_damping=0.3),
+                       False, False, None),
+    "jkr_r1s1t1d0g0": (True, Effects(), False, False, None),
+    "jkr_r1s1t1d1g0": (True, Effects(normal_damping=0.3), False, False, None),
+    "jkr_r1s1t1d1g1": (True, Effects(normal_damping=0.3), True, False, None),
+    "hertz_r0s0t0d0g0": (False, Effects.hertz(restitution=None, sliding=False), False, False, None),
+    "hertz_r0s1t0d0g0": (False, Effects.hertz(restitution=None, sliding=True), False, False, None),
+    "hertz_r0s0t0d1g0": (False, Effects.hertz(restitution=0.5, sliding=False), False, False, None),
+    "hertz_r0s1t0d1g0": (False, Effects.hertz(restitution=0.5, sliding=True), False, False, None),
+    "hertz_r0s0t0d0g0_w1": (False, Effects.hertz(restitution=None, sliding=False), False, True, None),
+    "hertz_r0s0t0d1g0_w1": (False, Effects.hertz(restitution=0.5, sliding=False), False, True, None),
+    "hertz_r0s0t0d1g1_w1": (False, Effects.hertz(restitution=0.5, sliding=False), True, True, None),
+    "hertz_r0s1t0d1g1_w1": (False, Effects.hertz(restitution=0.5, sliding=True), True, True, None),
+    "hertz_r0s1t0d1g1_w1f1": (False, Effects.hertz(restitution=0.5, sliding=True), True, True, 0.3),
+}
+
+
+@functools.lru_cache(maxsize=1)
+def _large_collision() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    m = Material.ice()
+    return aggregate_collision(m, 1200, 15.0, seed=11, impact_parameter=2.0, spin=2.0 / m.radius)
+
+
+def large_scene(key: str) -> Simulation:
+    """A scene of >= 2048 grains (above the kernel's parallel threshold) for variant ``key``:
+    two colliding 1200-grain ice aggregates with random spins (JKR), or 13^3 soft glass grains
+    on a jittered lattice in contact, moving at random, optionally in a box (Hertz)."""
+    jkr, eff, grav, walled, mu_w = EFFECT_SETS[key]
+    if jkr:
+        m = Material.ice()
+        x, v, w = (a.copy() for a in _large_collision())
+        return make_simulation(x, v, w, material=m, effects=eff, dt=0.02 * m.jkr_time,
+                               gravity=[0.0, 0.0, -9.81] if grav else None,
+                               energy_check_every=50)
+    m = GLASS
+    x = jittered_lattice((13, 13, 13), m.radius, 1.99 * m.radius, 0.004 * m.radius, seed=3)
+    rng = np.random.default_rng(4)
+    v, w = 0.05 * rng.normal(size=x.shape), (0.05 / m.radius) * rng.normal(size=x.shape)
+    walls = None
+    if walled:
+        from jkr_kernel import box_walls
+        walls = box_walls([0.0, 0.0, 0.0], [x.max() + m.radius] * 3, faces=("floor", "x", "y"))
+    return make_simulation(x, v, w, material=m, effects=eff, dt=2e-6,
+                           gravity=[0.0, 0.0, -9.81] if grav else None, walls=walls,
+                           wall_material=STEEL, wall_friction=mu_w, energy_check_every=50,
+                           max_initial_overlap=0.02 * m.radius)
+
+
+def fingerprint(sim: Simulation) -> str:
+    """SHA-256 of the full state (positions, velocities, spins, forces, torques, contacts) and
+    of the energy bookkeeping."""
+    import hashlib
+    st = sim.state()
+    h = hashlib.sha256()
+    for k in ("positions", "velocities", "omegas", "forces", "torques", "contacts"):
+        h.update(np.ascontiguousarray(st[k]).tobytes())
+    h.update(repr(sorted(sim.energies().items())).encode())
+    return h.hexdigest()
+
+
+def distinct_worker_threads(n: int) -> int:
+    """How many distinct numba threads a parallel loop actually uses at ``n`` threads (a
+    threading layer may cap the request silently, as TBB does on a 2-core machine)."""
+    import numba
+
+    @numba.njit(parallel=True)
+    def probe(k):
+        ids = np.zeros(k, np.int64)
+        for i in numba.prange(k):
+            ids[i] = numba.np.ufunc.parallel._get_thread_id()
+        return ids
+
+    numba.set_num_threads(n)
+    return int(np.unique(probe(100_000)).size)
+
+
+def thread_fingerprints(keys: list[str], threads: list[int], steps: int) -> dict[str, Any]:
+    """Run each variant's large scene ``steps`` steps at each thread count; return
+    ``{"workers": {n: distinct threads}, "sets": {key: {"spec": compiled key,
+    "threads": {n: fingerprint}}}}``."""
+    import numba
+    out: dict[str, Any] = {}
+    for key in keys:
+        row: dict[str, Any] = {"threads": {}}
+        for n in threads:
+            numba.set_num_threads(n)
+            sim = large_scene(key)
+            row["spec"] = sim.kernel.SPEC.key
+            sim.run(steps)
+            row["threads"][str(n)] = fingerprint(sim)
+        out[key] = row
+    return {"layer": numba.threading_layer(), "sets": out,
+            "workers": {str(n): distinct_worker_threads(n) for n in threads}}
+
+
+if __name__ == "__main__":       # python kernel_scenes.py STEPS THREADS... (prints JSON)
+    import json
+    import sys
+    print(json.dumps(thread_fingerprints(list(EFFECT_SETS), [int(a) for a in sys.argv[2:]],
+                                         int(sys.argv[1]))))
