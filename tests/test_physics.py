@@ -17,10 +17,12 @@ Q = library()["quartz"]
 
 
 def test_hertz_worked_value_quartz_1mm_100ms():
-    # PHYSICS.md eq. 1 worked value: quartz, r = 1 mm, v = 100 m/s -> tau ~ 2 microseconds
+    # PHYSICS.md eq. 1 worked value: quartz, r = 1 mm, v = 100 m/s -> tau ~ 2 microseconds;
+    # with the library's quartz (E = 95.5 GPa, nu = 0.08, 2650 kg/m^3) eq. 1 gives 2.20 us,
+    # checked to its three digits
     tau = hertz_contact_time(1e-3, Q.density, Q.youngs_modulus, Q.poisson_ratio,
                              1e-3, Q.density, Q.youngs_modulus, Q.poisson_ratio, 100.0)
-    assert 1.5e-6 < tau < 2.5e-6
+    assert tau == pytest.approx(2.20e-6, rel=0, abs=0.005e-6)
 
 
 def test_general_form_equals_equal_sphere_form():
@@ -45,19 +47,38 @@ def test_contact_time_scalings():
 
 def test_effective_modulus_and_rayleigh():
     assert effective_modulus(1e9, 0.0, 1e9, 0.0) == pytest.approx(5e8, rel=1e-12, abs=0)
-    g = 1e9 / (2 * 1.2)
-    assert rayleigh_time(1e-3, 2650, 1e9, 0.2) == pytest.approx(
-        math.pi * 1e-3 * math.sqrt(2650 / g) / (0.1631 * 0.2 + 0.8766), rel=1e-12, abs=0)
+    # unlike materials: 1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2
+    assert effective_modulus(1e9, 0.5, 3e9, 0.0) == pytest.approx(1 / (0.75e-9 + 1 / 3e9),
+                                                                  rel=1e-12, abs=0)
+    # t_R = pi r sqrt(rho/G)/(0.1631 nu + 0.8766) with G = E/(2(1+nu)), as relations: linear
+    # in r, sqrt(rho/E); the nu dependence through G and the denominator (the absolute value is
+    # checked against LIGGGHTS' own warning in test_liggghts_runs.py)
+    base = rayleigh_time(1e-3, 2650, 1e9, 0.2)
+    assert rayleigh_time(3e-3, 2650, 1e9, 0.2) == pytest.approx(3 * base, rel=1e-12, abs=0)
+    assert rayleigh_time(1e-3, 4 * 2650, 1e9, 0.2) == pytest.approx(2 * base, rel=1e-12, abs=0)
+    assert rayleigh_time(1e-3, 2650, 4e9, 0.2) == pytest.approx(base / 2, rel=1e-12, abs=0)
+    ratio = rayleigh_time(1e-3, 2650, 1e9, 0.0) / base
+    assert ratio == pytest.approx(math.sqrt(1 / 1.2) * (0.1631 * 0.2 + 0.8766) / 0.8766,
+                                  rel=1e-12, abs=0)
 
 
 def test_crater_radius_review_case():
     # the review's case: r = 3 mm projectile at 300 m/s into quartz sand (bulk ~1500 kg/m^3);
     # gravity-regime pi-scaling gives a crater of a few cm in a 20 cm box
     R = crater_radius_gravity(3e-3, 300.0, 2650.0, 1500.0, 9.81)
-    assert 0.03 < R < 0.06
-    # R grows with U as U^(2 mu/(2+mu))
+    # H1 = 0.59, mu = 0.41, nu = 0.4: 4.37 cm, checked to its three digits
+    assert R == pytest.approx(0.0437, rel=0, abs=5e-5)
+    # the gravity regime's exponents: R ~ U^(2 mu/(2+mu)), g^(-mu/(2+mu)), a^(2/(2+mu))
+    # (m ~ a^3 and (g a)^(-mu/(2+mu))), and at fixed rho/delta nothing else
+    mu = SAND.mu
     R2 = crater_radius_gravity(3e-3, 600.0, 2650.0, 1500.0, 9.81)
-    assert R2 / R == pytest.approx(2 ** (2 * SAND.mu / (2 + SAND.mu)), rel=1e-12, abs=0)
+    assert R2 / R == pytest.approx(2 ** (2 * mu / (2 + mu)), rel=1e-12, abs=0)
+    Rg = crater_radius_gravity(3e-3, 300.0, 2650.0, 1500.0, 4 * 9.81)
+    assert Rg / R == pytest.approx(4 ** (-mu / (2 + mu)), rel=1e-12, abs=0)
+    Ra = crater_radius_gravity(6e-3, 300.0, 2650.0, 1500.0, 9.81)
+    assert Ra / R == pytest.approx(2 ** (2 / (2 + mu)), rel=1e-12, abs=0)
+    Rd = crater_radius_gravity(3e-3, 300.0, 2 * 2650.0, 2 * 1500.0, 9.81)
+    assert Rd == pytest.approx(R, rel=1e-12, abs=0)
 
 
 def test_ejecta_curve_slope_and_prefactor():

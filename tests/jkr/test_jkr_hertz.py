@@ -70,6 +70,23 @@ def test_hertz_elastic_energy_and_friction_bookkeeping(glass):
 def test_hertz_time_step_rule(glass):
     eff = Effects.hertz()
     tau = hertz_contact_time(glass, 2.0)
-    assert tau == pytest.approx(2.87 * (glass.reduced_mass**2 / (glass.reduced_radius
-                                        * glass.e_star**2 * 2.0)) ** 0.2, rel=1e-12, abs=0)
+    # eq. 1 against the simulated duration of an elastic head-on contact at 2 m/s, counted in
+    # steps of tau/400: the exact Hertz prefactor is 2.868 (eq. 1 rounds it to 2.87, +0.07 %),
+    # and counting whole steps resolves 0.25 %; 4e-3 leaves a margin of 1.3 over their sum
+    r = glass.radius
+    sim = Simulation([[-r - 1e-6, 0, 0], [r + 1e-6, 0, 0]], [[1.0, 0, 0], [-1.0, 0, 0]], None,
+                     glass, Effects.hertz(restitution=None, sliding=False), dt=tau / 400,
+                     energy_check_every=100)
+    steps_in_contact = 0
+
+    def count(s):
+        nonlocal steps_in_contact
+        steps_in_contact += s.n_contacts > 0
+
+    sim.run(int(1.5 * 400 + 400 * 2e-6 / (2.0 * tau)), callback_every=1, callback=count)
+    print(f"\ncontact {steps_in_contact} steps = {steps_in_contact * sim.dt / tau:.5f} tau")
+    assert sim.n_contacts == 0 and steps_in_contact > 0
+    # measured 399 steps = 0.9975 tau (2.868/2.87 = 0.9993)
+    assert steps_in_contact * sim.dt == pytest.approx(tau * 2.868 / 2.87, rel=4e-3, abs=0)
+    # the documented rule: dt <= tau/20 at the reference speed
     assert max_dt(glass, eff, 2.0) == pytest.approx(tau / 20, rel=1e-12, abs=0)
