@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from jkr_kernel import Effects, Material, Simulation, hertz_contact_time, max_dt, recommended_dt
+from kernel_scenes import make_simulation
 
 
 
@@ -74,9 +75,9 @@ def test_hertz_time_step_rule(glass):
     # steps of tau/400: the exact Hertz prefactor is 2.868 (eq. 1 rounds it to 2.87, +0.07 %),
     # and counting whole steps resolves 0.25 %; 4e-3 leaves a margin of 1.3 over their sum
     r = glass.radius
-    sim = Simulation([[-r - 1e-6, 0, 0], [r + 1e-6, 0, 0]], [[1.0, 0, 0], [-1.0, 0, 0]], None,
-                     glass, Effects.hertz(restitution=None, sliding=False), dt=tau / 400,
-                     energy_check_every=100)
+    sim = make_simulation([[-r - 1e-6, 0, 0], [r + 1e-6, 0, 0]], [[1.0, 0, 0], [-1.0, 0, 0]],
+                          material=glass, effects=Effects.hertz(restitution=None, sliding=False),
+                          dt=tau / 400, energy_check_every=100)
     steps_in_contact = 0
 
     def count(s):
