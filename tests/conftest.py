@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import copy
 import shutil
+import sys
 
 import pytest
 
@@ -43,3 +44,16 @@ def small_bed() -> dict:
 def pair_scene() -> dict:
     """Two quartz grains head-on at 1 m/s."""
     return copy.deepcopy(PAIR)
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """Name any kernel variant this session compiled that ``kernel_scenes.EFFECT_SETS`` lacks:
+    it is neither warmed by ``dev.sh test`` nor covered by the thread-count matrix."""
+    codegen = sys.modules.get("jkr_kernel.codegen")
+    if codegen is None:
+        return
+    from kernel_scenes import EFFECT_SETS
+    extra = sorted(set(codegen._MODULES) - set(EFFECT_SETS))
+    if extra:
+        terminalreporter.write_line("kernel variants missing from kernel_scenes.EFFECT_SETS "
+                                    f"(add them): {', '.join(extra)}", yellow=True)

@@ -216,8 +216,26 @@ def thread_fingerprints(keys: list[str], threads: list[int], steps: int) -> dict
             "workers": {str(n): distinct_worker_threads(n) for n in threads}}
 
 
-if __name__ == "__main__":       # python kernel_scenes.py STEPS THREADS... (prints JSON)
+def warm_cache() -> None:
+    """Compile (or load from the cache) every variant in ``EFFECT_SETS``, serial and parallel
+    paths: one step of each large scene with up to 2 threads. ``dev.sh test`` runs this first,
+    so that no single test pays for a compilation (and the per-test timeout does not)."""
+    import numba
+    numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+    for key in EFFECT_SETS:
+        large_scene(key).run(1)
+
+
+def main(argv: list[str]) -> None:
+    """``kernel_scenes.py --warm`` or ``kernel_scenes.py STEPS THREADS...`` (prints JSON)."""
     import json
+    if argv[:1] == ["--warm"]:
+        warm_cache()
+        return
+    print(json.dumps(thread_fingerprints(list(EFFECT_SETS), [int(a) for a in argv[1:]],
+                                         int(argv[0]))))
+
+
+if __name__ == "__main__":
     import sys
-    print(json.dumps(thread_fingerprints(list(EFFECT_SETS), [int(a) for a in sys.argv[2:]],
-                                         int(sys.argv[1]))))
+    main(sys.argv[1:])
