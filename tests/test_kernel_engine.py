@@ -65,10 +65,17 @@ def test_slow_ice_pair_sticks_fast_one_bounces(tmp_path):
 def test_aggregate_collision_reports_fragments_and_structure(tmp_path):
     res = api.run(AGGREGATES, tmp_path)
     m = res.metrics
-    assert m["outcome"] in ("stuck", "bounced", "fragmented")
-    assert 0 < m["largest_remnant_mass_fraction"] <= 1
-    assert sum(k * v for k, v in m["fragment_size_distribution"].items()) == 80
-    assert m["largest_coordination_number"] > 0
+    # 1 m/s is a sixth of the ~6 m/s at which even two single ice grains stop sticking: the
+    # aggregates merge (measured: one remnant of 79 grains, one grain knocked loose)
+    assert m["outcome"] == "stuck" and m["stuck"] is True
+    assert m["largest_remnant_mass_fraction"] >= 0.95
+    assert m["largest_remnant_over_larger_aggregate"] >= 1.9        # about both aggregates
+    sizes = m["fragment_size_distribution"]
+    assert sum(k * v for k, v in sizes.items()) == 80
+    n_big = max(sizes)
+    assert n_big == round(m["largest_remnant_mass_fraction"] * 80)
+    # a connected remnant of N grains has at least N - 1 contacts: coordination >= 2 (N-1)/N
+    assert m["largest_coordination_number"] >= 2 * (n_big - 1) / n_big
     with DumpReader(res.path / "trajectory.dump") as reader:
         frames = list(reader)
     assert frames and all(f.n_atoms == 80 for f in frames)
@@ -78,19 +85,38 @@ def test_aggregate_collision_reports_fragments_and_structure(tmp_path):
 def test_hertz_pair_agrees_between_kernel_and_liggghts(tmp_path):
     """Same scene, both engines, same dt (tau/64) and the same Hertz damping form (PHYSICS.md
     §1).  The schemes differ in which sub-step velocity the dashpot sees; at dt = tau/64 that
-    moves e by ~dt/tau = 1.6 % at most (measured: 0.4 %), so 1 % is the tolerance on e, the
-    contact time and the peak overlap; elastic contacts agree to 1e-3."""
+    moves e by ~dt/tau = 1.6 % at most. Measured: e +0.40 %, contact time +0.43 %, peak
+    overlap +0.49 % (deterministic: same scene, same dt), so 7.5e-3 (1.5x the largest). Without
+    damping both are velocity Verlet on the same force: measured identical to 4e-16; 1e-9
+    leaves room for a different compiler's rounding over the contact's ~64 steps."""
     scene = copy.deepcopy(PAIR)
     lig = api.run(scene, tmp_path)
     ker = api.run(scene, tmp_path, engine="jkr")
     assert lig.engine == "liggghts" and ker.engine == "jkr" and lig.case_id != ker.case_id
     for key in ("restitution_normal", "contact_time_s", "max_overlap_m"):
-        assert ker.metrics[key] == pytest.approx(lig.metrics[key], rel=1e-2, abs=0), key
+        assert ker.metrics[key] == pytest.approx(lig.metrics[key], rel=7.5e-3, abs=0), key
     scene["contact"]["restitution"] = 1.0
     lig_el = api.run(scene, tmp_path)
     ker_el = api.run(scene, tmp_path, engine="jkr")
     for key in ("restitution_normal", "contact_time_s", "max_overlap_m"):
-        assert ker_el.metrics[key] == pytest.approx(lig_el.metrics[key], rel=1e-3, abs=0), key
+        assert ker_el.metrics[key] == pytest.approx(lig_el.metrics[key], rel=1e-9, abs=0), key
+
+
+#: kernel vs LIGGGHTS, relative differences measured on the cross-check cases (0: identical to
+#: round-off, checked to 1e-9 as in the elastic pair test)
+CROSSCHECK_MEASURED = {
+    ("head-on-elastic", "restitution_normal"): 0.0,
+    ("head-on-elastic", "contact_time_s"): 0.0,
+    ("head-on-elastic", "contact_time_over_tau"): 0.0,
+    ("oblique-friction", "restitution_normal"): 9.6e-4,
+    ("oblique-friction", "restitution_tangential"): 2.34e-3,
+    ("oblique-friction", "spin_after_rad_s"): 5.88e-3,
+    ("wall", "restitution_normal"): 4.25e-3,
+    ("wall", "contact_time_s"): 4.23e-3,
+    ("wall-elastic", "restitution_normal"): 0.0,
+    ("wall-elastic", "contact_time_s"): 0.0,
+    ("wall-elastic", "contact_time_over_tau"): 0.0,
+}
 
 
 @needs_liggghts
@@ -98,6 +124,11 @@ def test_crosscheck_table_passes_on_the_smallest_cases(tmp_path):
     from orchestrator.crosscheck import format_rows, run_crosscheck
     rows = run_crosscheck(tmp_path, ["head-on-elastic", "oblique-friction", "wall", "wall-elastic"])
     assert rows and all(r.ok for r in rows), format_rows(rows)
+    # tighter than the table's stated tolerances (orchestrator/crosscheck.py, 1-2 %): what the
+    # engines agree to now, deterministic (same scene, same dt), times 1.5
+    for r in rows:
+        limit = max(1.5 * CROSSCHECK_MEASURED[(r.case, r.observable)], 1e-9)
+        assert r.rel_diff <= limit, format_rows([r])
 
 
 def test_sliding_without_rolling_is_refused(tmp_path):
