@@ -70,7 +70,7 @@ def test_small_bed_settles_and_reports(bed_result):
     # a random poured packing of frictional spheres: 0.36-0.48 even for a 400-grain bed
     assert 0.33 < m["porosity"] < 0.50
     assert 3.0 < m["mean_coordination"] < 8.0
-    assert 0.01 < m["bed_height_m"] < 0.03
+    _bed_height_follows_from_count_area_and_porosity(res)
     data = json.loads((res.path / "result.json").read_text())
     for key in ("status", "engine", "engine_version", "wall_time_s", "dt_s", "dt_over_tau",
                 "steps", "metrics", "warnings"):
@@ -79,6 +79,34 @@ def test_small_bed_settles_and_reports(bed_result):
     for name in ("scene.toml", "in.deck", "log.lammps", "screen.txt", "final.dump",
                  "bed.restart", "trajectory.dump"):
         assert (res.path / name).exists(), name
+
+
+def _bed_height_follows_from_count_area_and_porosity(res) -> None:
+    """Mass balance: N (4/3) pi r^3 = A H (1 - phi_xy), with phi_xy the porosity of the full
+    cross-section (wall layers included) between 2 d above the floor and 2 d below the surface.
+
+    The bed height is where the solid-fraction profile falls to half its bulk value, so the
+    surface's smoothing cancels to first order; what is left is the looser floor layer (~r of
+    excess porosity ~0.1: ~1 % of H) and the surface's asymmetry. Measured: 0.6 %; 3 %.
+    """
+    from conftest import SMALL_BED
+    from orchestrator.post import metrics
+    from orchestrator.post.dump_text import DumpReader
+    g, c = SMALL_BED["grains"], SMALL_BED["container"]
+    r, n = g["radius"], g["count"]
+    area = (c["hi"][0] - c["lo"][0]) * (c["hi"][1] - c["lo"][1])
+    h = res.metrics["bed_height_m"]
+    with DumpReader(res.path / "final.dump") as reader:
+        frame = reader[-1]
+    lo = [c["lo"][0], c["lo"][1], c["lo"][2] + 4 * r]
+    hi = [c["hi"][0], c["hi"][1], c["lo"][2] + h - 4 * r]
+    phi_xy = float(metrics.porosity_in_window(frame.positions, frame["radius"], lo, hi))
+    solid = n * 4.0 / 3.0 * np.pi * r**3
+    print(f"\nbed: H = {h * 100:.3f} cm, from N, A and phi_xy = {phi_xy:.4f}: "
+          f"{solid / (area * (1 - phi_xy)) * 100:.3f} cm; bulk phi = {res.metrics['porosity']:.4f}")
+    assert h == pytest.approx(solid / (area * (1.0 - phi_xy)), rel=0.03, abs=0)
+    # the wall layers only loosen the packing: the cross-section is looser than the bulk window
+    assert phi_xy > res.metrics["porosity"]
 
 
 def test_finished_case_is_not_rerun(bed_result):
@@ -150,7 +178,9 @@ def test_timeout_leaves_failed_status_and_reruns(tmp_path, small_bed):
     [case] = list((tmp_path / "bed-test").iterdir())
     data = json.loads((case / "result.json").read_text())
     assert data["status"] == "failed" and "timeout" in data["error"]["message"]
-    assert not (case / "final.dump").exists() or data["status"] != "finished"
+    # killed before its end: no final state that a later reader could take for a result
+    assert not (case / "final.dump").exists()
+    assert not data.get("metrics")
 
 
 def test_busy_case_is_refused(tmp_path, pair_scene):

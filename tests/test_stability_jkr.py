@@ -133,4 +133,6 @@ def test_sticking_outcome_is_monotone_so_bisection_converges():
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if sticks(mid) else (lo, mid)
         assert lo < hi
-    assert 0.5 * (lo + hi) == pytest.approx(v_star, rel=0.02, abs=0)
+    # the O(dt) formation step (contact first seen at delta >= 0): measured +0.62 % at the
+    # default dt = 0.02 t_c (+0.23 % at 0.01 t_c), bisection resolution 8e-5; 0.8 %
+    assert 0.5 * (lo + hi) == pytest.approx(v_star, rel=8e-3, abs=0)

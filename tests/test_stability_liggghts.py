@@ -265,11 +265,11 @@ def test_energy_creating_collision_is_not_reported_clean(tmp_path):
     d = copy.deepcopy(PAIR)
     tau = make_plan(load_scene(d)).timestep.tau_hertz
     d["time"] = {"dt": 5.0 * tau, "allow_large_dt": True}
-    try:
-        res = api.run(d, tmp_path)
-    except RunFailedError:
-        return  # failing is an acceptable answer too
-    e = res.metrics.get("restitution_normal")
-    assert e is not None and math.isfinite(e)
-    if e > 1.0:
-        assert any("restitution" in w or "energy" in w for w in res.warnings), res.warnings
+    # at dt = 5 tau LIGGGHTS 3.8 finishes the run (measured: e = 261, the grains jump through
+    # each other's overlap in one step); the run must then carry the warning that names it
+    res = api.run(d, tmp_path)
+    assert res.status == "finished"
+    e = res.metrics["restitution_normal"]
+    assert math.isfinite(e) and e > 1.0
+    flagged = [w for w in res.warnings if "created energy" in w]
+    assert len(flagged) == 1 and f"restitution {e:.4g} > 1" in flagged[0], res.warnings
