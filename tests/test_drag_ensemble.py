@@ -87,5 +87,25 @@ def test_campaign_groups_by_physics_and_pools_over_aims(tmp_path):
     assert list(groups["paired_runs"]) == [3, 3]
     assert groups["paired_diff_no_linear"].iloc[0] == 0.0
     assert abs(groups["paired_diff_no_linear"].iloc[1]) < 4 * groups["paired_diff_no_linear_err"].iloc[1]
-    assert drag_ensemble(pd.DataFrame(rows)) is not None
+    _check_drag_ensemble_figure(drag_ensemble(pd.DataFrame(rows)), groups)
     assert drag_ensemble(pd.DataFrame(rows).assign(status="failed")) is None
+
+
+def _check_drag_ensemble_figure(fig, groups) -> None:
+    """One axes: per group its binned drag (11 speed bins, error bars) labelled with its pooled
+    C_D, and its fitted law as a line; then the three reference curves C_D = 0.5, 1, 2."""
+    from figures import figure_summary
+    [ax] = figure_summary(fig)
+    assert (ax["xlabel"], ax["ylabel"]) == ("speed (m/s)", "drag force (N)")
+    assert [n for _label, n in ax["errorbars"]] == [11] * len(groups)
+    for (label, _n), (_, g) in zip(ax["errorbars"], groups.iterrows()):
+        assert label.startswith(f"{g['group']} ({g['runs']} runs): C_D = {g['drag_coefficient']:.2g}")
+    fits = [ln for ln in ax["lines"] if ln[0].startswith("_")]   # unlabelled: the fitted laws
+    law_lines = [(x, y) for _label, x, y in fits if len(x) == 100]
+    assert len(law_lines) == len(groups)
+    for (x, y), (_, g) in zip(law_lines, groups.iterrows()):
+        expect = (0.5 * g["drag_coefficient"] * RHO * S * x**2
+                  + g["linear_coefficient_N_s_per_m"] * x + g["constant_force_N"])
+        np.testing.assert_allclose(y, expect, rtol=1e-12, atol=0)
+    refs = [label for label, _x, _y in ax["lines"] if label.startswith("1/2 C_D")]
+    assert [r.split("C_D = ")[1] for r in refs] == ["0.5", "1", "2"]

@@ -91,4 +91,10 @@ def test_horn_recovery_falls_with_wall_restitution_and_friction(tmp_path):
                            "contact.pairs[0].restitution": e, "contact.pairs[0].friction": mu,
                            "metric.recovered_mass_fraction": r.metrics["recovered_mass_fraction"]}
                           for r, e, mu in ((bouncy, 0.9, 0.1), (rough, 0.9, 0.9), (soft, 0.1, 0.1))])
-    assert horn_recovery(table) is not None
+    # the figure: one series per wall friction, points sorted by restitution, fractions in [0, 1]
+    from figures import figure_summary
+    [ax] = figure_summary(horn_recovery(table))
+    assert ax["xlabel"] == "grain-wall restitution" and ax["ylim"] == (0.0, 1.0)
+    series = {label: (x.tolist(), y.tolist()) for label, x, y in ax["lines"]}
+    assert series == {"wall mu = 0.1": ([0.1, 0.9], [f["e0.1 mu0.1"], f["e0.9 mu0.1"]]),
+                      "wall mu = 0.9": ([0.9], [f["e0.9 mu0.9"]])}

@@ -9,12 +9,15 @@ import pytest
 import tomli_w
 
 from conftest import SMALL_BED, needs_liggghts
+from figures import saved_figures
 from orchestrator import api
 from orchestrator.errors import OrchestratorError, SceneError
 from orchestrator.scene import load_scene
 
 pytestmark = needs_liggghts
 BED_LO, BED_HI = (0.0, 0.0), (0.03, 0.03)
+#: what the impact run's post-processor drew, by file name (filled by ``impact_result``)
+FIGURES: dict = {}
 
 
 def _scenes(tmp_path):
@@ -41,7 +44,10 @@ def _scenes(tmp_path):
 def impact_result(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("impact")
     _, impact = _scenes(tmp)
-    return api.run(impact, tmp / "runs"), tmp
+    with saved_figures() as figs:
+        res = api.run(impact, tmp / "runs")
+    FIGURES.update(figs)
+    return res, tmp
 
 
 def test_impact_runs_its_bed_once_and_makes_a_crater(impact_result):
@@ -54,9 +60,53 @@ def test_impact_runs_its_bed_once_and_makes_a_crater(impact_result):
     # deepest ring lies under the impact point (within one projectile radius)
     assert m["crater_depth_m"] > 1.5e-3
     assert m["crater_deepest_at_m"] <= 3e-3
-    assert m["projectile_penetration_m"] > 0
+    # the projectile ends inside the bowl it dug: below the surface, not below the transient
+    # bowl's deepest point (measured 1.35 mm against 3.27 mm)
+    assert 0 < m["projectile_penetration_m"] <= m["transient_crater_depth_m"]
+    _crater_against_pi_scaling(m, tmp)
     for png in ("crater_profile.png", "ejecta_curve.png"):
         assert (res.path / png).stat().st_size > 1000
+    _check_crater_figures(FIGURES, m)
+
+
+def _crater_against_pi_scaling(m, tmp) -> None:
+    """The reference radius is the gravity-regime pi-scaling law for this projectile (quartz,
+    3 mm, 3 m/s) and the bed's own bulk density (solid fraction x grain density); the DEM
+    crater lies within a factor 2 of it (HH2011's sand constants are fits with ~30 % scatter,
+    and grains of half the projectile radius make a coarse bowl; measured 1.18 here, 1.49 for
+    the README's review case)."""
+    from orchestrator.physics.ejecta import crater_radius_gravity
+    from orchestrator.scene.materials import library
+    [bed] = list((tmp / "runs" / "bed-for-impact").iterdir())
+    solid = json.loads((bed / "result.json").read_text())["metrics"]["solid_fraction"]
+    quartz = library()["quartz"].density
+    assert m["bulk_density_kg_m3"] == pytest.approx(solid * quartz, rel=1e-12, abs=0)
+    r_pi = crater_radius_gravity(3e-3, 3.0, quartz, solid * quartz, 9.81)
+    assert m["pi_scaling_radius_m"] == pytest.approx(r_pi, rel=1e-12, abs=0)
+    assert m["crater_radius_over_pi_scaling"] == pytest.approx(m["crater_radius_m"] / r_pi,
+                                                               rel=1e-12, abs=0)
+    assert 0.5 <= m["crater_radius_over_pi_scaling"] <= 2.0
+
+
+def _check_crater_figures(figs, m) -> None:
+    """crater_profile.png: up to 6 profiles (symmetric about the impact point) and the zero
+    line; ejecta_curve.png: the DEM ejecta (one point each) and the HH2011 curve, log-log."""
+    [profile] = figs["crater_profile.png"]
+    assert profile["xlabel"] == "distance from impact point (mm)"
+    assert f"radius {m['crater_radius_m'] * 1e3:.1f} mm" in profile["title"]
+    curves = [ln for ln in profile["lines"] if ln[0].startswith("t = ")]
+    assert len(curves) == min(6, m["crater_frames"])
+    for _label, x, y in curves:
+        np.testing.assert_allclose(x, -x[::-1], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(y, y[::-1])
+    # the last profile is the final crater: its lowest point is the reported depth
+    assert -np.nanmin(curves[-1][2]) == pytest.approx(m["crater_depth_m"] * 1e3, rel=1e-9, abs=0)
+    [ejecta] = figs["ejecta_curve.png"]
+    assert (ejecta["xscale"], ejecta["yscale"]) == ("log", "log")
+    labels = {ln[0]: ln for ln in ejecta["lines"]}
+    dem = labels.get(f"DEM ({m['ejecta_count']} ejecta)")
+    assert m["ejecta_count"] == 0 or (dem is not None and len(dem[1]) == m["ejecta_count"])
+    assert "Housen & Holsapple 2011 (sand)" in labels
 
 
 def test_impact_deck_reads_the_bed_and_renders_only_its_effects(impact_result):
@@ -106,6 +156,7 @@ def test_penetration_fits_drag_and_dumps_nothing_else(impact_result):
     assert res.status == "finished"
     assert m["max_depth_m"] > 1e-3 and m["samples_in_fit"] >= 10
     assert np_isfinite(m["drag_coefficient"]) and m["drag_coefficient_err"] > 0
+    _fit_is_the_least_squares_of_its_series(res.path, m)
     files = {p.name for p in res.path.iterdir()}
     assert "drag.png" in files and "projectile.txt" in files
     assert "trajectory.dump" not in files and "ejecta.dump" not in files
@@ -143,6 +194,21 @@ def test_aim_off_the_bed_is_refused(tmp_path, aim, walled, field):
     with pytest.raises(SceneError) as err:
         load_scene(impact)
     assert err.value.fields == [field] and "side wall" in str(err.value)
+
+
+def _fit_is_the_least_squares_of_its_series(path, m) -> None:
+    """The reported (C_D, b, c) are the least-squares fit of the recorded drag in the window:
+    its residuals are orthogonal to the basis 1/2 rho S v^2, v, 1 (normal equations)."""
+    series = json.loads((path / "penetration.json").read_text())
+    sel = np.array(series["in_fit"], bool)
+    v, f = np.array(series["speed_m_s"])[sel], np.array(series["drag_N"])[sel]
+    basis = np.column_stack([0.5 * m["bulk_density_kg_m3"] * m["cross_section_m2"] * v**2, v,
+                             np.ones_like(v)])
+    coef = [m["drag_coefficient"], m["linear_coefficient_N_s_per_m"], m["constant_force_N"]]
+    resid = f - basis @ coef
+    # each normal equation to round-off against the size of its terms
+    scale = np.abs(basis).T @ np.abs(f)
+    assert np.all(np.abs(basis.T @ resid) <= 1e-9 * scale)
 
 
 def np_isfinite(x) -> bool:
