@@ -5,6 +5,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 from click.testing import CliRunner
 
 from conftest import needs_liggghts
@@ -44,6 +45,7 @@ def test_python_dash_m_entry_point():
 
 
 @needs_liggghts
+@pytest.mark.slow
 def test_run_json_and_post_summary(tmp_path, pair_scene):
     import tomli_w
     scene = tmp_path / "pair.toml"

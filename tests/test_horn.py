@@ -64,6 +64,7 @@ def test_horn_refuses_overfull_floor():
 
 
 @needs_liggghts
+@pytest.mark.slow
 def test_horn_recovery_falls_with_wall_restitution_and_friction(tmp_path):
     bouncy = api.run(HORN, tmp_path)  # wall e = 0.9, mu = 0.1
     rough_scene = copy.deepcopy(HORN)

@@ -50,6 +50,7 @@ def impact_result(tmp_path_factory):
     return res, tmp
 
 
+@pytest.mark.slow
 def test_impact_runs_its_bed_once_and_makes_a_crater(impact_result):
     res, tmp = impact_result
     assert res.status == "finished"
@@ -109,6 +110,7 @@ def _check_crater_figures(figs, m) -> None:
     assert "Housen & Holsapple 2011 (sand)" in labels
 
 
+@pytest.mark.slow
 def test_impact_deck_reads_the_bed_and_renders_only_its_effects(impact_result):
     res, _ = impact_result
     deck = (res.path / "in.deck").read_text()
@@ -119,6 +121,7 @@ def test_impact_deck_reads_the_bed_and_renders_only_its_effects(impact_result):
     assert any(c.startswith("dump_modify ejecta") and "thresh z >" in c for c in cmds)
 
 
+@pytest.mark.slow
 def test_second_impact_on_same_bed_reuses_it(impact_result):
     res, tmp = impact_result
     _, impact = _scenes(tmp)
@@ -143,6 +146,7 @@ def test_render_of_impact_needs_finished_bed(tmp_path):
         api.render(impact, tmp_path / "deck", root=tmp_path / "nothing")
 
 
+@pytest.mark.slow
 def test_penetration_fits_drag_and_dumps_nothing_else(impact_result):
     _, tmp = impact_result
     _, impact = _scenes(tmp)
@@ -169,6 +173,7 @@ def test_penetration_fits_drag_and_dumps_nothing_else(impact_result):
     assert m["speed_at_fit_depth_m_s"] < 4.0
 
 
+@pytest.mark.slow
 def test_penetration_aim_moves_the_impact_point(impact_result):
     _, tmp = impact_result
     _, impact = _scenes(tmp)

@@ -140,6 +140,7 @@ def test_sliding_without_rolling_is_refused(tmp_path):
 
 
 @needs_liggghts
+@pytest.mark.slow
 def test_crosscheck_pile_agrees_between_kernel_and_liggghts(tmp_path):
     """The smallest pile (300 grains, floor + 4 frictional steel walls, 0.4 s of settling):
     both engines from the same initial grains; porosity, coordination and the kinetic-energy

@@ -123,6 +123,7 @@ def test_trajectory_has_empty_first_frame_and_settled_last(bed_result):
     assert counts[0] == 0 and counts[-1] == 400
 
 
+@pytest.mark.slow
 def test_mpi_run_matches_serial(tmp_path, small_bed, bed_result):
     res = api.run(small_bed, tmp_path, np=2)
     assert res.status == "finished" and res.np == 2
@@ -193,6 +194,7 @@ def test_busy_case_is_refused(tmp_path, pair_scene):
             api.run(pair_scene, tmp_path)
 
 
+@pytest.mark.slow
 def test_frictionless_bed_settles_denser(tmp_path, small_bed):
     """mu = 0 packs towards random close packing, mu = 0.5 towards loose packing (PHYSICS.md §2:
     porosity rises with friction). 1000 grains each; the gap measured on bed-quick (8000 grains)

@@ -50,6 +50,7 @@ def two_step(name: str = "two", first=(0.5, 0.8), speeds=(2.0,)) -> dict:
          "grid": {"pair.speed": list(speeds)}}]}
 
 
+@pytest.mark.slow
 def test_local_pool_and_dask_give_identical_tables(tmp_path):
     from distributed import LocalCluster
 
@@ -69,6 +70,7 @@ def test_local_pool_and_dask_give_identical_tables(tmp_path):
     assert on_disk["case_id"].tolist() == dask["case_id"].tolist()
 
 
+@pytest.mark.slow
 def test_dependent_steps_share_the_earlier_case_and_rerun_reuses(tmp_path, capsys):
     camp = two_step("dep", first=(0.8,), speeds=(0.5, 2.0))
     table = run_campaign(camp, tmp_path, workers=2, progress=True)
@@ -187,6 +189,7 @@ def _start_four_bed_campaign(tmp_path: Path, name: str):
     return proc, path, root, argv
 
 
+@pytest.mark.slow
 def test_kill_9_and_resume(tmp_path):
     proc, path, root, argv = _start_four_bed_campaign(tmp_path, "kill")
     deadline = time.monotonic() + 90
@@ -237,6 +240,7 @@ def test_kill_9_and_resume(tmp_path):
     assert campaign_status(path, root).complete
 
 
+@pytest.mark.slow
 def test_two_campaigns_share_a_root_without_corruption(tmp_path):
     import tomli_w
 
