@@ -84,14 +84,16 @@ def test_bracket_halves_every_step_and_the_outcome_is_monotone(preset_result):
     for r in rows:  # every bisection step keeps the final bracket inside its own
         if r["phase"] == "bisect":
             assert float(r["lo_m_s"]) <= lo and hi <= float(r["hi_m_s"])
-    # a bounced pair leaves at sqrt(v^2 - v_s^2) (2 %; the break happens up to one step late)
+    # a bounced pair leaves at sqrt(v^2 - v_s^2); the break happens up to one step late:
+    # measured -0.32 % at this speed (+0.30 % at 6.47, -0.43 % at 8 m/s); 0.6 %
     v = 7.416407864998739
     fast = next(o for o in outcomes if o.speed == pytest.approx(v, rel=1e-12, abs=0))
-    assert fast.v_out == pytest.approx(math.sqrt(v * v - V_MODEL**2), rel=0.02, abs=0)
+    assert fast.v_out == pytest.approx(math.sqrt(v * v - V_MODEL**2), rel=6e-3, abs=0)
 
 
 def test_scene_gap_phase_gives_the_threshold_within_one_percent(tmp_path):
     res = api.run(_scene(sticking={"align_touching": False, "tolerance": 1e-4}), tmp_path)
+    # measured -0.36 %; the outcome flips within -0.7 % / +0.6 % of V_MODEL (docstring): 1 %
     assert res.metrics["sticking_speed_m_s"] == pytest.approx(V_MODEL, rel=0.01, abs=0)
 
 

@@ -59,8 +59,10 @@ def test_rolling_by_90_degrees_dissipates_e_roll(ice):
     expect = e_roll * (1 - m.xi_crit / (math.pi * m.reduced_radius))
     print(f"\nD_roll(90 deg) = {d_at:.6e} J; E_roll = {e_roll:.6e} J (ratio {d_at / e_roll:.5f}); "
           f"with the elastic phase: {expect:.6e} J (ratio {d_at / expect:.6f})")
+    # E_roll itself: the elastic loading phase costs xi_c/(pi R) = 0.51 % (measured 0.99486)
     assert d_at == pytest.approx(e_roll, rel=0.01, abs=0)
-    assert d_at == pytest.approx(expect, rel=2e-3, abs=0)
+    # with it: the test's O(dt^2) angle integration only, measured 4.7e-5; 5e-4
+    assert d_at == pytest.approx(expect, rel=5e-4, abs=0)
     # nothing else dissipates, the springs stay at their limits, and the total is closed
     assert np.all(rows[:, 2] == 0) and np.all(rows[:, 3] < 1e-6 * e_roll)
     c = sim.contacts()
@@ -71,7 +73,7 @@ def test_rolling_by_90_degrees_dissipates_e_roll(ice):
 
 def test_twisting_limit(ice):
     # Opposite spins about n_c: pure twisting. D(theta) = k_t phi_c (theta_rel - phi_c) after the
-    # elastic phase (linear-in-overshoot booking, see _kernel_template.py); 0.2 % tolerance for
+    # elastic phase (linear-in-overshoot booking, see _kernel_template.py); 0.02 % tolerance for
     # the angle integration in the test.
     m = ice
     e_t = m.k_twist * m.phi_twist_crit * math.pi
@@ -80,7 +82,9 @@ def test_twisting_limit(ice):
     rows = _run_tracking(sim, np.array([1.0, 0.0, 0.0]), int(1.2 * math.pi / (2 * omega * sim.dt)))
     d_at = float(np.interp(math.pi, rows[:, 0], rows[:, 2]))
     expect = m.k_twist * m.phi_twist_crit * (math.pi - m.phi_twist_crit)
-    assert d_at == pytest.approx(expect, rel=2e-3, abs=0)
+    print(f"\nD_twist(pi) / expected = {d_at / expect:.6f}")
+    # the angle integration in the test, measured < 5e-7; 2e-4
+    assert d_at == pytest.approx(expect, rel=2e-4, abs=0)
     assert np.all(rows[:, 1] < 1e-6 * expect)
     assert abs(sim.contacts()["twist"][0]) <= m.phi_twist_crit * (1 + 1e-12)
     assert np.abs(rows[:, 4] - rows[0, 4]).max() < 1e-5 * rows[:, 5].max()

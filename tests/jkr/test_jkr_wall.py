@@ -75,10 +75,12 @@ def test_elastic_bounce_speed_and_contact_time(glass):
         worst = max(worst, abs(e["total"] - e0["total"]) / e0["kinetic"])
     vz = sim.state()["velocities"][0, 2]
     t_contact = in_contact * sim.dt
-    print(f"elastic: v_out = {vz:.6f} m/s, t_contact/tau = {t_contact / tau:.4f}, "
+    print(f"elastic: v_out = {vz:.6f} m/s, t_contact/tau = {t_contact / tau:.6f}, "
           f"max |dE|/K0 = {worst:.2e}")
     assert vz == pytest.approx(1.0, abs=1e-3)
-    assert t_contact == pytest.approx(tau, rel=0.02, abs=0)
+    # counted in whole steps of tau/200 (0.5 %); eq. 1 rounds 2.868 to 2.87 (0.07 %);
+    # measured 200 steps = 1.000000 tau
+    assert t_contact == pytest.approx(tau, rel=6e-3, abs=0)
     assert worst < 1e-3
     assert sim.energies()["stored_normal"] == 0.0
 
@@ -93,8 +95,10 @@ def test_damped_bounce_restitution(glass, e):
     closure = abs(en["total"] - e0["total"]) / e0["kinetic"]
     print(f"e = {e}: rebound ratio {vz / 1.0:.5f}, energy closure {closure:.2e}, "
           f"damping {en['dissipated_damping'] / e0['kinetic']:.5f} K0")
-    assert vz / 1.0 == pytest.approx(e, rel=0.02, abs=0)
+    # the dashpot sees the velocity at the force time: O(dt^2); measured 0.49878 (-0.24 %)
+    assert vz / 1.0 == pytest.approx(e, rel=5e-3, abs=0)
     # the dashpot's work is booked exactly: the dissipated energy is the lost kinetic energy
+    # (to the energy closure, measured 5.4e-4 K0 against a loss of 0.75 K0: 7e-4 of it)
     assert en["dissipated_damping"] == pytest.approx(e0["kinetic"] - en["kinetic"], rel=1e-3, abs=0)
     assert closure < 1e-3
 
@@ -116,9 +120,10 @@ def test_settles_on_wall_under_gravity(glass):
     en = sim.energies()
     closure = abs(en["total"] - e0["total"]) / drop
     vz = sim.state()["velocities"][0, 2]
-    print(f"settled: delta/delta_static = {delta / expect:.6f}, v = {vz:.2e} m/s, "
+    print(f"settled: delta/delta_static - 1 = {delta / expect - 1:.2e}, v = {vz:.2e} m/s, "
           f"closure {closure:.2e} of m g h")
-    assert delta == pytest.approx(expect, rel=0.01, abs=0)
+    # the damped oscillation has died out: measured -2.1e-12 of the static overlap
+    assert delta == pytest.approx(expect, rel=1e-9, abs=0)
     assert abs(vz) < 1e-5
     assert closure < 1e-2
 
