@@ -36,16 +36,17 @@ def test_elastic_pair_matches_hertz_contact_time(tmp_path, pair_scene):
     # e = 1: LIGGGHTS' damping vanishes, the Hertz force is conservative; velocity Verlet at
     # dt = tau/64 keeps the rebound speed to well below 0.1 %
     assert abs(m["restitution_normal"] - 1.0) < 1e-3
-    # eq. 1's prefactor 2.87 is the analytic 2.868 rounded; the crossing times are interpolated
-    # between frames (dt/tau = 1.6 %), so 2 % is the honest tolerance
-    assert m["contact_time_over_tau"] == pytest.approx(1.0, rel=0.02, abs=0)
+    # eq. 1's prefactor 2.87 is the analytic 2.868 rounded (-0.07 %); the crossing times are
+    # interpolated between frames of every step: measured 0.99927; 3e-3
+    assert m["contact_time_over_tau"] == pytest.approx(1.0, rel=3e-3, abs=0)
 
 
 def test_damped_pair_reproduces_restitution(tmp_path, pair_scene):
     res = api.run(pair_scene, tmp_path)
     # LIGGGHTS' Hertz damping reproduces e independently of speed (PHYSICS.md section 1); the
-    # remaining error is the time discretisation of the dashpot, ~dt/tau
-    assert res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.02, abs=0)
+    # remaining error is the time discretisation of the dashpot, ~dt/tau = 1.6 % at most,
+    # measured -0.58 % (0.49711); 1 %
+    assert res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.01, abs=0)
     assert res.metrics["contact_time_over_tau"] > 1.0  # damping lengthens the contact
 
 
@@ -212,14 +213,15 @@ def test_frictionless_bed_settles_denser(tmp_path, small_bed):
 
 def test_grain_on_a_wall_matches_eq1_with_a_flat_rigid_body(tmp_path):
     """A flat wall is a body of infinite radius and mass: eq. 1 with R = r, M = m. Elastic:
-    contact time within 2 % (the rounded prefactor and interpolated crossings); e = 0.5 within
-    2 % (LIGGGHTS' damping form reproduces e, up to ~dt/tau)."""
+    contact time within 3e-3 (the rounded prefactor, -0.07 %, and interpolated crossings;
+    measured 0.999275); e = 0.5 within 1 % (LIGGGHTS' damping form reproduces e, up to
+    ~dt/tau = 1.6 %; measured 0.49856)."""
     scene = load_scene("drop-quartz", ["contact.restitution=1.0"])
     elastic = api.run(scene, tmp_path)
     assert elastic.metrics["restitution_normal"] == pytest.approx(1.0, abs=1e-3)
-    assert elastic.metrics["contact_time_over_tau"] == pytest.approx(1.0, rel=0.02, abs=0)
+    assert elastic.metrics["contact_time_over_tau"] == pytest.approx(1.0, rel=3e-3, abs=0)
     damped = api.run("drop-quartz", tmp_path)
-    assert damped.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.02, abs=0)
+    assert damped.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.01, abs=0)
     deck = (damped.path / "in.deck").read_text()
     assert "wall/gran model hertz tangential no_history primitive type 2 zplane 0.0" in deck
     assert "fix gravity" not in deck

@@ -97,7 +97,11 @@ def _releasable_gravitational_energy(res) -> float:
 def test_300_m_s_impact_has_no_nan_and_no_lost_atoms(fast_impact):
     res, _ = fast_impact
     assert res.status == "finished"
-    assert res.dt_over_tau == pytest.approx(0.05, rel=0.3, abs=0)  # the default rule, not a user dt
+    # the default rule, not a user dt: dt = min(0.05 tau_Hertz, 0.1 t_Rayleigh)
+    ts = res.timestep
+    assert ts["user_dt"] is False and (ts["hertz_fraction"], ts["rayleigh_fraction"]) == (0.05, 0.1)
+    assert res.dt_over_tau == pytest.approx(min(0.05, 0.1 * ts["t_rayleigh"] / ts["tau_hertz"]),
+                                            rel=1e-12, abs=0)
     assert res.info["lost_atoms"] == 0
     assert not any("lost" in w.lower() for w in res.warnings), res.warnings
     text = (res.path / "final.dump").read_text()
@@ -124,7 +128,9 @@ def test_300_m_s_impact_never_creates_kinetic_energy(fast_impact):
     mp = 4.0 / 3.0 * math.pi * scene["projectile"]["radius"] ** 3 * library()["quartz"].density
     e_imp = 0.5 * mp * scene["projectile"]["speed"] ** 2
     ke0 = float(ke[steps == steps.min()][0])
-    assert ke0 == pytest.approx(e_imp, rel=1e-3, abs=0)  # the bed is at rest: KE(0) is the impact
+    # the bed is at rest: KE(0) is the impact's, up to the settled grains' residual motion and
+    # the thermo output's 6 digits (measured 6.2e-7); 1e-5
+    assert ke0 == pytest.approx(e_imp, rel=1e-5, abs=0)
     available = ke0 + pe_max
     assert pe_max < 1e-3 * e_imp  # gravity is a small term at 300 m/s
     assert ke.max() <= available * (1.0 + ENERGY_TOLERANCE), (ke.max(), available)
@@ -156,6 +162,7 @@ def test_pair_starting_a_hair_apart_is_fine(tmp_path):
     d = copy.deepcopy(PAIR)
     d["pair"]["gap"] = 1e-9  # the closest start the model allows: one step from contact
     res = api.run(d, tmp_path)
+    # LIGGGHTS' dashpot at dt = tau/64: measured -0.58 % from a normal start; 1 %
     assert res.metrics["complete"] and res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.01, abs=0)
 
 
