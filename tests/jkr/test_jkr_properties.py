@@ -129,55 +129,79 @@ def test_hertz_sliding_conserves_angular_momentum(ice, glass):
     assert dl < 1e-13
 
 
-def _tetra_sim(ice, dt_frac, x, v, w):
-    return make_simulation(x, v, w, material=ice, effects=Effects(), dt=dt_frac * ice.jkr_time,
-                           energy_check_every=100)
+def _elastic(name, ice, glass):
+    """(material, effects, dt, positions, velocities, omegas) of an elastic scene: ``jkr``,
+    the bonded tetrahedron with every spring (dt = 0.01 t_c); ``hertz``, the 64-grain glass
+    cluster without friction or damping (dt = 2 us = tau/3.4 at its speeds), which flies
+    apart: its contacts break (and, run backwards, form again)."""
+    if name == "jkr":
+        return (ice, Effects(), 0.01 * ice.jkr_time, *_tetrahedron(ice))
+    return (glass, Effects.hertz(restitution=None, sliding=False), 2e-6, *_hertz_cluster(glass))
 
 
-def test_elastic_scheme_is_time_reversible(ice):
-    x0, v0, w0 = _tetrahedron(ice)
-    sim = _tetra_sim(ice, 0.01, x0, v0, w0)
-    n = 2000                                       # 20 t_c, ~10 oscillation periods
+def _elastic_sim(m, eff, dt, x, v, w):
+    return make_simulation(x, v, w, material=m, effects=eff, dt=dt, energy_check_every=100,
+                           max_initial_overlap=0.02 * m.radius)
+
+
+@pytest.mark.parametrize("name", ["jkr", "hertz"])
+def test_elastic_scheme_is_time_reversible(name, ice, glass):
+    m, eff, dt, x0, v0, w0 = _elastic(name, ice, glass)
+    sim = _elastic_sim(m, eff, dt, x0, v0, w0)
+    n = 2000                                       # JKR: 20 t_c, ~10 oscillation periods
     sim.run(n)
     mid = sim.state()
-    assert np.abs(mid["positions"] - x0).max() > 1e-3 * ice.radius   # it really moved
+    assert np.abs(mid["positions"] - x0).max() > 1e-3 * m.radius   # it really moved
     reverse_motion(sim)
     sim.run(n)
     st = sim.state()
-    e = sim.energies()
-    assert all(e[f"dissipated_{ch}"] == 0.0 for ch in
-               ("breaking", "formation", "rolling", "sliding", "twisting", "damping"))
-    dx = np.abs(st["positions"] - x0).max() / ice.radius
+    if name == "jkr":                              # bonded: no contact event at all
+        e = sim.energies()
+        assert all(e[f"dissipated_{ch}"] == 0.0 for ch in
+                   ("breaking", "formation", "rolling", "sliding", "twisting", "damping"))
+    else:                                          # every broken contact formed again
+        assert sim.counters["broken"] > 100 and sim.n_contacts == len(_initial_contacts(m, x0))
+    dx = np.abs(st["positions"] - x0).max() / m.radius
     dv = np.abs(st["velocities"] + v0).max() / np.abs(v0).max()
     dw = np.abs(st["omegas"] + w0).max() / np.abs(w0).max()
-    print(f"\nback to the start: |dx| = {dx:.2e} r, |dv| = {dv:.2e} v0, |dw| = {dw:.2e} w0")
-    # measured 5.0e-15 r: the rounding of x (eps |x| ~ 2e-16 of 2 r) over 4000 steps
+    print(f"\n{name} back to the start: |dx| = {dx:.2e} r, |dv| = {dv:.2e} v0, |dw| = {dw:.2e} w0")
+    # measured 5.0e-15 r (JKR) and 8.7e-16 r (Hertz): the rounding of x (eps |x| ~ 2e-16 of
+    # 2 r) over 4000 steps
     assert dx < 1e-13
-    # velocities carry the rounding of x over a contact time: eps 2 r / t_c = 4.9e-12 v0 here;
-    # measured 2.2e-11 v0 and 4.6e-12 w0; 1e-9 leaves a margin of 45
+    # velocities carry the rounding of x over a contact time: eps 2 r / t_c = 4.9e-12 v0 for
+    # the JKR bond; measured 2.2e-11 v0 and 4.6e-12 w0 (Hertz 2.6e-13 v0); 1e-9 leaves a
+    # margin of 45
     assert dv < 1e-9
     assert dw < 1e-9
 
 
-def test_elastic_scheme_is_second_order(ice):
-    x0, v0, w0 = _tetrahedron(ice)
-    t_end = 5.0                                    # in t_c
-    ref = _tetra_sim(ice, 0.01 / 32, x0, v0, w0)
-    ref.run(int(round(t_end / (0.01 / 32))))
+def _initial_contacts(m, x):
+    from scipy.spatial import cKDTree
+    return cKDTree(x).query_pairs(2 * m.radius)
+
+
+@pytest.mark.parametrize("name,t_end,tol", [("jkr", 500, 0.05), ("hertz", 1000, 0.1)])
+def test_elastic_scheme_is_second_order(name, t_end, tol, ice, glass):
+    """Position error at a fixed time against dt/32, for dt, dt/2, dt/4 (``t_end`` in steps of
+    the coarsest dt)."""
+    m, eff, dt, x0, v0, w0 = _elastic(name, ice, glass)
+    ref = _elastic_sim(m, eff, dt / 32, x0, v0, w0)
+    ref.run(32 * t_end)
     xr = ref.state()["positions"]
     errs = []
     for f in (1, 2, 4):
-        s = _tetra_sim(ice, 0.01 / f, x0, v0, w0)
-        s.run(int(round(t_end * f / 0.01)))
+        s = _elastic_sim(m, eff, dt / f, x0, v0, w0)
+        s.run(f * t_end)
         errs.append(np.abs(s.state()["positions"] - xr).max())
     orders = [math.log2(errs[i] / errs[i + 1]) for i in range(2)]
-    print(f"\nposition errors at 5 t_c {[f'{e / ice.radius:.3e} r' for e in errs]}, "
+    print(f"\n{name}: position errors {[f'{e / m.radius:.3e} r' for e in errs]}, "
           f"orders {[f'{o:.3f}' for o in orders]}")
-    # measured 2.004 and 2.017 (the reference at dt/32 adds 1/256 of the finest error);
-    # a first-order term anywhere (e.g. a pointer update by omega dt instead of the exact
-    # rotation) would pull the order towards 1
+    # measured 2.004 and 2.017 (JKR; the reference at dt/32 adds 1/256 of the finest error),
+    # 1.971 and 2.034 (Hertz: contacts break, and F ~ delta^(3/2) is not smooth at touching,
+    # hence 0.1); a first-order term anywhere (e.g. a pointer update by omega dt instead of
+    # the exact rotation) would pull the order towards 1
     for o in orders:
-        assert o == pytest.approx(2.0, rel=0, abs=0.05)
+        assert o == pytest.approx(2.0, rel=0, abs=tol)
 
 
 def _transformed_runs(name, ice, glass, n_steps):
