@@ -49,7 +49,7 @@ case "${1:-}" in
         # variant is compiled once, not once per run; an explicit setting wins
         export JKR_KERNEL_CACHE_DIR="${JKR_KERNEL_CACHE_DIR:-$PWD/.cache/jkr_kernel}"
         # compile every variant up front (seconds when cached), not inside a timed test
-        .venv/bin/python tests/kernel_scenes.py --warm
+        PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}" .venv/bin/python tests/kernel_scenes.py --warm
         exec .venv/bin/python -m pytest "$@"
         ;;
     *)

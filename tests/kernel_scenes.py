@@ -212,7 +212,8 @@ def thread_fingerprints(keys: list[str], threads: list[int], steps: int) -> dict
             sim.run(steps)
             row["threads"][str(n)] = fingerprint(sim)
         out[key] = row
-    return {"layer": numba.threading_layer(), "sets": out,
+    import jkr_kernel
+    return {"layer": numba.threading_layer(), "sets": out, "kernel": jkr_kernel.__file__,
             "workers": {str(n): distinct_worker_threads(n) for n in threads}}
 
 

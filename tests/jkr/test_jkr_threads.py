@@ -29,10 +29,12 @@ SCENES = Path(__file__).resolve().parents[1] / "kernel_scenes.py"
 
 @pytest.fixture(scope="module")
 def fingerprints() -> dict:
-    env = dict(os.environ, NUMBA_NUM_THREADS=str(max(THREADS)), NUMBA_THREADING_LAYER="workqueue")
+    root = str(SCENES.parents[1])                  # this checkout's jkr_kernel, not an installed one
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(max(THREADS)), NUMBA_THREADING_LAYER="workqueue",
+               PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
     proc = subprocess.run([sys.executable, str(SCENES), "100", *map(str, THREADS)],
                           capture_output=True, text=True, env=env, timeout=600,
-                          cwd=SCENES.parents[1])
+                          cwd=root)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -42,6 +44,7 @@ def fingerprints() -> dict:
 @pytest.mark.timeout(600)
 def test_every_variant_is_bit_identical_at_1_2_and_4_threads(fingerprints):
     assert fingerprints["layer"] == "workqueue"
+    assert Path(fingerprints["kernel"]).resolve().is_relative_to(SCENES.parents[1].resolve())
     # the thread counts were really used
     assert {int(k): v for k, v in fingerprints["workers"].items()} == {n: n for n in THREADS}
     sets = fingerprints["sets"]
