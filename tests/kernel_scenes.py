@@ -209,6 +209,7 @@ def thread_fingerprints(keys: list[str], threads: list[int], steps: int) -> dict
             numba.set_num_threads(n)
             sim = large_scene(key)
             row["spec"] = sim.kernel.SPEC.key
+            row["grains"], row["contacts"] = len(sim.ids), sim.n_contacts
             sim.run(steps)
             row["threads"][str(n)] = fingerprint(sim)
         out[key] = row
@@ -217,14 +218,28 @@ def thread_fingerprints(keys: list[str], threads: list[int], steps: int) -> dict
             "workers": {str(n): distinct_worker_threads(n) for n in threads}}
 
 
-def warm_cache() -> None:
-    """Compile (or load from the cache) every variant in ``EFFECT_SETS``, serial and parallel
-    paths: one step of each large scene with up to 2 threads. ``dev.sh test`` runs this first,
-    so that no single test pays for a compilation (and the per-test timeout does not)."""
+def _warm(keys: list[str]) -> None:
     import numba
     numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-    for key in EFFECT_SETS:
+    for key in keys:
         large_scene(key).run(1)
+
+
+def warm_cache(jobs: int | None = None) -> None:
+    """Compile (or load from the cache) every variant in ``EFFECT_SETS``, serial and parallel
+    paths: one step of each large scene with up to 2 threads, the variants shared out over
+    ``jobs`` processes (default: the CPU count, at most 4; each variant is its own cache
+    file). ``dev.sh test`` runs this first, so that no single test pays for a compilation
+    (and the per-test timeout does not)."""
+    import multiprocessing
+    import os
+    keys = list(EFFECT_SETS)
+    jobs = max(1, min(jobs or os.cpu_count() or 1, 4, len(keys)))
+    if jobs == 1:
+        _warm(keys)
+        return
+    with multiprocessing.get_context("spawn").Pool(jobs) as pool:
+        pool.map(_warm, [keys[k::jobs] for k in range(jobs)])
 
 
 def main(argv: list[str]) -> None:

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 
+from jkr_kernel.params import PAR_MIN
 from kernel_scenes import EFFECT_SETS
 
 THREADS = [1, 2, 4]
@@ -51,4 +52,6 @@ def test_every_variant_is_bit_identical_at_1_2_and_4_threads(fingerprints):
     assert set(sets) == set(EFFECT_SETS)
     for key, row in sets.items():
         assert row["spec"] == key                      # the variant it claims to test
+        # above the threshold of both the grain loops and the pair loop: the parallel paths run
+        assert min(row["grains"], row["contacts"]) >= PAR_MIN, (key, row)
         assert len(set(row["threads"].values())) == 1, (key, row["threads"])
