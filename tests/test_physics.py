@@ -90,6 +90,8 @@ def test_ejecta_curve_slope_and_prefactor():
     # PHYSICS.md's derived prefactor: V(>v)/R^3 ~ 0.172 (v/sqrt(gR))^-1.23
     v = 10.0
     V = np.interp(np.log(v), np.log(c.v_norm[::-1]), c.volume_norm[::-1])
+    # the pure power law leaves out the (1 - x/(n2 R))^p factor, which lowers the curve by
+    # 11 % at v = 10 (measured; -12 % at 30, -17 % at 3): 15 %
     assert V == pytest.approx(0.172 * v**-1.23, rel=0.15, abs=0)
 
 

@@ -59,6 +59,7 @@ def test_bisection_converges_to_the_models_energy_balance(preset_result):
     m = preset_result.metrics
     assert preset_result.ok and preset_result.engine == "jkr"
     assert preset_result.dt_over_tau == pytest.approx(0.02, rel=1e-12, abs=0)
+    # the constants above carry 7 digits
     assert m["sticking_energy_balance_m_s"] == pytest.approx(V_MODEL, rel=1e-6, abs=0)
     assert m["sticking_eq10_m_s"] == pytest.approx(V_EQ10, rel=1e-6, abs=0)
     assert m["sticking_speed_m_s"] == pytest.approx(V_MODEL, rel=1e-3, abs=0)  # see the docstring

@@ -18,7 +18,7 @@ def test_sticking_threshold_is_registered_for_jkr_pairs_with_the_energy_balance(
     assert obs.applies_to("pair", "jkr") and not obs.applies_to("pair", "liggghts")
     assert not obs.applies_to("aggregate", "jkr")
     scene = load_scene("dust-sticking")
-    assert obs.exact(scene) == pytest.approx(V_MODEL, rel=1e-6, abs=0)
+    assert obs.exact(scene) == pytest.approx(V_MODEL, rel=1e-6, abs=0)  # V_MODEL has 7 digits
     damped = load_scene("dust-sticking", ['effects=["adhesion", "rolling", "normal_damping"]',
                                           "contact.normal_damping=0.1"])
     assert obs.exact(damped) is None  # damping raises the threshold: no exact value
@@ -31,6 +31,7 @@ def test_tiny_dt_sweep_of_the_sticking_threshold(tmp_path):
                    root=tmp_path, overrides=["sticking.tolerance=1e-5"])
     assert [v.status for v in sw.variants] == ["finished", "finished"]
     ref, coarse = sw.variants
+    # O(dt^2): -1.2e-5 at 0.02 t_c (test_sticking.py), bisection to 1e-5; 1e-4
     assert ref.value == 0.02 and ref.values["sticking_threshold"] == pytest.approx(V_MODEL, rel=1e-4, abs=0)
     # touching aligned half a step before a force evaluation: O(dt^2), 4.6e-5 at 0.05 t_c
     assert coarse.errors["sticking_threshold"] < 2e-4

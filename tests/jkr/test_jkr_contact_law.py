@@ -86,12 +86,13 @@ def test_equilibrium_and_constants(ice):
     # delta_c = 0.8255 delta_0 (PHYSICS.md: 0.825) with F = -0.9623 F_c
     ds = np.linspace(-D_CRIT * d0, 0, 20001)
     fmin = min(jkr_force(q, fc, d0) for q in ds)
+    # sampled on a grid of 20001 points: the minimum is missed by O(grid step^2) ~ 1e-8
     assert fmin == pytest.approx(-fc, rel=1e-6, abs=0)
     assert ice.delta_c / d0 == pytest.approx(0.8255, abs=1e-4)
     # eq. 10: E_break = 1.54 F_c delta_c is the well depth U(-delta_c) - U(delta_0) = 1.5426
     well = jkr_energy(-ice.delta_c, fc, d0) - jkr_energy(d0, fc, d0)
     assert well / (fc * ice.delta_c) == pytest.approx(WELL_DEPTH_FC_DC, rel=1e-12, abs=0)
-    assert WELL_DEPTH_FC_DC == pytest.approx(1.54, rel=2e-3, abs=0)
+    assert WELL_DEPTH_FC_DC == pytest.approx(1.54, rel=2e-3, abs=0)  # eq. 10 rounds 1.5426
     # a contact made at touching and broken at -delta_c costs U(-delta_c) - U(0) = 0.9355 F_c delta_c
     cyc = jkr_energy(-ice.delta_c, fc, d0) - jkr_energy(0.0, fc, d0)
     assert cyc / (fc * ice.delta_c) == pytest.approx(CYCLE_LOSS_FC_DC, rel=1e-12, abs=0)
@@ -120,4 +121,5 @@ def test_gamma_to_zero_recovers_hertz():
     h = 1e-15
     fd = (hertz_energy(delta + h, m.e_star, m.reduced_radius)
           - hertz_energy(delta - h, m.e_star, m.reduced_radius)) / (2 * h)
+    # central difference with h = 1e-15 m: rounding of U over 2 h dominates (~1e-8)
     assert fd == pytest.approx(hertz_force(delta, m.e_star, m.reduced_radius), rel=1e-6, abs=0)

@@ -30,6 +30,7 @@ def test_restitution_reproduced(glass, e):
         st = sim.state()["velocities"]
         e_meas = (st[1, 0] - st[0, 0]) / v
         assert sim.n_contacts == 0
+        # documented (jkr_kernel/README.md, "Damping"): within 1 % at tau/50
         assert e_meas == pytest.approx(e, rel=0.01, abs=0), (v, e_meas)
 
 
@@ -50,6 +51,7 @@ def test_hertz_elastic_energy_and_friction_bookkeeping(glass):
     sim = _pair(glass, 1.0, Effects.hertz(restitution=None, sliding=False), frac=0.5)
     sim.run(int(4 * hertz_contact_time(glass, 1.0) / sim.dt))
     st = sim.state()["velocities"]
+    # velocity Verlet returns the elastic rebound to O(dt^2) after the contact: 1e-4
     assert (st[1, 0] - st[0, 0]) == pytest.approx(1.0, rel=1e-4, abs=0)
     # during the contact velocity Verlet's energy error is ~(omega dt)^2/8 ~ 1.2e-4 at tau/100
     # (larger than for JKR: F'' ~ delta^(-1/2) at touching); after the contact the total is back

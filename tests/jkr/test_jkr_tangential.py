@@ -102,6 +102,7 @@ def test_sliding_by_co_rotation_stays_at_limit(ice):
     nc = (x[1] - x[0]) / np.linalg.norm(x[1] - x[0])
     w_ = m.radius * (c["n1"][0] - c["n2"][0])
     zeta = w_ - (w_ @ nc) * nc
+    # held at the limit each step; the overshoot of one step is cut back (1e-6)
     assert np.linalg.norm(zeta) == pytest.approx(m.xi_slide_crit, rel=1e-6, abs=0)
     assert rows[-1, 3] > 0
     assert np.abs(rows[:, 4] - rows[0, 4]).max() < 1e-5 * rows[:, 5].max()
