@@ -50,6 +50,13 @@ case "${1:-}" in
         shift
         # chromium: the report tests look at report.html in a real (headless) browser
         ensure_system chromium; ensure_venv
+        # compiled kernel variants (generated modules and numba's machine code beside them)
+        # in the user's cache, which outlives a fresh clone (CI clones anew for every run), so
+        # each variant is compiled once per machine; the cache key covers every kernel source
+        # module, so a changed kernel never reuses a stale variant; an explicit setting wins
+        export JKR_KERNEL_CACHE_DIR="${JKR_KERNEL_CACHE_DIR:-${XDG_CACHE_HOME:-$HOME/.cache}/jkr_kernel}"
+        # compile every variant up front (seconds when cached), not inside a timed test
+        PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}" .venv/bin/python tests/kernel_scenes.py --warm
         exec .venv/bin/python -m pytest "$@"
         ;;
     *)

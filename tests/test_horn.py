@@ -34,10 +34,10 @@ def test_horn_mesh_is_a_surface_of_revolution():
     r = np.hypot(v[:, 0], v[:, 1])
     # every vertex lies on the profile: r = R on the cylinder, linear in z on the cone
     on_cyl = v[:, 2] <= 0.6 + 1e-12
-    assert np.allclose(r[on_cyl], 0.1)
+    assert np.allclose(r[on_cyl], 0.1, rtol=1e-12, atol=0)
     cone = ~on_cyl
-    assert np.allclose(r[cone], 0.1 + (0.03 - 0.1) * (v[cone, 2] - 0.6) / 0.4)
-    assert np.allclose(m.bounds, [[-0.1, -0.1, 0.0], [0.1, 0.1, 1.0]])
+    assert np.allclose(r[cone], 0.1 + (0.03 - 0.1) * (v[cone, 2] - 0.6) / 0.4, rtol=1e-12, atol=0)
+    assert np.allclose(m.bounds, [[-0.1, -0.1, 0.0], [0.1, 0.1, 1.0]], rtol=1e-12, atol=0)
 
 
 def test_floor_layer_has_no_overlaps():
@@ -64,6 +64,7 @@ def test_horn_refuses_overfull_floor():
 
 
 @needs_liggghts
+@pytest.mark.slow
 def test_horn_recovery_falls_with_wall_restitution_and_friction(tmp_path):
     bouncy = api.run(HORN, tmp_path)  # wall e = 0.9, mu = 0.1
     rough_scene = copy.deepcopy(HORN)
@@ -91,4 +92,10 @@ def test_horn_recovery_falls_with_wall_restitution_and_friction(tmp_path):
                            "contact.pairs[0].restitution": e, "contact.pairs[0].friction": mu,
                            "metric.recovered_mass_fraction": r.metrics["recovered_mass_fraction"]}
                           for r, e, mu in ((bouncy, 0.9, 0.1), (rough, 0.9, 0.9), (soft, 0.1, 0.1))])
-    assert horn_recovery(table) is not None
+    # the figure: one series per wall friction, points sorted by restitution, fractions in [0, 1]
+    from figures import figure_summary
+    [ax] = figure_summary(horn_recovery(table))
+    assert ax["xlabel"] == "grain-wall restitution" and ax["ylim"] == (0.0, 1.0)
+    series = {label: (x.tolist(), y.tolist()) for label, x, y in ax["lines"]}
+    assert series == {"wall mu = 0.1": ([0.1, 0.9], [f["e0.1 mu0.1"], f["e0.9 mu0.1"]]),
+                      "wall mu = 0.9": ([0.9], [f["e0.9 mu0.9"]])}

@@ -36,16 +36,17 @@ def test_elastic_pair_matches_hertz_contact_time(tmp_path, pair_scene):
     # e = 1: LIGGGHTS' damping vanishes, the Hertz force is conservative; velocity Verlet at
     # dt = tau/64 keeps the rebound speed to well below 0.1 %
     assert abs(m["restitution_normal"] - 1.0) < 1e-3
-    # eq. 1's prefactor 2.87 is the analytic 2.868 rounded; the crossing times are interpolated
-    # between frames (dt/tau = 1.6 %), so 2 % is the honest tolerance
-    assert m["contact_time_over_tau"] == pytest.approx(1.0, rel=0.02)
+    # eq. 1's prefactor 2.87 is the analytic 2.868 rounded (-0.07 %); the crossing times are
+    # interpolated between frames of every step: measured 0.99927; 3e-3
+    assert m["contact_time_over_tau"] == pytest.approx(1.0, rel=3e-3, abs=0)
 
 
 def test_damped_pair_reproduces_restitution(tmp_path, pair_scene):
     res = api.run(pair_scene, tmp_path)
     # LIGGGHTS' Hertz damping reproduces e independently of speed (PHYSICS.md section 1); the
-    # remaining error is the time discretisation of the dashpot, ~dt/tau
-    assert res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.02)
+    # remaining error is the time discretisation of the dashpot, ~dt/tau = 1.6 % at most,
+    # measured -0.58 % (0.49711); 1 %
+    assert res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.01, abs=0)
     assert res.metrics["contact_time_over_tau"] > 1.0  # damping lengthens the contact
 
 
@@ -57,7 +58,7 @@ def test_rayleigh_time_agrees_with_liggghts_check(tmp_path, pair_scene):
               for m in [re.search(r"time-step is ([\d.]+) % of rayleigh time", w)] if m]
     assert warned, res.warnings
     # LIGGGHTS prints the percentage with 6 decimals; our t_R formula is the same one
-    assert warned[0] / 100 == pytest.approx(res.timestep["dt_over_rayleigh"], rel=1e-5)
+    assert warned[0] / 100 == pytest.approx(res.timestep["dt_over_rayleigh"], rel=1e-5, abs=0)
 
 
 def test_small_bed_settles_and_reports(bed_result):
@@ -77,15 +78,41 @@ def test_small_bed_settles_and_reports(bed_result):
     # the whole-bed solid fraction of a poured packing (wall and surface layers included):
     # 0.5-0.64 even for a 400-grain bed
     assert 0.50 < m["solid_fraction_whole_bed"] < 0.64
-    assert 0.01 < m["bed_height_m"] < 0.03
+    _bed_height_follows_from_count_area_and_porosity(res)
     data = json.loads((res.path / "result.json").read_text())
     for key in ("status", "engine", "engine_version", "wall_time_s", "dt_s", "dt_over_tau",
                 "steps", "metrics", "warnings"):
         assert key in data
-    assert data["dt_over_tau"] == pytest.approx(data["dt_s"] / data["timestep"]["tau_hertz"])
+    assert data["dt_over_tau"] == pytest.approx(data["dt_s"] / data["timestep"]["tau_hertz"], rel=1e-12, abs=0)
     for name in ("scene.toml", "in.deck", "log.lammps", "screen.txt", "final.dump",
                  "bed.restart", "trajectory.dump"):
         assert (res.path / name).exists(), name
+
+
+def _bed_height_follows_from_count_area_and_porosity(res) -> None:
+    """Mass balance: N (4/3) pi r^3 = A H (1 - phi_xy), with phi_xy the porosity of the full
+    cross-section (wall layers included) between 2 d above the floor and 2 d below the surface.
+
+    The bed height is where the solid-fraction profile falls to half its bulk value, so the
+    surface's smoothing cancels to first order; what is left is the looser floor layer (~r of
+    excess porosity ~0.1: ~1 % of H) and the surface's asymmetry. Measured: 0.6 %; 3 %.
+    """
+    from conftest import SMALL_BED
+    from orchestrator.post import metrics
+    from orchestrator.post.dump_text import DumpReader
+    g, c = SMALL_BED["grains"], SMALL_BED["container"]
+    r, n = g["radius"], g["count"]
+    area = (c["hi"][0] - c["lo"][0]) * (c["hi"][1] - c["lo"][1])
+    h = res.metrics["bed_height_m"]
+    with DumpReader(res.path / "final.dump") as reader:
+        frame = reader[-1]
+    lo = [c["lo"][0], c["lo"][1], c["lo"][2] + 4 * r]
+    hi = [c["hi"][0], c["hi"][1], c["lo"][2] + h - 4 * r]
+    phi_xy = float(metrics.porosity_in_window(frame.positions, frame["radius"], lo, hi))
+    solid = n * 4.0 / 3.0 * np.pi * r**3
+    print(f"\nbed: H = {h * 100:.3f} cm, from N, A and phi_xy = {phi_xy:.4f}: "
+          f"{solid / (area * (1 - phi_xy)) * 100:.3f} cm")
+    assert h == pytest.approx(solid / (area * (1.0 - phi_xy)), rel=0.03, abs=0)
 
 
 def test_finished_case_is_not_rerun(bed_result):
@@ -102,6 +129,7 @@ def test_trajectory_has_empty_first_frame_and_settled_last(bed_result):
     assert counts[0] == 0 and counts[-1] == 400
 
 
+@pytest.mark.slow
 def test_mpi_run_matches_serial(tmp_path, small_bed, bed_result):
     res = api.run(small_bed, tmp_path, np=2)
     assert res.status == "finished" and res.np == 2
@@ -158,7 +186,9 @@ def test_timeout_leaves_failed_status_and_reruns(tmp_path, small_bed):
     [case] = list((tmp_path / "bed-test").iterdir())
     data = json.loads((case / "result.json").read_text())
     assert data["status"] == "failed" and "timeout" in data["error"]["message"]
-    assert not (case / "final.dump").exists() or data["status"] != "finished"
+    # killed before its end: no final state that a later reader could take for a result
+    assert not (case / "final.dump").exists()
+    assert not data.get("metrics")
 
 
 def test_busy_case_is_refused(tmp_path, pair_scene):
@@ -171,6 +201,7 @@ def test_busy_case_is_refused(tmp_path, pair_scene):
             api.run(pair_scene, tmp_path)
 
 
+@pytest.mark.slow
 def test_frictionless_bed_settles_denser(tmp_path, small_bed):
     """mu = 0 packs towards random close packing, mu = 0.5 towards loose packing (PHYSICS.md §2:
     porosity rises with friction). 1000 grains each; the gap measured on bed-quick (8000 grains)
@@ -189,14 +220,15 @@ def test_frictionless_bed_settles_denser(tmp_path, small_bed):
 
 def test_grain_on_a_wall_matches_eq1_with_a_flat_rigid_body(tmp_path):
     """A flat wall is a body of infinite radius and mass: eq. 1 with R = r, M = m. Elastic:
-    contact time within 2 % (the rounded prefactor and interpolated crossings); e = 0.5 within
-    2 % (LIGGGHTS' damping form reproduces e, up to ~dt/tau)."""
+    contact time within 3e-3 (the rounded prefactor, -0.07 %, and interpolated crossings;
+    measured 0.999275); e = 0.5 within 1 % (LIGGGHTS' damping form reproduces e, up to
+    ~dt/tau = 1.6 %; measured 0.49856)."""
     scene = load_scene("drop-quartz", ["contact.restitution=1.0"])
     elastic = api.run(scene, tmp_path)
     assert elastic.metrics["restitution_normal"] == pytest.approx(1.0, abs=1e-3)
-    assert elastic.metrics["contact_time_over_tau"] == pytest.approx(1.0, rel=0.02)
+    assert elastic.metrics["contact_time_over_tau"] == pytest.approx(1.0, rel=3e-3, abs=0)
     damped = api.run("drop-quartz", tmp_path)
-    assert damped.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.02)
+    assert damped.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.01, abs=0)
     deck = (damped.path / "in.deck").read_text()
     assert "wall/gran model hertz tangential no_history primitive type 2 zplane 0.0" in deck
     assert "fix gravity" not in deck

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from jkr_kernel import Effects, Material, Simulation, hertz_contact_time, max_dt, recommended_dt
+from kernel_scenes import make_simulation
 
 
 
@@ -29,7 +30,8 @@ def test_restitution_reproduced(glass, e):
         st = sim.state()["velocities"]
         e_meas = (st[1, 0] - st[0, 0]) / v
         assert sim.n_contacts == 0
-        assert e_meas == pytest.approx(e, rel=0.01), (v, e_meas)
+        # documented (jkr_kernel/README.md, "Damping"): within 1 % at tau/50
+        assert e_meas == pytest.approx(e, rel=0.01, abs=0), (v, e_meas)
 
 
 def test_hertz_force_is_eq4(glass):
@@ -40,8 +42,8 @@ def test_hertz_force_is_eq4(glass):
     sim = Simulation(x, None, None, m, Effects.hertz(), dt=1e-7, max_initial_overlap=2 * delta)
     f = sim.state()["forces"]
     expect = 4 / 3 * m.e_star * math.sqrt(m.reduced_radius) * delta**1.5
-    assert -f[0, 0] == pytest.approx(expect, rel=1e-12)
-    assert f[1, 0] == pytest.approx(expect, rel=1e-12)
+    assert -f[0, 0] == pytest.approx(expect, rel=1e-12, abs=0)
+    assert f[1, 0] == pytest.approx(expect, rel=1e-12, abs=0)
 
 
 def test_hertz_elastic_energy_and_friction_bookkeeping(glass):
@@ -49,7 +51,8 @@ def test_hertz_elastic_energy_and_friction_bookkeeping(glass):
     sim = _pair(glass, 1.0, Effects.hertz(restitution=None, sliding=False), frac=0.5)
     sim.run(int(4 * hertz_contact_time(glass, 1.0) / sim.dt))
     st = sim.state()["velocities"]
-    assert (st[1, 0] - st[0, 0]) == pytest.approx(1.0, rel=1e-4)
+    # velocity Verlet returns the elastic rebound to O(dt^2) after the contact: 1e-4
+    assert (st[1, 0] - st[0, 0]) == pytest.approx(1.0, rel=1e-4, abs=0)
     # during the contact velocity Verlet's energy error is ~(omega dt)^2/8 ~ 1.2e-4 at tau/100
     # (larger than for JKR: F'' ~ delta^(-1/2) at touching); after the contact the total is back
     # to within 1e-4
@@ -70,6 +73,23 @@ def test_hertz_elastic_energy_and_friction_bookkeeping(glass):
 def test_hertz_time_step_rule(glass):
     eff = Effects.hertz()
     tau = hertz_contact_time(glass, 2.0)
-    assert tau == pytest.approx(2.87 * (glass.reduced_mass**2 / (glass.reduced_radius
-                                        * glass.e_star**2 * 2.0)) ** 0.2)
-    assert max_dt(glass, eff, 2.0) == pytest.approx(tau / 20)
+    # eq. 1 against the simulated duration of an elastic head-on contact at 2 m/s, counted in
+    # steps of tau/400: the exact Hertz prefactor is 2.868 (eq. 1 rounds it to 2.87, +0.07 %),
+    # and counting whole steps resolves 0.25 %; 4e-3 leaves a margin of 1.3 over their sum
+    r = glass.radius
+    sim = make_simulation([[-r - 1e-6, 0, 0], [r + 1e-6, 0, 0]], [[1.0, 0, 0], [-1.0, 0, 0]],
+                          material=glass, effects=Effects.hertz(restitution=None, sliding=False),
+                          dt=tau / 400, energy_check_every=100)
+    steps_in_contact = 0
+
+    def count(s):
+        nonlocal steps_in_contact
+        steps_in_contact += s.n_contacts > 0
+
+    sim.run(int(1.5 * 400 + 400 * 2e-6 / (2.0 * tau)), callback_every=1, callback=count)
+    print(f"\ncontact {steps_in_contact} steps = {steps_in_contact * sim.dt / tau:.5f} tau")
+    assert sim.n_contacts == 0 and steps_in_contact > 0
+    # measured 399 steps = 0.9975 tau (2.868/2.87 = 0.9993)
+    assert steps_in_contact * sim.dt == pytest.approx(tau * 2.868 / 2.87, rel=4e-3, abs=0)
+    # the documented rule: dt <= tau/20 at the reference speed
+    assert max_dt(glass, eff, 2.0) == pytest.approx(tau / 20, rel=1e-12, abs=0)
