@@ -51,8 +51,10 @@ def make_simulation(positions: Any, velocities: Any = None, omegas: Any = None, 
     """
     kw: dict[str, Any] = dict(options)
     if walls:
-        kw.update(walls=walls, wall_material=wall_material, wall_restitution=wall_restitution,
-                  wall_friction=wall_friction)
+        from jkr_kernel import Walls
+
+        kw["walls"] = Walls(walls, material=wall_material, restitution=wall_restitution,
+                            friction=wall_friction)
     return Simulation(positions, velocities, omegas, material, effects, dt=dt, ids=ids,
                       gravity=gravity, **kw)
 
