@@ -142,15 +142,17 @@ def test_rejected_deck_names_error_and_line(tmp_path, pair_scene):
     plan = make_plan(load_scene(pair_scene))
     eng = LiggghtsEngine()
     eng.prepare(plan, tmp_path, "x")
+    # an allowed command with an argument LIGGGHTS refuses (an unknown fix style would be
+    # refused by the deck guard before LIGGGHTS runs: tests/test_hostile_inputs.py)
     deck = (tmp_path / "in.deck").read_text().replace("fix integrate all nve/sphere",
-                                                       "fix integrate all nve/sphere_typo")
+                                                       "fix integrate all nve/sphere bogus")
     (tmp_path / "in.deck").write_text(deck)
     eng._deck_text = deck
     with pytest.raises(InputRejectedError) as info:
         eng.execute(plan, tmp_path)
     err = info.value
-    assert err.error_line.startswith("ERROR") and "nve/sphere_typo" in err.error_line
-    assert err.deck_line == "fix integrate all nve/sphere_typo"
+    assert err.error_line.startswith("ERROR") and "nve/sphere" in err.error_line
+    assert err.deck_line == "fix integrate all nve/sphere bogus"
     assert deck.splitlines()[err.deck_lineno - 1].strip() == err.deck_line
 
 
