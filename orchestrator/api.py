@@ -31,7 +31,7 @@ class Result:
     status : str
         ``finished``, ``running``, ``failed``, ``interrupted``.
     dt_s : float
-        Time step, s.  ``dt_over_tau`` is dt over the Hertz contact time (PHYSICS.md eq. 1).
+        Time step, s.  ``dt_over_tau`` is dt over the Hertz contact time (docs/physics.md eq. 1).
     wall_time_s : float
         Wall-clock time of the engine run, s.
     metrics : dict

@@ -3,7 +3,7 @@ analysis so that both engines run (and judge) a collision over the same time.
 
 * :func:`approach_time`: how long a grain moving straight at a resting one takes to touch it;
 * :func:`drop_wall_contact_time`: the Hertz contact time of a drop scene's grain on its wall
-  (PHYSICS.md eq. 1 with R = r and M = m: a flat, rigid, immovable wall).
+  (docs/physics.md eq. 1 with R = r and M = m: a flat, rigid, immovable wall).
 """
 from __future__ import annotations
 

@@ -38,7 +38,7 @@ def _with(base: dict, path: str, value: object) -> dict:
 
 
 def _material_key(key: str) -> dict:
-    """The issue's attack: a scene material whose key smuggles a line into the deck."""
+    """A scene material whose key smuggles a line into the deck."""
     data = _with(PAIR, "materials", {key: QUARTZ})
     data["pair"]["material"] = key
     return data

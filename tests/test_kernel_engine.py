@@ -83,7 +83,7 @@ def test_aggregate_collision_reports_fragments_and_structure(tmp_path):
 
 @needs_liggghts
 def test_hertz_pair_agrees_between_kernel_and_liggghts(tmp_path):
-    """Same scene, both engines, same dt (tau/64) and the same Hertz damping form (PHYSICS.md
+    """Same scene, both engines, same dt (tau/64) and the same Hertz damping form (docs/physics.md
     §1).  The schemes differ in which sub-step velocity the dashpot sees; at dt = tau/64 that
     moves e by ~dt/tau = 1.6 % at most. Measured: e +0.40 %, contact time +0.43 %, peak
     overlap +0.49 % (deterministic: same scene, same dt), so 7.5e-3 (1.5x the largest). Without

@@ -43,7 +43,7 @@ def test_elastic_pair_matches_hertz_contact_time(tmp_path, pair_scene):
 
 def test_damped_pair_reproduces_restitution(tmp_path, pair_scene):
     res = api.run(pair_scene, tmp_path)
-    # LIGGGHTS' Hertz damping reproduces e independently of speed (PHYSICS.md section 1); the
+    # LIGGGHTS' Hertz damping reproduces e independently of speed (docs/physics.md section 1); the
     # remaining error is the time discretisation of the dashpot, ~dt/tau = 1.6 % at most,
     # measured -0.58 % (0.49711); 1 %
     assert res.metrics["restitution_normal"] == pytest.approx(0.5, rel=0.01, abs=0)
@@ -205,7 +205,7 @@ def test_busy_case_is_refused(tmp_path, pair_scene):
 
 @pytest.mark.slow
 def test_frictionless_bed_settles_denser(tmp_path, small_bed):
-    """mu = 0 packs towards random close packing, mu = 0.5 towards loose packing (PHYSICS.md §2:
+    """mu = 0 packs towards random close packing, mu = 0.5 towards loose packing (docs/physics.md §2:
     porosity rises with friction). 1000 grains each; the gap measured on bed-quick (8000 grains)
     is 0.044 in porosity and 1.3 in coordination, so 0.015 and 0.5 leave room for the noise of
     a bulk window of ~270 grains (1200 grains: 1000 would leave ~195 in the window, below the

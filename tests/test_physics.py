@@ -1,4 +1,4 @@
-"""Contact times and crater/ejecta scaling against the worked values of PHYSICS.md."""
+"""Contact times and crater/ejecta scaling against the worked values of docs/physics.md."""
 from __future__ import annotations
 
 import math
@@ -17,7 +17,7 @@ Q = library()["quartz"]
 
 
 def test_hertz_worked_value_quartz_1mm_100ms():
-    # PHYSICS.md eq. 1 worked value: quartz, r = 1 mm, v = 100 m/s -> tau ~ 2 microseconds;
+    # docs/physics.md eq. 1 worked value: quartz, r = 1 mm, v = 100 m/s -> tau ~ 2 microseconds;
     # with the library's quartz (E = 95.5 GPa, nu = 0.08, 2650 kg/m^3) eq. 1 gives 2.20 us,
     # checked to its three digits
     tau = hertz_contact_time(1e-3, Q.density, Q.youngs_modulus, Q.poisson_ratio,
@@ -87,7 +87,7 @@ def test_ejecta_curve_slope_and_prefactor():
     # the ends, so fit well inside them)
     slope = power_law_slope(c.v_norm, c.volume_norm, 3.0, 30.0)
     assert slope == pytest.approx(-3 * SAND.mu, abs=0.06)
-    # PHYSICS.md's derived prefactor: V(>v)/R^3 ~ 0.172 (v/sqrt(gR))^-1.23
+    # docs/physics.md's derived prefactor: V(>v)/R^3 ~ 0.172 (v/sqrt(gR))^-1.23
     v = 10.0
     V = np.interp(np.log(v), np.log(c.v_norm[::-1]), c.volume_norm[::-1])
     # the pure power law leaves out the (1 - x/(n2 R))^p factor, which lowers the curve by

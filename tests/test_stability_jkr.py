@@ -1,4 +1,4 @@
-"""Hard cases on the JKR kernel that must stay numerically stable (issue 7 §2), each small:
+"""Hard cases on the JKR kernel that must stay numerically stable, each small:
 
 * a contact driven to the edge of pull-off and back, many times;
 * a pair at rest in equilibrium for 10^6 steps;

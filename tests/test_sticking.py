@@ -1,4 +1,4 @@
-"""The sticking-threshold search of JKR pair scenes (issue 7 §1): bisection on the head-on
+"""The sticking-threshold search of JKR pair scenes: bisection on the head-on
 speed on the kernel, its stability checks (bracket shrinking, monotone outcome) and the
 validation of the ``[sticking]`` section.
 

@@ -1,4 +1,4 @@
-"""The JKR kernel's knobs and observables for accuracy maps (issue 7 §1).
+"""The JKR kernel's knobs and observables for accuracy maps.
 
 Knobs: ``dt`` as a fraction of the JKR time t_c (the kernel's bound is 0.1 t_c; the
 recommended step 0.02 t_c), and ``effect_off``: the optional effects switched off one at a time
@@ -6,7 +6,7 @@ recommended step 0.02 t_c), and ``effect_off``: the optional effects switched of
 ``OPTIONAL``, in that order, when the scene has it).
 Observables: ``largest_remnant`` and ``filling_factor`` (aggregates), ``final_speed`` and
 ``sticking_threshold`` (pairs; the latter from a ``[sticking]`` bisection, exact: the model's
-energy balance 0.9355 F_c delta_c, PHYSICS.md §3).
+energy balance 0.9355 F_c delta_c, docs/physics.md §3).
 """
 from __future__ import annotations
 

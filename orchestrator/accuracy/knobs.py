@@ -12,7 +12,7 @@ the JKR time t_c) plugs in its own set under the same names::
 The LIGGGHTS knobs (this module):
 
 ``dt``
-    ``time.dt = f x tau_Hertz`` (PHYSICS.md eq. 1 at the scene's largest expected speed); the
+    ``time.dt = f x tau_Hertz`` (docs/physics.md eq. 1 at the scene's largest expected speed); the
     value is ``f = dt/tau``.  ``time.allow_large_dt = true`` is added where ``f`` exceeds the
     scene's bound ``time.hertz_fraction``.  The scene's own rule (``min(tau/20, 0.1 t_R)``: the
     Rayleigh cap often wins) is swept as one more point.  Most accurate: the smallest ``f``.

@@ -129,7 +129,7 @@ def observables_for(kind: str, engine: str) -> list[Observable]:
 
 # --- the LIGGGHTS scenes' observables ------------------------------------------------------
 def _input_restitution(scene: SceneModel) -> float | None:
-    """LIGGGHTS' Hertz damping reproduces the input e exactly (PHYSICS.md §1), unless a
+    """LIGGGHTS' Hertz damping reproduces the input e exactly (docs/physics.md §1), unless a
     per-pair value applies."""
     return None if scene.contact.pairs else scene.contact.restitution
 

@@ -1,4 +1,4 @@
-"""The sticking threshold of a JKR pair: bisection on the head-on speed (issue 7 §1).
+"""The sticking threshold of a JKR pair: bisection on the head-on speed.
 
 Each step is one short head-on two-grain run on the kernel at a speed v (m/s), set up by the
 kernel engine's own :func:`~orchestrator.kinds.pair.pair_state` and
@@ -10,7 +10,7 @@ degree of freedom, so a pair that reaches its outer turning point unbroken never
 
 The model's threshold is the energy balance (1/2) m* v^2 = U(-delta_c) - U(0)
 = 0.9355 F_c delta_c (``jkr_kernel.Material.e_cycle``, see ``jkr_kernel/README.md``): 5.95 m/s
-for 0.1 um ice.  PHYSICS.md §3 quotes the balance with eq. 10's E_break = 1.54 F_c delta_c
+for 0.1 um ice.  docs/physics.md §3 quotes the balance with eq. 10's E_break = 1.54 F_c delta_c
 (7.64 m/s for ice), the energy to separate a contact at rest at delta_0; both are reported.
 
 Touching phase: by default grain 2 starts so that the grains touch half a step before a force
@@ -19,7 +19,7 @@ O(dt^2); with ``sticking.align_touching = false`` the scene's gap sets a speed-d
 and the outcome flips several times within a band around the threshold (measured: 5.913-5.991
 m/s at 0.02 t_c, 5.71-6.19 m/s at 0.1 t_c for ice).
 
-Stability (issue 7, "bisection on the sticking speed converging without oscillation"): every
+Stability (the bisection must converge without oscillating): every
 step must shrink the bracket and keep it inside the previous one, and the outcome must be
 monotone in speed on every sampled speed, including ``sticking.verify`` extra speeds spread
 over the initial bracket; otherwise the run fails with :class:`StickingSearchError`.
@@ -106,7 +106,7 @@ def energy_balance_speeds(material: Any) -> tuple[float, float]:
     (float, float)
         ``sqrt(2 e_cycle / m*)`` with e_cycle = U(-delta_c) - U(0) = 0.9355 F_c delta_c (the
         model's threshold), and ``sqrt(2 E_break / m*)`` with eq. 10's E_break =
-        1.54 F_c delta_c (PHYSICS.md §3), m* = m/2 the reduced mass, kg.
+        1.54 F_c delta_c (docs/physics.md §3), m* = m/2 the reduced mass, kg.
     """
     m_red = material.reduced_mass
     return math.sqrt(2.0 * material.e_cycle / m_red), math.sqrt(2.0 * material.e_break / m_red)

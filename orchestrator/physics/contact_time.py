@@ -1,4 +1,4 @@
-"""Contact time scales of elastic spheres (PHYSICS.md section 1).
+"""Contact time scales of elastic spheres (docs/physics.md section 1).
 
 All quantities SI: radii m, densities kg m^-3, moduli Pa, speeds m s^-1, times s.
 """
@@ -17,7 +17,7 @@ def reduced(a: float, b: float) -> float:
 
 
 def effective_modulus(e1: float, nu1: float, e2: float, nu2: float) -> float:
-    """Effective modulus E*, Pa: 1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2 (PHYSICS.md, eq. 4)."""
+    """Effective modulus E*, Pa: 1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2 (docs/physics.md, eq. 4)."""
     return 1.0 / ((1.0 - nu1**2) / e1 + (1.0 - nu2**2) / e2)
 
 
@@ -30,7 +30,7 @@ def hertz_contact_time(r1: float, rho1: float, e1: float, nu1: float,
                        r2: float, rho2: float, e2: float, nu2: float, speed: float) -> float:
     """Duration of an elastic Hertz collision of two spheres, s.
 
-    tau = 2.87 (M^2 / (R E*^2 v))^(1/5)  (PHYSICS.md eq. 1; for equal spheres this is
+    tau = 2.87 (M^2 / (R E*^2 v))^(1/5)  (docs/physics.md eq. 1; for equal spheres this is
     5.84 [rho (1 - nu^2)/E]^(2/5) r v^(-1/5)).
 
     Parameters
@@ -64,7 +64,7 @@ def wall_hertz_contact_time(r: float, rho: float, e: float, nu: float,
 
 def rayleigh_time(radius: float, density: float, youngs_modulus: float, poisson_ratio: float) -> float:
     """Rayleigh-wave time of a grain, s: t_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766),
-    G = E / (2 (1 + nu)) (PHYSICS.md section 1; the criterion of LIGGGHTS' check/timestep/gran)."""
+    G = E / (2 (1 + nu)) (docs/physics.md section 1; the criterion of LIGGGHTS' check/timestep/gran)."""
     g = youngs_modulus / (2.0 * (1.0 + poisson_ratio))
     return math.pi * radius * math.sqrt(density / g) / (0.1631 * poisson_ratio + 0.8766)
 

@@ -1,8 +1,8 @@
-"""Crater scaling and ejecta laws (Housen & Holsapple 2011), as compiled in PHYSICS.md section 2.
+"""Crater scaling and ejecta laws (Housen & Holsapple 2011), as compiled in docs/physics.md section 2.
 
 Symbols: projectile radius ``a`` (m), speed ``U`` (m/s), density ``delta`` (kg/m^3); target bulk
 density ``rho`` (kg/m^3); gravity ``g`` (m/s^2); crater radius ``R`` (m); launch distance ``x`` from
-the impact point (m).  Constants default to the sand values of PHYSICS.md.
+the impact point (m).  Constants default to the sand values of docs/physics.md.
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class ScalingConstants:
-    """Housen & Holsapple (2011) constants (dimensionless); defaults: sand (PHYSICS.md §2)."""
+    """Housen & Holsapple (2011) constants (dimensionless); defaults: sand (docs/physics.md §2)."""
 
     mu: float = 0.41
     nu: float = 0.4
@@ -31,7 +31,7 @@ SAND = ScalingConstants()
 
 def crater_radius_gravity(a: float, U: float, delta: float, rho: float, g: float,
                           c: ScalingConstants = SAND) -> float:
-    """Gravity-regime crater radius R, m (PHYSICS.md §2):
+    """Gravity-regime crater radius R, m (docs/physics.md §2):
 
     R (rho/m)^(1/3) = H1 (rho/delta)^((2+mu-6nu)/(3(2+mu))) (g a / U^2)^(-mu/(2+mu)).
     """

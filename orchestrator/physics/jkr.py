@@ -1,5 +1,5 @@
 """The JKR regime seen from the orchestrator: scene materials as kernel materials, and the
-kernel's time-step rule (JKR time t_c = sqrt(m delta_c / F_c), PHYSICS.md §3)."""
+kernel's time-step rule (JKR time t_c = sqrt(m delta_c / F_c), docs/physics.md §3)."""
 from __future__ import annotations
 
 from typing import Any

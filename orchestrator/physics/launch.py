@@ -1,7 +1,7 @@
 """Grains laid on the horn floor and their launch velocities (Housen & Holsapple 2011 ejecta law).
 
 Each grain leaves at the speed v(x) of its distance x from the impact point (the horn's axis),
-radially outward at the launch angle (PHYSICS.md §2); x < n1 a is the projectile's footprint and
+radially outward at the launch angle (docs/physics.md §2); x < n1 a is the projectile's footprint and
 holds no grains.  The gravity-regime crater radius uses the scene's (micro)gravity.
 """
 from __future__ import annotations

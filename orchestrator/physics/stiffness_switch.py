@@ -3,7 +3,7 @@
 A bed settled with softened grains (``contact.softening = s_old``) holds its own weight with
 overlaps delta_old.  Starting an impact with another softening ``s_new`` keeps those overlaps
 for the first step, so each contact's Hertz energy U = (8/15) E* sqrt(R) delta^(5/2)
-(the integral of PHYSICS.md eq. 4) jumps by the factor s_new/s_old:
+(the integral of docs/physics.md eq. 4) jumps by the factor s_new/s_old:
 
 * stiffening (s_new > s_old) releases at most (s_new/s_old - 1) U_old as kinetic energy;
 * softening (s_new < s_old) lets every contact sink until the weight is carried again,

@@ -2,7 +2,7 @@
 
 Rule (documented default): ``dt = min(f_H * tau_H, f_R * t_R)`` with ``f_H = 1/20`` of the
 Hertz contact time at the largest expected relative speed (the review's recommendation,
-PHYSICS.md eq. 1) and ``f_R = 0.1`` of the Rayleigh time (the level at which LIGGGHTS'
+docs/physics.md eq. 1) and ``f_R = 0.1`` of the Rayleigh time (the level at which LIGGGHTS'
 ``fix check/timestep/gran`` starts to warn).  A user-given dt above ``f_H * tau_H`` is refused
 unless the scene sets ``time.allow_large_dt``.
 """
@@ -55,7 +55,7 @@ class TimeStepChoice:
 
     @property
     def dt_over_tau(self) -> float:
-        """dt / tau (tau_Hertz of PHYSICS.md eq. 1 at the largest expected speed, or t_c)."""
+        """dt / tau (tau_Hertz of docs/physics.md eq. 1 at the largest expected speed, or t_c)."""
         return self.dt / self.tau
 
     @property
@@ -127,7 +127,7 @@ def choose_time_step(bodies: list[Body], speed: float, *, dt: float | None = Non
         if dt > bound and not allow_large_dt:
             raise TimeStepError([(field, dt,
                                   f"above the stability bound {bound:.4g} s = {hertz_fraction:g} x "
-                                  f"tau_Hertz ({tau:.4g} s at {speed:.4g} m/s, PHYSICS.md eq. 1); "
+                                  f"tau_Hertz ({tau:.4g} s at {speed:.4g} m/s, docs/physics.md eq. 1); "
                                   "lower it, or set time.allow_large_dt = true")])
         chosen = dt
     return TimeStepChoice(dt=chosen, tau_hertz=tau, t_rayleigh=t_r, speed=speed,

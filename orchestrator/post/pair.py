@@ -22,7 +22,7 @@ def collision_metrics(timesteps: np.ndarray, pos: np.ndarray, vel: np.ndarray, r
     pos, vel : (F, 2, 3) arrays of the two grains, m and m/s (sorted by id)
     radii : (2,) m
     dt : time step, s
-    tau_hertz : Hertz contact time of PHYSICS.md eq. 1, s
+    tau_hertz : Hertz contact time of docs/physics.md eq. 1, s
     omega : (F, 2, 3) angular velocities, rad/s, or None
 
     Returns

@@ -50,7 +50,7 @@ def fit_drag(speed: np.ndarray, drag: np.ndarray, rho_t: float, area: float,
 
     ``linear=False`` fits b = 0 (returned as 0): over a speed range of a few x the three basis
     functions are nearly collinear, so C_D and b trade off; without b, C_D is better determined
-    (the inertial-plus-friction form of Katsuragi & Durian, PHYSICS.md §2).
+    (the inertial-plus-friction form of Katsuragi & Durian, docs/physics.md §2).
     """
     cols = [0.5 * rho_t * area * speed**2, speed, np.ones_like(speed)]
     if not linear:

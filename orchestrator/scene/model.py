@@ -215,7 +215,7 @@ class TimeControl(_Strict):
     """How the time step is chosen.
 
     By default ``dt = min(hertz_fraction * tau_Hertz, rayleigh_fraction * t_Rayleigh)``
-    (PHYSICS.md eq. 1 and the Rayleigh time).  A user ``dt`` above ``hertz_fraction * tau_Hertz``
+    (docs/physics.md eq. 1 and the Rayleigh time).  A user ``dt`` above ``hertz_fraction * tau_Hertz``
     is refused unless ``allow_large_dt`` is true.
     """
 
@@ -288,7 +288,7 @@ class PairSetup(_Strict):
 
 
 class StickingSearch(_Strict):
-    """Bisection on the head-on speed for the sticking threshold (PHYSICS.md §3; JKR kernel).
+    """Bisection on the head-on speed for the sticking threshold (docs/physics.md §3; JKR kernel).
 
     Each bisection step is one short head-on two-grain run at a speed v, m/s; the grains either
     stay in contact (stuck) or separate (bounced).  The search starts from ``[lo, hi]`` (lo must
@@ -588,7 +588,7 @@ class HornGrains(_Strict):
 
 
 class Launch(_Strict):
-    """Launch speeds from the Housen & Holsapple (2011) ejecta law (PHYSICS.md §2) for the
+    """Launch speeds from the Housen & Holsapple (2011) ejecta law (docs/physics.md §2) for the
     impact of a projectile at the horn's centre; each grain leaves at the speed v(x) of its
     distance x from the centre, radially outward at ``angle`` above the horizontal."""
 

@@ -1,4 +1,4 @@
-"""The ``sticking_threshold`` observable (issue 7 §1): registered for JKR pairs, its exact
+"""The ``sticking_threshold`` observable: registered for JKR pairs, its exact
 value the model's energy balance, and usable in a small dt sweep of ``dust-sticking``."""
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ wall friction, validation and compile-time specialisation.
 
 The wall contact is LIGGGHTS' ``fix wall/gran model hertz tangential history primitive``
 (``jkr_kernel/walls.py``): R = r, m* = m, F_n = (4/3) E* sqrt(r) delta^(3/2) (eq. 4), history
-spring k_t = 8 G* sqrt(r delta) held to mu_w |F_n| (eq. 3), LIGGGHTS' damping form (PHYSICS.md s1).
+spring k_t = 8 G* sqrt(r delta) held to mu_w |F_n| (eq. 3), LIGGGHTS' damping form (docs/physics.md s1).
 All frictional tests share one effect set (the pile's: Hertz, sliding, damping, gravity, walls
 with friction), so they compile one kernel.
 """

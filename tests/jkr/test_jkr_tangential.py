@@ -1,4 +1,4 @@
-"""Rolling, sliding and twisting springs with their inelastic limits (PHYSICS.md s3, eq. 11),
+"""Rolling, sliding and twisting springs with their inelastic limits (docs/physics.md s3, eq. 11),
 and the compiled force law against an independent NumPy reference."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Two-grain head-on collisions and relaxation (PHYSICS.md s3, Wada et al. 2007).
+"""Two-grain head-on collisions and relaxation (docs/physics.md s3, Wada et al. 2007).
 
 Energy balance of the model. A contact is made at touching (delta = 0) and broken at
 delta = -delta_c; without damping the approach and the compression are conservative, so a head-on
