@@ -79,11 +79,17 @@ def _crater_against_pi_scaling(m, tmp) -> None:
     from orchestrator.physics.ejecta import crater_radius_gravity
     from orchestrator.scene.materials import library
     [bed] = list((tmp / "runs" / "bed-for-impact").iterdir())
-    solid = json.loads((bed / "result.json").read_text())["metrics"]["solid_fraction"]
+    bed_metrics = json.loads((bed / "result.json").read_text())["metrics"]
+    # the bulk window of this small bed may be too thin: then the whole bed's solid fraction
+    key = "solid_fraction" if m["bulk_density_from"] == "bulk window" else "solid_fraction_whole_bed"
+    solid = bed_metrics[key]
     quartz = library()["quartz"].density
     assert m["bulk_density_kg_m3"] == pytest.approx(solid * quartz, rel=1e-12, abs=0)
     r_pi = crater_radius_gravity(3e-3, 3.0, quartz, solid * quartz, 9.81)
     assert m["pi_scaling_radius_m"] == pytest.approx(r_pi, rel=1e-12, abs=0)
+    if m["crater_radius_m"] is None:  # the bowl reaches the analysed disc's edge: a lower bound
+        assert "lower bound" in m["missing"]["crater_radius_m"]
+        return
     assert m["crater_radius_over_pi_scaling"] == pytest.approx(m["crater_radius_m"] / r_pi,
                                                                rel=1e-12, abs=0)
     assert 0.5 <= m["crater_radius_over_pi_scaling"] <= 2.0
@@ -94,7 +100,8 @@ def _check_crater_figures(figs, m) -> None:
     line; ejecta_curve.png: the DEM ejecta (one point each) and the HH2011 curve, log-log."""
     [profile] = figs["crater_profile.png"]
     assert profile["xlabel"] == "distance from impact point (mm)"
-    assert f"radius {m['crater_radius_m'] * 1e3:.1f} mm" in profile["title"]
+    if m["crater_radius_m"] is not None:
+        assert f"radius {m['crater_radius_m'] * 1e3:.1f} mm" in profile["title"]
     curves = [ln for ln in profile["lines"] if ln[0].startswith("t = ")]
     assert len(curves) == min(6, m["crater_frames"])
     for _label, x, y in curves:

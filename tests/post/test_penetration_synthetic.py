@@ -85,7 +85,7 @@ def test_drag_law_of_a_synthetic_trajectory_is_recovered(tmp_path):
     rows = _trajectory(12000)                      # 24 ms: the sphere slows to ~0
     np.savetxt(case / "projectile.txt", rows, header="step x y z vx vy vz fx fy fz")
     with saved_figures() as figs:
-        m = analyse_penetration(case, _bed(tmp_path), _scene(), {"projectile": {"mass": MASS}}, DT)
+        m = analyse_penetration(case, _bed(tmp_path), _scene(), SimpleNamespace(projectile=SimpleNamespace(mass=MASS)), DT)
     assert m["bulk_density_kg_m3"] == pytest.approx(RHO_T, rel=1e-12, abs=0)
     assert m["cross_section_m2"] == pytest.approx(AREA, rel=1e-12, abs=0)
     # exact data: the least-squares fit returns the law to round-off, measured 7e-15 (the

@@ -215,7 +215,7 @@ def test_crater_support_reasons():
     assert "lower bound" in out["missing"]["crater_radius_m"] and out["crater_volume_m3"] is None
     out = {}
     crater._crater_support(out, {"radius": 3e-3, "reaches_edge": False}, 2e-3, 0.02, 5)
-    assert out["support"]["crater_radius_m"]["rings"] == pytest.approx(1.5)
+    assert out["support"]["crater_radius_m"]["rings"] == pytest.approx(1.5, rel=1e-12, abs=0)
     assert "below the 2 rings" in out["missing"]["crater_radius_m"]
     out = {"crater_radius_m": 0.01}
     crater._crater_support(out, {"radius": 0.01, "reaches_edge": False}, 2e-3, 0.02, 5)
