@@ -15,7 +15,7 @@ import pytest
 from conftest import PAIR, needs_liggghts
 from orchestrator.campaign.table import build_table
 from orchestrator.campaign.pages.browser import chromium, image_states, screenshot
-from orchestrator.campaign.pages.case_figures import slab_solid_fraction
+from orchestrator.post.metrics import solid_fraction_profile
 from orchestrator.campaign.pages.headline import headline_rows, round_to_uncertainty
 from orchestrator.campaign.pages.html import CaseView, missing_headlines
 from orchestrator.campaign.pages.step_tables import step_table, step_tables
@@ -64,10 +64,10 @@ def test_missing_values_stay_empty_cells():
     assert list(step_table(table)["porosity"]) == ["", "0.4"]
 
 
-def test_slab_solid_fraction_is_exact_for_a_sphere():
+def test_the_bed_profile_counts_exact_slab_volumes():
     r, area = 1e-3, 4e-6
     edges = np.linspace(-2e-3, 2e-3, 9)  # slabs of half a radius: thinner than the grain
-    solid = slab_solid_fraction(np.array([0.0]), np.array([r]), edges, area)
+    solid = solid_fraction_profile(np.array([[0.0, 0.0, 0.0]]), np.array([r]), edges, area)
     total = float((solid * area * np.diff(edges)).sum())
     assert total == pytest.approx(4.0 / 3.0 * math.pi * r**3, rel=1e-12, abs=0)
     # the slab [0, r/2]: pi (r^2 h - h^3/3) with h = r/2 (spherical segment)

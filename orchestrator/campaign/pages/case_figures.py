@@ -43,26 +43,13 @@ def _figure(width: float, height: float) -> Any:
     return Figure(figsize=(width, height), layout="constrained")
 
 
-def slab_solid_fraction(z: np.ndarray, radius: np.ndarray, edges: np.ndarray,
-                        area: float) -> np.ndarray:
-    """Solid fraction of each horizontal slab between consecutive ``edges`` (m).
-
-    Each sphere contributes the exact volume of its part inside the slab,
-    pi * [r^2 s - s^3 / 3] between the slab's faces (s = z - z_centre, clipped to +-r), so
-    slabs thinner than a grain are measured correctly.  ``area``: the floor area, m^2.
-    """
-    s_lo = np.clip(edges[None, :-1] - z[:, None], -radius[:, None], radius[:, None])
-    s_hi = np.clip(edges[None, 1:] - z[:, None], -radius[:, None], radius[:, None])
-    r2 = radius[:, None] ** 2
-    volume = np.pi * ((r2 * s_hi - s_hi**3 / 3.0) - (r2 * s_lo - s_lo**3 / 3.0))
-    return volume.sum(axis=0) / (area * np.diff(edges))
-
-
 def bed_figure(case: Path) -> Any | None:
     """Solid fraction against height, and a vertical cut through the settled packing
     (the circles where the plane y = middle of the box cuts the grains)."""
     from matplotlib.collections import PatchCollection
     from matplotlib.patches import Circle
+
+    from ...post.metrics import solid_fraction_profile
 
     frame = _final_frame(case, ("final.dump",))
     if frame is None or frame.n_atoms == 0:
@@ -71,8 +58,7 @@ def bed_figure(case: Path) -> Any | None:
     lo, hi = frame.box.bounds[:, 0], frame.box.bounds[:, 1]
     top = float((pos[:, 2] + radius).max())
     edges = np.linspace(float(lo[2]), top, 60)
-    solid = slab_solid_fraction(pos[:, 2], radius, edges,
-                                float((hi[0] - lo[0]) * (hi[1] - lo[1])))
+    solid = solid_fraction_profile(pos, radius, edges, float((hi[0] - lo[0]) * (hi[1] - lo[1])))
     fig = _figure(8.5, 3.6)
     ax = fig.add_subplot(1, 2, 1)
     ax.plot(solid, 1e3 * 0.5 * (edges[1:] + edges[:-1]), "-", lw=1.2)
