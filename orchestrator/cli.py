@@ -17,6 +17,7 @@ from pathlib import Path
 import click
 
 from . import api
+from .scene.support import brief_support_warnings
 from .errors import (CaseBusyError, EngineError, InputRejectedError, OrchestratorError,
                      ProblemsError, ProgramNotFoundError)
 
@@ -220,7 +221,9 @@ def _terminate(signum: int, _frame: object) -> None:
 def main() -> None:
     """Entry point of ``python -m orchestrator`` and the ``demorch`` script."""
     signal.signal(signal.SIGTERM, _terminate)
+    brief_support_warnings()
     cli(prog_name="python -m orchestrator")
+
 from .campaign.cli import campaign as _campaign_group  # noqa: E402
 cli.add_command(_campaign_group)
 from .accuracy.cli import accuracy as _accuracy_command  # noqa: E402

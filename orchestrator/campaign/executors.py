@@ -176,6 +176,9 @@ def warm_worker(engines: tuple[tuple[str, int], ...]) -> None:
     Never raises."""
     signal.signal(signal.SIGTERM, _terminate)
     try:
+        from ..scene.support import brief_support_warnings
+
+        brief_support_warnings()
         from .. import api  # noqa: F401
         from ..engines.base import get_engine
 

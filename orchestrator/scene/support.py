@@ -186,3 +186,22 @@ def check_support(scene: SceneModel, deps: dict[str, SceneModel]) -> list[Proble
         # one place of issue: Python shows each distinct message once per process
         warnings.warn(f"{f} = {v!r}: {r}", SupportWarning, stacklevel=1)
     return []
+
+
+def brief_support_warnings() -> None:
+    """Show :class:`SupportWarning` as one ``warning: ...`` line on stderr (the command line
+    and campaign workers call this); every other warning is shown as Python shows it."""
+    import sys
+
+    python_show = warnings.showwarning
+    if getattr(python_show, "_brief_support", False):
+        return
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        if issubclass(category, SupportWarning):
+            print(f"warning: {message}", file=sys.stderr if file is None else file)
+        else:
+            python_show(message, category, filename, lineno, file, line)
+
+    show._brief_support = True  # type: ignore[attr-defined]
+    warnings.showwarning = show
