@@ -124,7 +124,7 @@ def test_crosscheck_table_passes_on_the_smallest_cases(tmp_path):
     from orchestrator.crosscheck import format_rows, run_crosscheck
     rows = run_crosscheck(tmp_path, ["head-on-elastic", "oblique-friction", "wall", "wall-elastic"])
     assert rows and all(r.ok for r in rows), format_rows(rows)
-    # tighter than the table's stated tolerances (orchestrator/crosscheck.py, 1-2 %): what the
+    # tighter than the table's stated tolerances (orchestrator/crosscheck/pair.py): what the
     # engines agree to now, deterministic (same scene, same dt), times 1.5
     for r in rows:
         limit = max(1.5 * CROSSCHECK_MEASURED[(r.case, r.observable)], 1e-9)

@@ -20,10 +20,11 @@ Every run has its run directory ``<out>/<scene>/<case id>/`` with ``result.json`
 lock; a finished case is reused.
 
 Tolerances: 1 % between engines for damped normal quantities (the schemes feed the dashpot
-different sub-step velocities: an O(dt/tau) = 1.6 % effect at most, 0.4 % measured), 2 % for
-the tangential ones (the history spring integrates that difference over the contact: 0.23 % in
-the tangential restitution, 0.59 % in the spin, measured since the kernel caps only the spring
-at mu |F_n| as LIGGGHTS does; 0.5 % and 1.4 % when it capped spring plus dashpot), 0.1 % for
+different sub-step velocities: an O(dt/tau) = 1.6 % effect at most, 0.4 % measured), 0.4 % for
+the tangential restitution and 1 % for the spin (the history spring integrates that difference
+over the contact: 0.23 % and 0.59 % measured since the kernel caps only the spring at mu |F_n|
+as LIGGGHTS does, so about 1.7x the measured difference; 0.5 % and 1.4 % when it capped spring
+plus dashpot), 0.1 % for
 elastic contacts; 2 % against eq. 1 (its prefactor 2.87 is rounded, and crossings are
 interpolated).
 

@@ -44,7 +44,7 @@ PAIR_CASES: dict[str, PairCase] = _cases(
              {"restitution_normal": 1e-3, "contact_time_s": 1e-3, "contact_time_over_tau": 2e-2},
              {"contact.restitution": 1.0}),
     PairCase("oblique-friction", "pair-quartz",
-             {"restitution_normal": 1e-2, "restitution_tangential": 2e-2, "spin_after_rad_s": 2e-2},
+             {"restitution_normal": 1e-2, "restitution_tangential": 4e-3, "spin_after_rad_s": 1e-2},
              {"effects": ["friction"], "contact.friction": 0.3, "pair.impact_parameter": 1.0e-3}),
     PairCase("wall", "drop-quartz", {"restitution_normal": 1e-2, "contact_time_s": 1e-2}),
     PairCase("wall-elastic", "drop-quartz",
