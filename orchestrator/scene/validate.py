@@ -13,6 +13,7 @@ from typing import Any, get_args
 from pydantic import TypeAdapter, ValidationError
 
 from ..errors import SceneError
+from ..problems import MISSING, Problem, dotted_path, validation_problems
 from ..scene.kind import kind_of
 from .materials import library, material_known, resolve_material  # noqa: F401  (re-exported)
 from .model import EFFECTS, Scene, SceneModel
@@ -32,41 +33,25 @@ EFFECT_PARAMETERS = {
     "normal_damping": "normal_damping",
 }
 
-_MISSING = "<missing>"
-
-
-def _dotted(loc: tuple[Any, ...], kind: Any) -> str:
-    parts = list(loc)
-    if parts and parts[0] == kind:  # discriminated-union tag
-        parts = parts[1:]
-    out = ""
-    for p in parts:
-        if isinstance(p, int):
-            out += f"[{p}]"
-        else:
-            out += ("." if out else "") + str(p)
-    return out or "<scene>"
-
-
 def problems_from_pydantic(err: ValidationError, data: Any) -> list[tuple[str, object, str]]:
-    """Turn a pydantic error into ``(field, value, reason)`` triples."""
+    """Turn a pydantic error into ``(field, value, reason)`` triples (the scene's kind tag left
+    out of the paths; an unknown kind or effect answered with the known ones)."""
     kind = data.get("kind") if isinstance(data, dict) else None
-    problems = []
-    for e in err.errors(include_url=False):
-        field = _dotted(tuple(e["loc"]), kind)
-        value: object = _MISSING if e["type"] == "missing" else e.get("input")
-        reason = e["msg"]
-        if e["type"] == "union_tag_invalid" or e["type"] == "union_tag_not_found":
-            field, value = "kind", (data.get("kind", _MISSING) if isinstance(data, dict) else data)
-            reason = "scene kind must be one of " + ", ".join(f"'{k}'" for k in KIND_NAMES)
-        elif e["type"] == "extra_forbidden":
-            reason = "unknown field (misspelt, or not part of this section)"
-        elif e["type"] == "literal_error" and field.startswith("effects"):
-            reason = "unknown effect; known effects: " + ", ".join(EFFECTS)
-        if isinstance(value, dict):
-            value = "{...}"
-        problems.append((field, value, reason))
-    return problems
+
+    def path(loc: tuple[Any, ...]) -> str:
+        return dotted_path(loc[1:] if loc and loc[0] == kind else loc, empty="<scene>")
+
+    def adjust(e: dict[str, Any], problem: Problem) -> Problem | None:
+        field, value, _ = problem
+        if e["type"] in ("union_tag_invalid", "union_tag_not_found"):
+            given = data.get("kind", MISSING) if isinstance(data, dict) else data
+            return ("kind", given, "scene kind must be one of "
+                    + ", ".join(f"'{k}'" for k in KIND_NAMES))
+        if e["type"] == "literal_error" and field.startswith("effects"):
+            return (field, value, "unknown effect; known effects: " + ", ".join(EFFECTS))
+        return None
+
+    return validation_problems(err, path, adjust=adjust)
 
 
 def _check_materials(scene: SceneModel) -> list[tuple[str, object, str]]:
