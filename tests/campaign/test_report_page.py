@@ -93,6 +93,9 @@ def test_a_case_without_its_headline_is_listed_with_the_reason():
     listed = missing_headlines([ok, thin])
     assert [v.case_id for v, _ in listed] == ["b"]
     assert "0.3 grain diameters" in listed[0][1]
+    # the metric's own recorded reason comes first (post.support: metrics.missing.<metric>)
+    thin.metrics["missing"] = {"porosity": "12 grains in the bulk window, below the 200 minimum"}
+    assert "below the 200 minimum" in missing_headlines([thin])[0][1]
 
 
 @pytest.fixture

@@ -153,8 +153,9 @@ def missing_headlines(views: list[CaseView]) -> list[tuple[CaseView, str]]:
             continue
         key = heads[0].key
         if v.metrics.get(key) is None:
-            why = next((w for w in v.warnings if key.split("_")[0] in w), None) \
-                or v.metrics.get("note") or "no reason recorded"
+            why = (v.metrics.get("missing") or {}).get(key) \
+                or next((w for w in v.warnings if key.split("_")[0] in w), None) \
+                or "no reason recorded"
             out.append((v, f"{key}: {why}"))
     return out
 
