@@ -24,7 +24,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from jkr_kernel.contact_jkr import (hertz_energy, hertz_force, jkr_energy, jkr_force_y,
+from jkr_kernel.contact_jkr import (D_PULL, hertz_energy, hertz_force, jkr_energy, jkr_force_y,
                                     jkr_y_warm)
 from jkr_kernel.neighbors import build_half_list
 from jkr_kernel.params import (BLOCK, PAR_MIN, D_BREAK, D_DAMP, D_FORM, D_ROLL, D_SLIDE, D_TWIST,
@@ -53,6 +53,7 @@ HISTORY = False
 TORQUES = True
 WALL = False
 WALL_FRICTION = False
+BREAK_LOAD = False
 C_F = 0
 C_Y = 3
 C_TI = 4
@@ -328,6 +329,19 @@ def _book_breaking(p, i, j, x, v, w, f, t, contact_state, params):
 
 
 @njit(inline="always", nogil=True, error_model="numpy")
+def _is_broken(delta, delta_0, delta_c):
+    """Whether a contact at compression delta [m] breaks: Hertz at delta <= 0; JKR beyond the
+    stable branch's end -delta_c (Wada et al. 2007, pull-off under displacement control) or,
+    with BREAK_LOAD, beyond the maximum tensile force at -delta_p = -4^(-2/3) delta_0 (pull-off
+    under load control, a = a0/4^(1/3), F = -F_c; contact_jkr.py)."""
+    if HERTZ:
+        return delta <= 0.0
+    if BREAK_LOAD:
+        return delta < -D_PULL * delta_0
+    return delta < -delta_c
+
+
+@njit(inline="always", nogil=True, error_model="numpy")
 def _rotated_pointers(n1, n2, wi, wj, dt):
     """Contact pointers n1 (on i) and n2 (on j) turned with their grains by the exact rotation
     of the drift, omega_g dt (omega is constant during the drift)."""
@@ -589,7 +603,7 @@ def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, s
                 # kinetic work of the formation step's half kick, (dt/4) f.(v_(k-1/2) + v_k)
                 contact_state[p, C_DF] -= 0.25 * dt * _kick_work(
                     p, i, j, v, w, f, t, contact_state, c.half_kick_v, half_kick_w, 3.0)
-        broken = delta <= 0.0 if HERTZ else delta < -params[P_DELTAC]
+        broken = _is_broken(delta, c.delta_0, params[P_DELTAC])
         if broken:
             _book_breaking(p, i, j, x, v, w, f, t, contact_state, params)
             contact_pairs[p, 2] = FLAG_BROKEN

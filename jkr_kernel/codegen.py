@@ -64,6 +64,7 @@ def spec_block(spec: KernelSpec) -> str:
         "TWISTING": spec.twisting, "DAMPING": spec.damping, "GRAVITY": spec.gravity,
         "POINTERS": spec.pointers, "HISTORY": spec.history, "TORQUES": spec.torques,
         "WALL": spec.wall, "WALL_FRICTION": spec.wall_friction,
+        "BREAK_LOAD": spec.load_breaking,
     }
     lines = [_BEGIN, f"# generated for {spec.key}"]
     lines += [f"{k} = {bool(v)}" for k, v in flags.items()]

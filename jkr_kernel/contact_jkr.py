@@ -21,6 +21,12 @@ zero stored energy. At breaking the stored energy is U(-delta_c) = 0.9355 F_c de
 (= U(-delta_c) - U(0)); the depth of the well measured from delta_0 is 1.5426 F_c delta_c,
 the E_break = 1.54 F_c delta_c of eq. 10.
 
+Load-controlled pull-off (``Effects(breaking="load")``, the JKR theory's pull-off under a
+prescribed load, as LAMMPS GRANULAR's ``jkr`` breaks a contact): the tensile force is largest,
+F = -F_c, at x = a/a0 = 4^(-1/3) (dF/dx = 0 in eq. 8), i.e. y_p = 4^(-1/6), where eq. 9 gives
+delta = -delta_p with delta_p/delta_0 = 4^(-2/3) = 0.3969 (= 0.4807 delta_c). A contact broken
+there has stored U(-delta_p) = 0.4620 F_c delta_c (= U(-delta_p) - U(0)).
+
 Contact radius solve: f(y) = 3 y^4 - 2 y - d = 0 (d = delta/delta_0) on y >= y_c. f is convex
 (f'' = 36 y^2 > 0) and increasing there, so Newton's method started from any point above the
 root decreases monotonically onto it without overshoot. Two upper bounds are used and the
@@ -40,7 +46,9 @@ Y_TOUCH = (2.0 / 3.0) ** (1.0 / 3.0)
 _U_TOUCH = 1.2 * Y_TOUCH**10 - 2.0 * Y_TOUCH**7 + 0.5 * Y_TOUCH**4
 _FPP_CRIT = 36.0 * Y_CRIT * Y_CRIT  # f''(y_c)
 _U_CRIT_HAT = 4.0 * (1.2 * Y_CRIT**10 - 2.0 * Y_CRIT**7 + 0.5 * Y_CRIT**4 - _U_TOUCH)
-_F_CRIT_HAT = 4.0 * (Y_CRIT**6 - Y_CRIT**3)  # F(-delta_c)/F_c = -0.9623
+_F_CRIT_HAT = 4.0 * (Y_CRIT**6 - Y_CRIT**3)  # F(-delta_c)/F_c = -5/9
+Y_PULL = 4.0 ** (-1.0 / 6.0)        # sqrt(a/a0) at the load-controlled pull-off (F = -F_c)
+D_PULL = 4.0 ** (-2.0 / 3.0)        # delta_p / delta_0 = -(3 Y_PULL^4 - 2 Y_PULL)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from .material import Material
+from .material import BREAKING_RULES, Material
 
 
 def _bool(name: str, value: Any) -> bool:
@@ -45,6 +45,12 @@ class Effects:
     hertz_mode : bool or None
         None: decided by the material (gamma == 0 -> Hertz). True forces Hertz contacts even for
         an adhesive material (gamma ignored); False with gamma == 0 is an error.
+    breaking : {"displacement", "load"}
+        JKR mode: where a stretched contact breaks. "displacement" (default, Wada et al. 2007):
+        at delta = -delta_c, the end of the stable JKR branch (pull-off under displacement
+        control). "load": at delta = -delta_p = -4^(-2/3) delta_0, the maximum tensile force
+        F = -F_c (a = a0/4^(1/3), pull-off under load control), as LAMMPS GRANULAR's ``jkr``
+        breaks a contact. A compile-time flag (its own kernel). Hertz mode: "displacement" only.
     """
 
     rolling: bool = True
@@ -54,6 +60,7 @@ class Effects:
     restitution: float | None = None
     friction: float = 0.5
     hertz_mode: bool | None = None
+    breaking: str = "displacement"
 
     def __post_init__(self) -> None:
         for name in ("rolling", "sliding", "twisting"):
@@ -75,6 +82,9 @@ class Effects:
         object.__setattr__(self, "friction", mu)
         if self.hertz_mode is not None:
             object.__setattr__(self, "hertz_mode", _bool("hertz_mode", self.hertz_mode))
+        if self.breaking not in BREAKING_RULES:
+            raise ValueError(f"Effects.breaking = {self.breaking!r}: must be one of "
+                             + ", ".join(f"'{b}'" for b in BREAKING_RULES))
 
     @classmethod
     def hertz(cls, restitution: float | None = None, friction: float = 0.5,
@@ -101,6 +111,9 @@ class Effects:
             if self.normal_damping:
                 raise ValueError(f"Effects.normal_damping = {self.normal_damping!r}: in Hertz mode "
                                  "damping is set by Effects.restitution")
+            if self.breaking != "displacement":
+                raise ValueError(f"Effects.breaking = {self.breaking!r}: a JKR breaking rule; "
+                                 "Hertz contacts end when the overlap does")
         elif self.restitution is not None and self.restitution != 1.0:
             raise ValueError(f"Effects.restitution = {self.restitution!r}: only used in Hertz mode; "
                              "JKR scenes use normal_damping")
@@ -124,7 +137,7 @@ class Effects:
                               wall_friction=bool(wall_friction))
         return KernelSpec(hertz=False, rolling=self.rolling, sliding=self.sliding,
                           twisting=self.twisting, damping=bool(self.normal_damping),
-                          gravity=bool(gravity))
+                          gravity=bool(gravity), load_breaking=self.breaking == "load")
 
 
 @dataclass(frozen=True)
@@ -139,15 +152,17 @@ class KernelSpec:
     gravity: bool
     wall: bool = False      # Hertz plane walls (any number, axis-aligned; Hertz mode only)
     wall_friction: bool = False   # their tangential history spring (Coulomb wall friction)
+    load_breaking: bool = False   # JKR contacts break at the load-controlled pull-off
 
     @property
     def key(self) -> str:
         """Short identifier, e.g. ``jkr_r1s1t1d0g0`` (``..._w1`` with walls, ``..._w1f1`` with
-        frictional walls)."""
+        frictional walls, ``..._bl`` with load-controlled breaking)."""
         b = lambda v: "1" if v else "0"  # noqa: E731
         return (("hertz" if self.hertz else "jkr") + f"_r{b(self.rolling)}s{b(self.sliding)}"
                 f"t{b(self.twisting)}d{b(self.damping)}g{b(self.gravity)}"
-                + ("_w1" if self.wall else "") + ("f1" if self.wall_friction else ""))
+                + ("_w1" if self.wall else "") + ("f1" if self.wall_friction else "")
+                + ("_bl" if self.load_breaking else ""))
 
     @property
     def pointers(self) -> bool:

@@ -33,11 +33,26 @@ Y_TOUCH: float = (2.0 / 3.0) ** (1.0 / 3.0)
 WELL_DEPTH_FC_DC: float = 4.0 * (_u_hat(Y_CRIT) - _u_hat(1.0)) / DELTA_C_OVER_DELTA_0
 #: U(-δc) - U(0) in units of F_c δ_c: energy lost in one touch (δ=0) -> break (δ=-δc) cycle, = 0.9355
 CYCLE_LOSS_FC_DC: float = 4.0 * (_u_hat(Y_CRIT) - _u_hat(Y_TOUCH)) / DELTA_C_OVER_DELTA_0
+#: sqrt(a/a0) at the load-controlled pull-off, a = a0 / 4^(1/3), where F = -F_c (the maximum
+#: tensile force of eq. 8)
+Y_PULL: float = 4.0 ** (-1.0 / 6.0)
+#: δ_p / δ_0 = 4^(-2/3) = 0.3969: the stretch of the load-controlled pull-off (eq. 9 at Y_PULL)
+DELTA_P_OVER_DELTA_0: float = 4.0 ** (-2.0 / 3.0)
+#: U(-δp) - U(0) in units of F_c δ_c: the loss of a touch -> load-controlled pull-off cycle, = 0.4620
+CYCLE_LOSS_LOAD_FC_DC: float = 4.0 * (_u_hat(Y_PULL) - _u_hat(Y_TOUCH)) / DELTA_C_OVER_DELTA_0
+#: The breaking criteria of ``Effects.breaking``
+BREAKING_RULES: tuple[str, ...] = ("displacement", "load")
 
 
 def _check(name: str, value: Any, ok: bool, reason: str) -> None:
     if not ok:
         raise ValueError(f"Material.{name} = {value!r}: {reason}")
+
+
+def _breaking_rule(breaking: str) -> str:
+    if breaking not in BREAKING_RULES:
+        raise ValueError(f"breaking = {breaking!r}: must be one of {', '.join(BREAKING_RULES)}")
+    return breaking
 
 
 def _finite_number(name: str, value: Any) -> float:
@@ -229,6 +244,28 @@ class Material:
         return CYCLE_LOSS_FC_DC * self.f_c * self.delta_c
 
     @property
+    def delta_pull(self) -> float:
+        """Stretch of the load-controlled pull-off delta_p = 4^(-2/3) delta_0 = 0.4807 delta_c [m]
+        (a = a0/4^(1/3), F = -F_c; where ``Effects(breaking="load")`` breaks a contact)."""
+        return DELTA_P_OVER_DELTA_0 * self.delta_0
+
+    @property
+    def e_cycle_load(self) -> float:
+        """U(-delta_p) - U(0) = 0.4620 F_c delta_c [J]: kinetic energy lost by a contact made at
+        touching and broken at the load-controlled pull-off (``Effects(breaking="load")``)."""
+        return CYCLE_LOSS_LOAD_FC_DC * self.f_c * self.delta_c
+
+    def breaking_stretch(self, breaking: str = "displacement") -> float:
+        """The stretch [m] beyond which a contact breaks: delta_c ("displacement", Wada et al.
+        2007) or delta_p ("load", the load-controlled pull-off)."""
+        return self.delta_c if _breaking_rule(breaking) == "displacement" else self.delta_pull
+
+    def cycle_loss(self, breaking: str = "displacement") -> float:
+        """The head-on collision's loss [J] under a breaking rule: ``e_cycle`` or
+        ``e_cycle_load``; (1/2) m* v^2 below it sticks (without damping)."""
+        return self.e_cycle if _breaking_rule(breaking) == "displacement" else self.e_cycle_load
+
+    @property
     def e_roll(self) -> float:
         """E_roll = 6 pi^2 gamma r xi_crit = 12 pi^2 gamma R xi_crit [J] (eq. 11, r grain radius,
         R reduced radius; energy to roll a contact by 90 degrees)."""
@@ -249,6 +286,6 @@ class Material:
         if not self.is_hertz:
             for k in ("a0", "f_c", "delta_0", "delta_c", "k_roll", "k_slide", "k_twist",
                       "xi_slide_crit", "phi_twist_crit", "e_break", "e_well", "e_cycle",
-                      "e_roll", "jkr_time"):
+                      "delta_pull", "e_cycle_load", "e_roll", "jkr_time"):
                 out[k] = getattr(self, k)
         return out

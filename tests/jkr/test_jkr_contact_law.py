@@ -83,7 +83,7 @@ def test_equilibrium_and_constants(ice):
     assert jkr_force(0.0, fc, d0) == pytest.approx(-8 / 9 * fc, rel=1e-13, abs=0)
     assert abs(jkr_energy(0.0, fc, d0)) < 1e-15 * fc * d0
     # maximum pull-off force is F_c (at x = (1/4)^(2/3)); the displacement-controlled break is at
-    # delta_c = 0.8255 delta_0 (docs/physics.md: 0.825) with F = -0.9623 F_c
+    # delta_c = 0.8255 delta_0 (docs/physics.md: 0.825) with F = -5/9 F_c
     ds = np.linspace(-D_CRIT * d0, 0, 20001)
     fmin = min(jkr_force(q, fc, d0) for q in ds)
     # sampled on a grid of 20001 points: the minimum is missed by O(grid step^2) ~ 1e-8
