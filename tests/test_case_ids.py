@@ -119,7 +119,11 @@ def test_a_new_defaulted_field_changes_no_id():
         sc = load_scene(preset)
         upgraded = plus.model_validate(scene_to_dict(sc))
         assert "extra" in scene_to_dict(upgraded)  # the full dump would change the id
-        assert canonical_scene(upgraded) == canonical_scene(sc) == scene_to_dict(sc)
+        # today's scene is its full dump less the fields added since schema 1 at their default
+        # (contact.breaking, "displacement")
+        full = scene_to_dict(sc)
+        assert full["contact"].pop("breaking") == "displacement"
+        assert canonical_scene(upgraded) == canonical_scene(sc) == full
         engine = make_plan(sc).engine
         assert case_id(canonical_scene(upgraded), engine) == case_id_of(sc, make_plan(sc))
 
@@ -135,6 +139,17 @@ def test_a_new_field_off_its_default_changes_the_id():
     ids = {base, case_id(canonical_scene(spun), "liggghts"),
            case_id(canonical_scene(knob), "liggghts")}
     assert len(ids) == 3
+
+
+def test_load_controlled_breaking_changes_the_id_and_the_default_does_not():
+    sc = load_scene("dust-sticking")
+    load = load_scene("dust-sticking", ["contact.breaking=load"])
+    explicit = load_scene("dust-sticking", ["contact.breaking=displacement"])
+    assert "breaking" not in canonical_scene(sc)["contact"]
+    assert canonical_scene(load)["contact"]["breaking"] == "load"
+    assert case_id_of(explicit, make_plan(explicit)) == case_id_of(sc, make_plan(sc)) \
+        == IDS_V1["presets"]["dust-sticking:jkr"]
+    assert case_id_of(load, make_plan(load)) != case_id_of(sc, make_plan(sc))
 
 
 def test_schema_one_fields_stay_hashed_at_their_default():

@@ -36,7 +36,8 @@ def kernel_effects(plan: Any):
     if s.has("adhesion"):
         return jkr_kernel.Effects(rolling=s.has("rolling"), sliding=s.has("sliding"),
                                   twisting=s.has("twisting"),
-                                  normal_damping=c.normal_damping if s.has("normal_damping") else None)
+                                  normal_damping=c.normal_damping if s.has("normal_damping") else None,
+                                  breaking=c.breaking)
     return jkr_kernel.Effects.hertz(restitution=c.restitution, friction=c.friction or 0.0,
                                     sliding=s.has("friction"))
 

@@ -10,7 +10,8 @@ degree of freedom, so a pair that reaches its outer turning point unbroken never
 
 The model's threshold is the energy balance (1/2) m* v^2 = U(-delta_c) - U(0)
 = 0.9355 F_c delta_c (``jkr_kernel.Material.e_cycle``, see ``jkr_kernel/README.md``): 5.95 m/s
-for 0.1 um ice.  docs/physics.md §3 quotes the balance with eq. 10's E_break = 1.54 F_c delta_c
+for 0.1 um ice; with ``contact.breaking = "load"`` (the load-controlled pull-off) it is
+U(-delta_p) - U(0) = 0.4620 F_c delta_c (``Material.e_cycle_load``): 4.18 m/s.  docs/physics.md §3 quotes the balance with eq. 10's E_break = 1.54 F_c delta_c
 (7.64 m/s for ice), the energy to separate a contact at rest at delta_0; both are reported.
 
 Touching phase: by default grain 2 starts so that the grains touch half a step before a force
@@ -93,23 +94,27 @@ OutcomeAt = Callable[[float], Outcome]
 
 
 # --- physics ------------------------------------------------------------------------------
-def energy_balance_speeds(material: Any) -> tuple[float, float]:
+def energy_balance_speeds(material: Any, breaking: str = "displacement") -> tuple[float, float]:
     """Head-on sticking speeds by energy balance, m/s: (model, eq. 10).
 
     Parameters
     ----------
     material : jkr_kernel.Material
         Grain material (JKR).
+    breaking : {"displacement", "load"}
+        The scene's ``contact.breaking``.
 
     Returns
     -------
     (float, float)
-        ``sqrt(2 e_cycle / m*)`` with e_cycle = U(-delta_c) - U(0) = 0.9355 F_c delta_c (the
-        model's threshold), and ``sqrt(2 E_break / m*)`` with eq. 10's E_break =
-        1.54 F_c delta_c (docs/physics.md §3), m* = m/2 the reduced mass, kg.
+        ``sqrt(2 e / m*)`` with e the loss of one touch-and-break cycle (the model's threshold):
+        U(-delta_c) - U(0) = 0.9355 F_c delta_c breaking at -delta_c, U(-delta_p) - U(0) =
+        0.4620 F_c delta_c at the load-controlled pull-off; and ``sqrt(2 E_break / m*)`` with
+        eq. 10's E_break = 1.54 F_c delta_c (docs/physics.md §3), m* = m/2 the reduced mass, kg.
     """
     m_red = material.reduced_mass
-    return math.sqrt(2.0 * material.e_cycle / m_red), math.sqrt(2.0 * material.e_break / m_red)
+    return (math.sqrt(2.0 * material.cycle_loss(breaking) / m_red),
+            math.sqrt(2.0 * material.e_break / m_red))
 
 
 def model_sticking_speed(scene: Any) -> float | None:
@@ -121,7 +126,8 @@ def model_sticking_speed(scene: Any) -> float | None:
     if scene.kind != "pair" or not scene.has("adhesion") or scene.has("normal_damping") \
             or scene.pair.impact_parameter != 0.0:
         return None
-    return energy_balance_speeds(grain_material(make_plan(scene, "jkr")))[0]
+    return energy_balance_speeds(grain_material(make_plan(scene, "jkr")),
+                                 scene.contact.breaking)[0]
 
 
 # --- one run -------------------------------------------------------------------------------
@@ -319,7 +325,7 @@ def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
 
 def sticking_metrics(plan: Plan, b: Bisection) -> dict[str, Any]:
     """result.json metrics of a finished search (speeds in m/s)."""
-    v_model, v_eq10 = energy_balance_speeds(grain_material(plan))
+    v_model, v_eq10 = energy_balance_speeds(grain_material(plan), plan.scene.contact.breaking)
     return {"sticking_speed_m_s": b.speed, "sticking_bracket_m_s": [b.lo, b.hi],
             "sticking_relative_half_width": (b.hi - b.lo) / (b.hi + b.lo),
             "sticking_bisection_steps": b.steps, "sticking_runs": len(b.rows),
@@ -359,7 +365,7 @@ def execute_sticking(plan: Plan, directory: Path, *, timeout: float | None = Non
     warnings = []
     if plan.scene.has("normal_damping"):
         warnings.append("normal damping raises the threshold above the energy balance "
-                        "0.9355 F_c delta_c (sticking_energy_balance_m_s is a lower bound)")
+                        "of one JKR cycle (sticking_energy_balance_m_s is a lower bound)")
     return Execution(wall_time_s=wall, steps=sum(r["steps"] for r in rows),
                      metrics=sticking_metrics(plan, b), warnings=warnings,
                      info={"threads": numba.get_num_threads(), "runs": len(rows)})

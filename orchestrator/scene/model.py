@@ -185,6 +185,12 @@ class Contact(_Strict):
         default=None, ge=0, description="sjkr cohesion energy density, J/m^3")
     normal_damping: float | None = Field(
         default=None, ge=0, description="JKR normal dashpot damping ratio zeta (dimensionless)")
+    breaking: Literal["displacement", "load"] = Field(
+        default="displacement",
+        description="where a stretched JKR contact breaks (effect 'adhesion' only): "
+                    "'displacement' at -delta_c, the end of the stable branch (Wada et al. 2007); "
+                    "'load' at the maximum tensile force F_c, stretch 4^(-2/3) delta_0, as LAMMPS' "
+                    "GRANULAR jkr (docs/physics.md §5)")
     softening: float = Field(
         default=1.0, gt=0, le=1,
         description="E_sim / E_real: Young's moduli are multiplied by this to buy a larger dt")

@@ -99,6 +99,9 @@ def _check_contact_law(scene: SceneModel) -> list[tuple[str, object, str]]:
     if jkr and c.restitution is not None:
         probs.append(("contact.restitution", c.restitution, "JKR contacts dissipate through "
                       "breaking and the springs; use normal_damping instead"))
+    if not jkr and c.breaking != "displacement":
+        probs.append(("contact.breaking", c.breaking, "a JKR breaking rule: needs the effect "
+                      "'adhesion' (Hertz contacts end when the overlap does)"))
     tangential = {"sliding", "rolling", "twisting", "normal_damping"} & set(scene.effects)
     if tangential and not jkr:
         probs.append(("effects", scene.effects, f"{sorted(tangential)} are parts of the JKR model: "
