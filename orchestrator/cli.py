@@ -178,19 +178,25 @@ def _print_case_line(case: object, outcome: dict) -> None:
 @cli.command()
 @click.option("--out", type=click.Path(file_okay=False), default=None, help="root of the run directories")
 @click.option("--case", "cases", multiple=True,
-              help="run only these cases (repeatable; e.g. head-on, wall, pile-300, pile-1000)")
+              help="run only these cases (repeatable; e.g. head-on, wall, jkr-pair, pile-300, "
+                   "pile-1000)")
 @click.option("--seeds", default="1", show_default=True,
               help="seeds of the pile cases, comma-separated (rows show their means and spread)")
 def crosscheck(out: str | None, cases: tuple[str, ...], seeds: str) -> None:
-    """Run shared-physics scenes on LIGGGHTS and on the JKR kernel's Hertz mode; compare."""
+    """Run shared-physics scenes on LIGGGHTS and on the JKR kernel's Hertz mode, and two JKR
+    grains on LAMMPS and on the kernel (jkr-pair); compare."""
     from .crosscheck import format_rows, run_crosscheck
 
     try:
         seed_list = [int(s) for s in seeds.split(",") if s.strip()]
     except ValueError:
         raise click.BadParameter(f"{seeds!r}: comma-separated integers", param_hint="--seeds")
-    rows = run_crosscheck(out or "runs", list(cases) or None, seed_list or None)
-    click.echo(format_rows(rows))
+    skipped: list[str] = []
+    rows = run_crosscheck(out or "runs", list(cases) or None, seed_list or None, skipped)
+    if rows:
+        click.echo(format_rows(rows))
+    for line in skipped:
+        click.echo(line)
     if not all(r.ok for r in rows):
         sys.exit(1)
 

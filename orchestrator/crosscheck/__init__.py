@@ -16,6 +16,13 @@ stiffness, the default dt = tau/64, run through ``api.run``):
   settle under gravity on both engines -- bulk porosity, mean coordination number (bulk window
   and all grains), the time the kinetic energy falls below 1e-3 and 1e-4 of its peak.
 
+* ``jkr-pair`` (:mod:`.jkr_pair`, :mod:`.head_on`): the JKR contact of two 0.1 um ice and
+  silicate grains against LAMMPS' GRANULAR ``jkr`` (load-controlled breaking on both codes):
+  the sticking threshold by bisection, the rebound speed and the contact time at 1.5x and 2x
+  it; and the kernel's thresholds under both breaking rules against their energy balances.
+  Skipped, with the reason, where the ``lammps`` module is not importable.  Its tolerances
+  are stated in :mod:`.jkr_pair`.
+
 Every run has its run directory ``<out>/<scene>/<case id>/`` with ``result.json`` and the case
 lock; a finished case is reused.
 
@@ -39,13 +46,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .jkr_pair import JkrPairCase, jkr_pair_rows, skip_reason
 from .pair import PAIR_CASES, PairCase, pair_rows
 from .pile import PileSpec, seeds_of
 from .pile_run import run_pile
 from .table import Row, format_rows, mean_spread
 
-__all__ = ["PAIR_CASES", "PILE_CASES", "PairCase", "PileSpec", "Row", "case_names",
-           "format_rows", "run_crosscheck"]
+__all__ = ["JKR_CASES", "PAIR_CASES", "PILE_CASES", "JkrPairCase", "PairCase", "PileSpec", "Row",
+           "case_names", "format_rows", "run_crosscheck"]
+
+#: The JKR cases against LAMMPS (skipped where ``lammps`` is not importable).
+JKR_CASES: dict[str, JkrPairCase] = {"jkr-pair": JkrPairCase()}
 
 #: Pile cases: the set-up and the relative tolerance per observable (~2x the measured seed
 #: spread, see the module docstring and the README's cross-check section).
@@ -61,15 +72,16 @@ PILE_CASES: dict[str, tuple[PileSpec, dict[str, float]]] = {
 
 def case_names() -> list[str]:
     """Every case, in the table's order."""
-    return [*PAIR_CASES, *PILE_CASES]
+    return [*PAIR_CASES, *JKR_CASES, *PILE_CASES]
 
 
 def run_crosscheck(out: str | Path = "runs", cases: list[str] | None = None,
-                   seeds: list[int] | None = None) -> list[Row]:
+                   seeds: list[int] | None = None,
+                   skipped: list[str] | None = None) -> list[Row]:
     """Run the cases on both engines and compare (see the package docstring for tolerances).
 
     ``out``: the run root.  ``seeds``: the pile cases' seeds (default [1]); the other cases are
-    deterministic.
+    deterministic.  ``skipped``: filled with one line per case that could not run here (why).
     """
     rows: list[Row] = []
     for name in cases or case_names():
@@ -77,6 +89,12 @@ def run_crosscheck(out: str | Path = "runs", cases: list[str] | None = None,
             rows += pile_rows(name, out, seeds or [1])
         elif name in PAIR_CASES:
             rows += pair_rows(PAIR_CASES[name], out)
+        elif name in JKR_CASES:
+            reason = skip_reason()
+            if reason is None:
+                rows += jkr_pair_rows(JKR_CASES[name], out)
+            elif skipped is not None:
+                skipped.append(f"{name}: skipped: {reason}")
         else:
             raise ValueError(f"crosscheck case {name!r}: not one of {case_names()}")
     return rows

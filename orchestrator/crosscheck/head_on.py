@@ -152,15 +152,22 @@ def kernel_head_on(material: Any, speed: float, dt: float, max_steps: int,
 
 
 # --- LAMMPS -----------------------------------------------------------------------------------
+def _lammps() -> Any:
+    """The ``lammps`` module.  The pip wheel needs the MPICH library of the ``mpich`` wheel,
+    which is preloaded from the environment's lib folder when it is there."""
+    lib = Path(sys.prefix) / "lib" / "libmpi.so.12"
+    if lib.exists():
+        ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+    import lammps
+
+    return lammps
+
+
 def lammps_problem() -> str | None:
     """None where the ``lammps`` Python module (with its GRANULAR package) can be used; else
-    why not.  The pip wheel needs the MPICH library of the ``mpich`` wheel, which is preloaded
-    from the environment's lib folder when it is there."""
-    lib = Path(sys.prefix) / "lib" / "libmpi.so.12"
+    why not."""
     try:
-        if lib.exists():
-            ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
-        import lammps
+        lammps = _lammps()
     except (ImportError, OSError) as err:
         return (f"the Python module 'lammps' cannot be imported ({err}); install it with "
                 "pip install lammps mpich (the 'test' or 'bench' extra)")
@@ -210,10 +217,8 @@ def lammps_head_on(material: Any, speed: float, dt: float, max_steps: int,
     Parameters as :func:`kernel_head_on`.  The contact is read back from the force on the
     grains: the ``jkr`` model applies none once it has dropped the contact.
     """
-    import lammps
-
     x, v = _initial(material, speed, dt, gap)
-    lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    lmp = _lammps().lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     try:
         lmp.commands_string(_lammps_deck(material, x, dt))
         lmp.command("group mover id 2")
