@@ -41,7 +41,7 @@ def fingerprints() -> dict:
 
 
 @pytest.mark.slow
-# 16 kernel variants loaded (compiled, on a cold cache) in a fresh process, 3 thread counts
+# 18 kernel variants loaded (compiled, on a cold cache) in a fresh process, 3 thread counts
 @pytest.mark.timeout(600)
 def test_every_variant_is_bit_identical_at_1_2_and_4_threads(fingerprints):
     assert fingerprints["layer"] == "workqueue"
