@@ -123,7 +123,7 @@ class KernelEngine:
             "radius", "density", "youngs_modulus", "poisson", "surface_energy", "xi_crit")},
             "effects": {k: getattr(e, k) for k in ("rolling", "sliding", "twisting",
                                                     "normal_damping", "restitution", "friction",
-                                                    "hertz_mode")},
+                                                    "hertz_mode", "breaking")},
             "dt_s": plan.timestep.dt, "steps": st["steps"], "grains": len(st["positions"])}
         setup.update(kind_of(plan.scene).kernel_setup_extra(plan))
         return json.dumps(setup, indent=2)
