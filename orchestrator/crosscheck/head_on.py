@@ -8,9 +8,10 @@ overlapping and drop it at the first one beyond the pull-off stretch delta_p = 4
 (the kernel with ``Effects(breaking="load")``; LAMMPS' ``jkr`` keeps a touching pair until its
 centres are delta_p beyond contact, the distance at which its tensile force is largest,
 3 pi gamma R).  LAMMPS' ``cohesion`` is the surface energy gamma, its E* = E/(2(1 - nu^2)) for
-two equal grains (both as the kernel's), its normal damping coefficient is set to 0 (no damping:
-the kernel runs without ``normal_damping``) and its tangential model has zero stiffness and
-friction (head-on: no tangential motion either way).  LAMMPS GRANULAR manual:
+two equal grains (both as the kernel's); its damping model is ``viscoelastic`` with the normal
+damping coefficient eta_n0 = 0, which applies no damping force (this LAMMPS requires a damping
+model and has no ``none``; the kernel runs without ``normal_damping``), and its tangential model
+has zero stiffness and friction (head-on: no tangential motion either way).  LAMMPS GRANULAR manual:
 https://docs.lammps.org/pair_granular.html.
 
 Where ``lammps`` is not importable, :func:`lammps_problem` says why and nothing here runs it.
@@ -22,7 +23,7 @@ import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -247,5 +248,3 @@ def _lammps_state(lmp: Any) -> tuple[float, float, bool]:
     dist = float(np.linalg.norm(d))
     return dist, float(np.dot(v[1] - v[0], d) / dist), bool(np.any(f != 0.0))
 
-
-HeadOnRunner = Callable[[Any, float, float, int], HeadOn]
