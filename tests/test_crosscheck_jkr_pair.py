@@ -49,6 +49,17 @@ def test_the_case_is_listed_and_skipped_with_its_reason_without_lammps(monkeypat
     assert out.exit_code == 0 and "jkr-pair: skipped: the Python module 'lammps'" in out.output
 
 
+def test_a_missing_lammps_module_is_named_with_the_remedy(monkeypatch):
+    from orchestrator.crosscheck import head_on
+
+    def missing():
+        raise ImportError("No module named 'lammps'")
+
+    monkeypatch.setattr(head_on, "_lammps", missing)
+    reason = crosscheck.skip_reason()
+    assert "cannot be imported" in reason and "pip install lammps mpich" in reason
+
+
 @needs_lammps
 def test_one_collision_is_the_same_on_both_codes():
     ice = Material.ice()
