@@ -7,7 +7,9 @@ dissipated = breaking + formation + rolling + sliding + twisting + damping
 total    = kinetic + stored + dissipated   (constant up to the integrator's O(dt^2) error)
 
 * breaking: everything a contact stores (normal + tangential springs) when it breaks at
-  delta = -delta_c (JKR) or separates (Hertz).
+  delta = -delta_c (JKR; at -delta_p = -4^(-2/3) delta_0 with ``Effects(breaking="load")``,
+  where the normal part is U(-delta_p) = 0.4620 F_c delta_c instead of 0.9355 F_c delta_c) or
+  separates (Hertz).
 * formation: minus the normal energy a contact starts with. Contacts are made at the first step
   with delta >= 0, i.e. slightly after touching, so the grains miss the attractive work between
   delta = 0 and that delta; booking it keeps the total closed. It is O(F_c v dt) per contact
