@@ -1,6 +1,6 @@
 """Load-controlled breaking, ``Effects(breaking="load")`` (docs/physics.md §5, JKR constants).
 
-JKR theory (Johnson, Kendall & Roberts 1971; Johnson 1987, Contact Mechanics, §5.5): two spheres
+JKR theory (Johnson, Kendall & Roberts 1971; Johnson 1987, Contact Mechanics): two spheres
 of reduced radius R with work of adhesion w = 2 gamma (two surfaces of surface energy gamma)
 separate under a prescribed load at the largest tensile force P_c = (3/2) pi w R = 3 pi gamma R
 (= F_c), where the contact radius is a = a0 / 4^(1/3); under a prescribed displacement the
