@@ -199,9 +199,10 @@ create_box 1 box
 create_atoms 1 single {x[0][0]!r} {x[0][1]!r} {x[0][2]!r} units box
 create_atoms 1 single {x[1][0]!r} {x[1][1]!r} {x[1][2]!r} units box
 set type 1 diameter {2.0 * r!r}
-set type 1 density {material.density!r}
+set type 1 density {float(material.density)!r}
 pair_style granular
-pair_coeff * * jkr {material.youngs_modulus!r} 0.0 {material.poisson!r} {material.surface_energy!r} damping viscoelastic tangential linear_nohistory 0.0 0.0
+pair_coeff * * jkr {float(material.youngs_modulus)!r} 0.0 {float(material.poisson)!r} &
+    {float(material.surface_energy)!r} damping viscoelastic tangential linear_nohistory 0.0 0.0
 neighbor {0.2 * r!r} bin
 neigh_modify delay 0 every 1 check yes
 fix 1 all nve/sphere

@@ -153,8 +153,8 @@ def test_load_rule_breaks_at_the_pull_off_where_wadas_rule_holds(name, request):
     v_out = float(sim.state()["velocities"][1, 0] - sim.state()["velocities"][0, 0])
     # booked loss: the stored energy of the last evaluation less its last half kick, i.e.
     # e_cycle_load less O(F_c v dt); the kinetic energy left is K0 - that (energy closure)
-    print(f"\n{name}: breaking booked {e['dissipated_breaking'] / m.e_cycle_load:.6f} e_cycle_load, "
-          f"closure {(e['total'] - sim.history[0]['total']) / k0:.2e} K0")
+    print(f"\n{name}: breaking booked {e['dissipated_breaking'] / m.e_cycle_load:.6f} "
+          f"e_cycle_load, closure {(e['total'] - sim.history[0]['total']) / k0:.2e} K0")
     assert e["dissipated_breaking"] == pytest.approx(m.e_cycle_load, rel=0.02, abs=0)
     assert 0.5 * m.reduced_mass * v_out**2 + e["dissipated_breaking"] == pytest.approx(
         k0, rel=1e-4, abs=0)
@@ -177,8 +177,9 @@ def test_head_on_threshold_rebound_and_energy_books(name, request, head_on):
     m = request.getfixturevalue(name)
     v_model = math.sqrt(2.0 * m.e_cycle_load / m.reduced_mass)
     v_stick = _bisect(head_on, m, LOAD, 0.7 * v_model, 1.3 * v_model)
+    v_wada = math.sqrt(2 * m.e_cycle / m.reduced_mass)
     print(f"\n{name}: load rule v_stick = {v_stick:.5f} m/s, energy balance {v_model:.5f} "
-          f"(ratio {v_stick / v_model:.5f}); Wada's rule {math.sqrt(2 * m.e_cycle / m.reduced_mass):.4f}")
+          f"(ratio {v_stick / v_model:.5f}); Wada's rule {v_wada:.4f}")
     # the residual is the O(dt) formation step of the fixture's unaligned start (the sticking
     # search aligns it away); measured below 0.3 % at dt = 0.01 t_c, tolerance 0.5 %
     assert v_stick == pytest.approx(v_model, rel=5e-3, abs=0)
