@@ -9,19 +9,31 @@ from typing import Any
 import numpy as np
 
 from ..engines.liggghts.deck import TRAJECTORY_FILE, Box, DeckContext, container_walls
-from ..physics.contact_time import wall_hertz_contact_time
 from ..physics.jkr import kernel_material
 from ..scene.kind import Problem, SceneKind, body, register
 from ..scene.model import DropScene
 
 
-def wall_tau(plan: Any) -> float:
-    """Hertz contact time of a drop scene's grain on its (flat, rigid) wall, s."""
+def floor_walls(plan: Any):
+    """The drop's floor at z = 0 as :class:`jkr_kernel.Walls`, made of the wall material
+    (E softened; Hertz, no adhesion)."""
+    import jkr_kernel
+
     d = plan.scene.drop
-    g, w = plan.type_of(d.material), plan.type_of(d.wall)
-    return wall_hertz_contact_time(d.radius, g.material.density, g.youngs_modulus,
-                                   g.material.poisson_ratio, w.youngs_modulus,
-                                   w.material.poisson_ratio, d.speed)
+    w = plan.type_of(d.wall)
+    return jkr_kernel.Walls([jkr_kernel.PlaneWall("z", 0.0, 1)],
+                            material=kernel_material(w.material, d.radius, w.youngs_modulus,
+                                                     adhesive=False))
+
+
+def wall_tau(plan: Any) -> float:
+    """Hertz contact time of a drop scene's grain on its (flat, rigid) wall at the drop speed,
+    s: the kernel's wall contact time (:meth:`jkr_kernel.Walls.contact_time`, docs/physics.md
+    eq. 1 with R = r, M = m), the one place it is computed, for both engines."""
+    d = plan.scene.drop
+    g = plan.type_of(d.material)
+    grain = kernel_material(g.material, d.radius, g.youngs_modulus, adhesive=False)
+    return floor_walls(plan).contact_time(grain, d.speed)
 
 
 def run_steps(plan: Any) -> int:
@@ -136,14 +148,7 @@ class DropKind(SceneKind):
 
     def kernel_walls(self, plan: Any) -> dict[str, Any]:
         """The floor at z = 0, made of the wall material (Hertz, no adhesion)."""
-        d = plan.scene.drop
-        w = plan.type_of(d.wall)
-        import jkr_kernel
-
-        floor = jkr_kernel.Walls([jkr_kernel.PlaneWall("z", 0.0, 1)],
-                                 material=kernel_material(w.material, d.radius, w.youngs_modulus,
-                                                          adhesive=False))
-        return {"walls": floor}
+        return {"walls": floor_walls(plan)}
 
     def kernel_metrics(self, plan: Any, record: Any, sim: Any) -> dict[str, Any]:
         from ..post.pair import wall_bounce_metrics

@@ -56,10 +56,11 @@ def hertz_contact_time(r1: float, rho1: float, e1: float, nu1: float,
 
 def wall_hertz_contact_time(r: float, rho: float, e: float, nu: float,
                             e_wall: float, nu_wall: float, speed: float) -> float:
-    """Hertz contact time of a sphere on a flat rigid-body wall (infinite radius and mass), s."""
-    m = sphere_mass(r, rho)
-    es = effective_modulus(e, nu, e_wall, nu_wall)
-    return 2.87 * (m**2 / (r * es**2 * speed)) ** 0.2
+    """Hertz contact time of a sphere on a flat rigid-body wall, s: :func:`hertz_contact_time`
+    with the wall as a body of infinite radius and mass (R = r, M = m).  The time-step rule
+    uses it for wall bodies; the JKR kernel's walls compute the same time from kernel
+    materials (:meth:`jkr_kernel.Walls.contact_time`, which the ``drop`` kind reports)."""
+    return hertz_contact_time(r, rho, e, nu, math.inf, math.inf, e_wall, nu_wall, speed)
 
 
 def rayleigh_time(radius: float, density: float, youngs_modulus: float, poisson_ratio: float) -> float:
