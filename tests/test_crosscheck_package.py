@@ -1,17 +1,23 @@
-"""The cross-check package without running an engine: no preset read at import, public names
-only, the pile's deck from its scene, and its run directories (result.json, reuse, failures)."""
+"""The cross-check package: no preset read at import, public names only, the pile as an
+ordinary ``pile`` scene (its deck from the scene), and its run directories through
+``api.run`` (result.json, the case lock, reuse, failures; a tiny kernel run)."""
 from __future__ import annotations
 
 import ast
 import importlib
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from orchestrator.crosscheck import PILE_CASES, case_names, pile_run
-from orchestrator.crosscheck.pile import PileRun, PileSpec, initial_positions, pile_inputs
+from orchestrator.crosscheck.pile import PileSpec, pile_scene
+from orchestrator.engines.base import get_engine
+from orchestrator.engines.kernel import KernelEngine
+from orchestrator.errors import RunFailedError
+from orchestrator.kinds.pile import lattice_positions
+from orchestrator.plan import make_plan
 from orchestrator.rundir import read_result
+from orchestrator.scene.loader import load_scene
 
 PACKAGE = Path(__file__).resolve().parent.parent / "orchestrator" / "crosscheck"
 
@@ -46,62 +52,49 @@ def test_the_package_uses_no_private_name_of_another_module():
 
 
 def test_the_pile_deck_takes_boundary_walls_and_gravity_from_its_scene():
-    spec = PileSpec(count=50, box_diameters=4)
-    inputs = pile_inputs(spec)
-    deck, data = pile_run.liggghts_deck(spec, inputs)
-    c = inputs.plan.scene.container
+    scene = load_scene(pile_scene(PileSpec(count=50, box_diameters=4)))
+    assert scene.kind == "pile"
+    files = get_engine("liggghts").input_files(make_plan(scene, "liggghts"), "deck-test")
+    deck, data = files["in.deck"], files["pile.data"]
+    c = scene.container
     assert f"boundary {c.boundary}\n" in deck and c.boundary == "f f fm"
     assert deck.count("wall/gran") == 5            # floor and the four side walls
-    assert inputs.plan.scene.gravity.vector == [0.0, 0.0, -9.81]
-    assert inputs.positions.shape == (50, 3) and f"{50} atoms" in data
+    assert "fix gravity all gravity 9.81 vector 0.0 0.0 -1.0\n" in deck
+    assert scene.gravity.vector == [0.0, 0.0, -9.81]
+    assert lattice_positions(scene).shape == (50, 3) and "50 atoms" in data
 
 
-def _fake_run(spec: PileSpec):
-    def run(spec_, inputs, directory, timeout=None):
-        t = np.linspace(0.0, spec.duration, 50)
-        ke = np.exp(-t / 0.02) * 1e-6
-        ke[0] = 1e-9                                 # the peak comes after the first sample
-        (directory / pile_run.FINAL_FILE).write_text("")
-        return PileRun("jkr", initial_positions(spec), t, ke, 0.5)
-    return run
+def _tiny(seed: int = 1) -> PileSpec:
+    return PileSpec(count=50, box_diameters=4, duration=0.01, seed=seed)
 
 
-def test_a_pile_run_has_a_case_directory_and_a_finished_one_is_reused(tmp_path, monkeypatch):
-    spec = PileSpec(count=50, box_diameters=4, duration=0.1)
-    inputs = pile_inputs(spec)
-    calls = []
-    fake = _fake_run(spec)
-    monkeypatch.setitem(pile_run._RUNNERS, "jkr",
-                        lambda *a, **k: calls.append(1) or fake(*a, **k))
-    first = pile_run.run_pile_case(spec, inputs, "jkr", tmp_path)
-    directory = tmp_path / inputs.plan.scene.name / first.case_id
-    assert first.run_dir == str(directory) and not first.reused
+def test_a_pile_run_has_a_case_directory_and_a_finished_one_is_reused(tmp_path):
+    first = pile_run.run_pile_case(_tiny(), "jkr", tmp_path)
+    directory = tmp_path / "crosscheck-pile-50-s1" / first.case_id
+    assert first.run_dir == str(directory) and first.ok and not first.reused
     stored = read_result(directory)
     assert stored["status"] == "finished" and stored["engine"] == "jkr"
-    assert stored["metrics"]["steps"] == first.steps and (directory / "scene.toml").exists()
-    again = pile_run.run_pile_case(spec, inputs, "jkr", tmp_path)
-    assert again.reused and again.metrics == stored["metrics"] and len(calls) == 1
-    other = pile_run.run_pile_case(PileSpec(count=50, box_diameters=4, duration=0.1, seed=2),
-                                   pile_inputs(PileSpec(count=50, box_diameters=4, duration=0.1,
-                                                        seed=2)), "jkr", tmp_path)
-    assert other.case_id != first.case_id and len(calls) == 2
+    assert stored["steps"] == first.steps > 0 and (directory / "scene.toml").exists()
+    assert (directory / "final.dump").exists() and "porosity" in stored["metrics"]
+    again = pile_run.run_pile_case(_tiny(), "jkr", tmp_path)
+    assert again.reused and again.case_id == first.case_id
+    other = pile_run.run_pile_case(_tiny(seed=2), "jkr", tmp_path)
+    assert other.case_id != first.case_id and not other.reused
 
 
 def test_a_failed_pile_run_is_recorded_and_run_again(tmp_path, monkeypatch):
-    spec = PileSpec(count=50, box_diameters=4, duration=0.1)
-    inputs = pile_inputs(spec)
+    def boom(self, plan, directory, **kwargs):
+        raise RunFailedError("engine fell over")
 
-    def boom(*args, **kwargs):
-        raise RuntimeError("engine fell over")
-
-    monkeypatch.setitem(pile_run._RUNNERS, "jkr", boom)
-    with pytest.raises(RuntimeError, match="fell over"):
-        pile_run.run_pile_case(spec, inputs, "jkr", tmp_path)
-    cid = pile_run.pile_case_id(spec, inputs, "jkr")
-    stored = read_result(tmp_path / inputs.plan.scene.name / cid)
-    assert stored["status"] == "failed" and stored["error"]["message"] == "engine fell over"
-    monkeypatch.setitem(pile_run._RUNNERS, "jkr", _fake_run(spec))
-    assert pile_run.run_pile_case(spec, inputs, "jkr", tmp_path).status == "finished"
+    monkeypatch.setattr(KernelEngine, "execute", boom)
+    with pytest.raises(RunFailedError, match="fell over"):
+        pile_run.run_pile_case(_tiny(), "jkr", tmp_path)
+    (directory,) = (tmp_path / "crosscheck-pile-50-s1").iterdir()
+    stored = read_result(directory)
+    assert stored["status"] == "failed" and "engine fell over" in stored["error"]["message"]
+    monkeypatch.undo()
+    again = pile_run.run_pile_case(_tiny(), "jkr", tmp_path)
+    assert again.status == "finished" and again.run_dir == str(directory)
 
 
 def test_pile_cases_keep_their_set_ups():

@@ -17,7 +17,7 @@ from click.testing import CliRunner
 from orchestrator.cli import cli
 from orchestrator.engines.liggghts import deck_guard
 from orchestrator.errors import SceneError
-from orchestrator.scene.loader import read_toml, preset_path
+from orchestrator.scene.loader import load_scene, preset_path, read_toml
 
 SENTINEL = "SENTINEL_RAN"
 PAIR = read_toml(preset_path("pair-quartz"))
@@ -234,16 +234,18 @@ def test_deck_guard_reads_comments_like_liggghts():
 
 
 def test_every_bundled_deck_passes_the_allow_list(tmp_path):
-    for preset in ("pair-quartz", "drop-quartz", "bed-quick", "horn-quick", "bed-paper"):
+    for preset in ("pair-quartz", "drop-quartz", "bed-quick", "horn-quick", "bed-paper",
+                   "pile-quick"):
         result = CliRunner().invoke(cli, ["render", preset, "--out", str(tmp_path / preset)])
         assert result.exit_code == 0, result.output
         deck_guard.check_deck((tmp_path / preset / "in.deck").read_text())
 
 
 def test_pile_crosscheck_deck_passes_the_allow_list():
-    from orchestrator.crosscheck.pile import PileSpec, pile_inputs
-    from orchestrator.crosscheck.pile_run import liggghts_deck
+    from orchestrator.crosscheck.pile import PileSpec, pile_scene
+    from orchestrator.engines.base import get_engine
+    from orchestrator.plan import make_plan
 
-    spec = PileSpec()
-    deck, _ = liggghts_deck(spec, pile_inputs(spec))
-    assert deck_guard.check_deck(deck) == deck
+    plan = make_plan(load_scene(pile_scene(PileSpec())), "liggghts")
+    deck = get_engine("liggghts").input_files(plan, "allow-list")["in.deck"]
+    assert "read_data pile.data" in deck and deck_guard.check_deck(deck) == deck

@@ -37,6 +37,7 @@ per engine and compares the means (whose difference scatters sqrt(n) times less)
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from .pair import PAIR_CASES, PairCase, pair_rows
@@ -88,8 +89,14 @@ def pile_rows(name: str, out: str | Path, seeds: list[int]) -> list[Row]:
     runs = [run_pile(sp, out) for sp in seeds_of(spec, seeds)]
     rows = []
     for key, tol in tolerances.items():
-        lig, s_lig = mean_spread([float(r["liggghts"][key]) for r in runs])
-        ker, s_ker = mean_spread([float(r["jkr"][key]) for r in runs])
+        lig, s_lig = mean_spread([_value(r["liggghts"], key) for r in runs])
+        ker, s_ker = mean_spread([_value(r["jkr"], key) for r in runs])
         spread = None if s_lig is None or s_ker is None else max(s_lig, s_ker)
         rows.append(Row(name, key, lig, ker, tol, seeds=len(seeds), spread=spread))
     return rows
+
+
+def _value(metrics: dict, key: str) -> float:
+    """A pile metric as a number (NaN where the analysis reports it missing)."""
+    v = metrics.get(key)
+    return math.nan if v is None else float(v)

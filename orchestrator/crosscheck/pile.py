@@ -4,27 +4,21 @@ N identical quartz-like grains (softened, E_sim = softening x E) start at rest o
 simple-cubic lattice in a box with a floor and four side walls (steel, softened by the same
 factor) and settle under gravity for a fixed time.  Both engines get the same initial positions,
 the same dt, the same grain-grain and grain-wall e and mu (no rolling resistance, no cohesion).
-The pile is a ``bed`` scene (:func:`pile_scene`: materials, contact parameters, walls, gravity
-and dt) plus the lattice positions; :func:`pile_inputs` builds both, and
-:mod:`.pile_run` runs them on the two engines.
+A :class:`PileSpec` is the case's set-up; :func:`pile_scene` writes it as an ordinary ``pile``
+scene (:mod:`orchestrator.kinds.pile`: lattice, walls, gravity, dt), which :mod:`.pile_run`
+runs on the two engines through :func:`orchestrator.api.run`.
 
 Compared (settling is chaotic: the engines cannot agree grain by grain, only statistically):
 the bulk porosity and mean coordination number (exact sphere-box porosity in a window
 ``window_margin`` diameters from the walls, the floor and the surface; contacts by cKDTree), the
 wall-free coordination of all grains, and the kinetic-energy decay (the time KE falls below 1e-3
-and 1e-4 of its peak, interpolated in log KE between samples).
+and 1e-4 of its peak, interpolated in log KE between samples): :mod:`orchestrator.post.pile`.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
-
-import numpy as np
-
-from ..plan import Plan, make_plan
-from ..post import metrics
-from ..scene import load_scene
 
 
 @dataclass(frozen=True)
@@ -113,34 +107,18 @@ class PileSpec:
             raise ValueError(f"PileSpec.count = {self.count}: the cross-check pile has 1..1000 grains")
         if self.box_diameters < 3:
             raise ValueError(f"PileSpec.box_diameters = {self.box_diameters}: needs >= 3")
-        gap = self.spacing - 2.0 * self.radius
-        if not (0.0 <= self.jitter and 2.0 * self.jitter * 2.0 * self.radius < gap):
-            raise ValueError(f"PileSpec.jitter = {self.jitter}: 2 x jitter x d must stay below "
-                             f"the lattice gap {gap:.3g} m so that no grains overlap")
-
-
-def initial_positions(spec: PileSpec) -> np.ndarray:
-    """Grain centres (N, 3) [m]: lattice sites ((i + 1/2) a, (j + 1/2) a, (k + 1/2) a), filled
-    layer by layer from the floor, each moved by a uniform jitter in +-jitter d (seeded)."""
-    rng = np.random.default_rng(spec.seed)
-    m = spec.per_row
-    k, rest = np.divmod(np.arange(spec.count), m * m)
-    j, i = np.divmod(rest, m)
-    sites = (np.column_stack([i, j, k]) + 0.5) * spec.spacing
-    d = 2.0 * spec.radius
-    return sites + rng.uniform(-spec.jitter * d, spec.jitter * d, size=sites.shape)
 
 
 def pile_scene(spec: PileSpec) -> dict[str, Any]:
-    """The pile as ``bed`` scene data: it gives both engines their materials, contact
-    parameters (the grain-wall pair as a ``contact.pairs`` override), gravity and dt."""
-    fall = spec.lattice_top
-    g = 9.81
+    """The pile as ``pile`` scene data: the lattice, the box with its walls, the materials,
+    the contact parameters (the grain-wall pair as a ``contact.pairs`` override), gravity and
+    the kinetic-energy sample interval (``output.thermo_every``)."""
     return {
-        "name": f"crosscheck-pile-{spec.count}-s{spec.seed}", "kind": "bed",
+        "name": f"crosscheck-pile-{spec.count}-s{spec.seed}", "kind": "pile",
         "effects": ["gravity", "walls", "friction"], "seed": spec.seed,
-        "grains": {"material": spec.material, "radius": spec.radius, "count": spec.count,
-                   "insertion_speed": 0.0},
+        "pile": {"material": spec.material, "radius": spec.radius, "count": spec.count,
+                 "sites_per_row": spec.per_row, "jitter": spec.jitter,
+                 "duration": spec.duration, "window_margin": spec.window_margin},
         "container": {"lo": spec.box_lo, "hi": spec.box_hi, "walls": spec.walls,
                       "wall_material": spec.wall_material},
         "contact": {"restitution": spec.restitution, "friction": spec.friction,
@@ -148,96 +126,9 @@ def pile_scene(spec: PileSpec) -> dict[str, Any]:
                     "pairs": [{"between": [spec.material, spec.wall_material],
                                "restitution": spec.wall_restitution,
                                "friction": spec.wall_friction}]},
-        "gravity": {"magnitude": g},
-        # two grains falling from the top meet at twice the free-fall speed
-        "time": {"max_relative_speed": 2.0 * math.sqrt(2.0 * g * fall)},
+        "gravity": {"magnitude": 9.81},
         "output": {"thermo_every": spec.sample_every},
     }
-
-
-@dataclass
-class PileInputs:
-    """What both engines start from: the pile's scene data (a ``bed``), its plan (atom types,
-    softened moduli, dt) and the initial grain centres (N, 3) [m]."""
-
-    scene: dict[str, Any]
-    plan: Plan
-    positions: np.ndarray
-
-
-def pile_inputs(spec: PileSpec) -> PileInputs:
-    """The pile's scene, plan and initial positions (the one place they are built)."""
-    scene = pile_scene(spec)
-    return PileInputs(scene, make_plan(load_scene(scene), "liggghts"), initial_positions(spec))
-
-
-@dataclass
-class PileRun:
-    """One engine's settled pile: final state, KE samples, wall time."""
-
-    engine: str
-    positions: np.ndarray
-    time_s: np.ndarray
-    kinetic_J: np.ndarray
-    wall_time_s: float
-    metrics: dict[str, Any] = field(default_factory=dict)
-
-
-def steps_of(spec: PileSpec, dt: float) -> int:
-    """Steps of the run: the duration rounded up to whole sample intervals."""
-    n = math.ceil(spec.duration / dt)
-    return spec.sample_every * math.ceil(n / spec.sample_every)
-
-
-def decay_time(t: np.ndarray, ke: np.ndarray, fraction: float) -> float:
-    """First time after the KE peak at which KE < fraction x peak [s], interpolated in
-    log KE between samples (NaN if it never does)."""
-    k0 = int(np.argmax(ke))
-    level = fraction * ke[k0]
-    below = np.flatnonzero(ke[k0:] < level)
-    if below.size == 0:
-        return math.nan
-    k = k0 + int(below[0])
-    la, lb = math.log(ke[k - 1]), math.log(max(ke[k], 1e-300))
-    return float(t[k - 1] + (t[k] - t[k - 1]) * (la - math.log(level)) / (la - lb))
-
-
-def pile_window(spec: PileSpec, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """The porosity window (lo, hi) [m], ``window_margin`` diameters inside the side walls, the
-    floor and the free surface (``metrics.bed_height``: where the smoothed solid-fraction
-    profile falls to half its bulk value), and the pile height [m]."""
-    r = np.full(len(positions), spec.radius)
-    top = float(metrics.bed_height(positions, r, lo_xy=spec.box_lo[:2], hi_xy=spec.box_hi[:2]))
-    margin = spec.window_margin * 2.0 * spec.radius
-    lo = np.array(spec.box_lo, float) + margin
-    hi = np.array(spec.box_hi, float) - margin
-    hi[2] = top - margin
-    return lo, hi, top - spec.box_lo[2]
-
-
-def pile_metrics(spec: PileSpec, run: PileRun) -> dict[str, Any]:
-    """Porosity (exact sphere-box volumes in :func:`pile_window`), coordination (grains with
-    centres in the window, and all grains; contacts by cKDTree, gaps <= 1e-3 r count) and the
-    KE decay of a settled pile."""
-    r = np.full(len(run.positions), spec.radius)
-    lo, hi, height = pile_window(spec, run.positions)
-    z = metrics.coordination_numbers(run.positions, r)
-    inside = np.all((run.positions >= lo) & (run.positions <= hi), axis=1)
-    out: dict[str, Any] = {
-        "porosity": float(metrics.porosity_in_window(run.positions, r, lo, hi)),
-        "pile_height_m": height, "window_lo_m": lo.tolist(), "window_hi_m": hi.tolist(),
-        "grains_in_window": int(inside.sum()),
-        "mean_coordination": float(z[inside].mean()) if inside.any() else math.nan,
-        "coordination_all": float(z.mean()),
-        "ke_peak_J": float(run.kinetic_J.max()),
-        "t_ke_peak_s": float(run.time_s[int(np.argmax(run.kinetic_J))]),
-        "t_ke_1e-3_s": decay_time(run.time_s, run.kinetic_J, 1e-3),
-        "t_ke_1e-4_s": decay_time(run.time_s, run.kinetic_J, 1e-4),
-        "ke_final_over_peak": float(run.kinetic_J[-1] / run.kinetic_J.max()),
-        "wall_time_s": run.wall_time_s,
-    }
-    out.update(run.metrics)
-    return out
 
 
 def seeds_of(spec: PileSpec, seeds: list[int]) -> list[PileSpec]:

@@ -2,8 +2,9 @@
 writes its dumps through the shared post-processor's writer (``dump custom`` text).
 
 Scenes it runs: the kinds with ``kernel = True`` (:mod:`orchestrator.kinds`): ``pair`` (JKR, or
-Hertz mode for the cross-check with LIGGGHTS), ``aggregate`` (two BPCA/BCCA aggregates) and
-``drop`` (a grain on a plane wall); each kind gives its initial grains, walls and metrics.  It
+Hertz mode for the cross-check with LIGGGHTS), ``aggregate`` (two BPCA/BCCA aggregates),
+``drop`` (a grain on a plane wall) and ``pile`` (a settling pile in a walled box); each kind
+gives its initial grains, walls and metrics.  It
 refuses effects it does not implement.
 """
 from __future__ import annotations
@@ -71,7 +72,7 @@ def initial_state(plan: Plan) -> dict[str, Any]:
 
 
 class KernelEngine:
-    """Runs the scene kinds that declare ``kernel = True`` (pair, aggregate, drop) on
+    """Runs the scene kinds that declare ``kernel = True`` (pair, aggregate, drop, pile) on
     :mod:`jkr_kernel`; their set-up and metrics come from the kind."""
 
     name = "jkr"
@@ -209,11 +210,12 @@ class _Recorder:
         self.pos: list[np.ndarray] = []
         self.vel: list[np.ndarray] = []
         self.omega: list[np.ndarray] = []
-        self.pair = kind_of(plan.scene).kernel_samples_trajectory
+        kind = kind_of(plan.scene)
+        self.pair = kind.kernel_samples_trajectory
         from ..post.dust_outcome import RemnantHistory
         #: The largest remnant in time (aggregate collisions: its convergence is checked).
-        self.remnants = None if self.pair else RemnantHistory(st["labels"], st["steps"],
-                                                              plan.timestep.dt)
+        self.remnants = RemnantHistory(st["labels"], st["steps"], plan.timestep.dt) \
+            if kind.kernel_tracks_remnants else None
 
     def sample(self, sim: Any) -> None:
         state = sim.state()

@@ -47,6 +47,7 @@ def make_simulation(plan: Any, st: dict[str, Any]):
     import jkr_kernel
 
     s = plan.scene
+    kind = kind_of(s)
     gravity = gravity_vector(s) if s.has("gravity") else None
     try:
         return jkr_kernel.Simulation(st["positions"], st["velocities"], st["omegas"],
@@ -54,7 +55,7 @@ def make_simulation(plan: Any, st: dict[str, Any]):
                                      dt=plan.timestep.dt, gravity=gravity,
                                      allow_large_dt=s.time.allow_large_dt,
                                      ids=np.arange(1, len(st["positions"]) + 1),
-                                     **kind_of(s).kernel_walls(plan))
+                                     **kind.kernel_walls(plan), **kind.kernel_options(plan))
     except (ValueError, jkr_kernel.JKRKernelError) as err:
         raise RunFailedError(f"the JKR kernel refused the set-up: {err}") from err
 

@@ -6,6 +6,6 @@ kernel set-up helpers and the analyses, and registers its kind in
 this package, so the kinds are registered before any scene is validated.
 """
 from ..scene.kind import Problem, SceneKind, kind_named, kind_of, register, registered_kinds
-from . import bed, pair, impact, penetration, horn, aggregate, drop  # noqa: F401  (register)
+from . import bed, pair, impact, penetration, horn, aggregate, drop, pile  # noqa: F401  (register)
 
 __all__ = ["Problem", "SceneKind", "kind_named", "kind_of", "register", "registered_kinds"]

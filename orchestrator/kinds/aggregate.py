@@ -18,6 +18,7 @@ class AggregateKind(SceneKind):
     model = AggregateScene
     kernel = True
     kernel_only = True
+    kernel_tracks_remnants = True
 
     def material_refs(self, scene: AggregateScene) -> list[tuple[str, str]]:
         return [("aggregates.material", scene.aggregates.material)]

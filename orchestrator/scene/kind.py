@@ -152,8 +152,15 @@ class SceneKind:
         """Wall keyword arguments of :class:`jkr_kernel.Simulation` (none by default)."""
         return {}
 
+    def kernel_options(self, plan: "Plan") -> dict[str, Any]:
+        """Other keyword arguments of :class:`jkr_kernel.Simulation` (neighbour skin, m;
+        ``v_ref``, m/s; ``energy_check_every``, steps); none by default (the kernel's own)."""
+        return {}
+
     #: Whether the kernel run keeps every sample for a two-body analysis.
     kernel_samples_trajectory: ClassVar[bool] = False
+    #: Whether the kernel run follows the largest remnant in time (aggregate collisions).
+    kernel_tracks_remnants: ClassVar[bool] = False
 
     def kernel_metrics(self, plan: "Plan", record: Any, sim: Any) -> dict[str, Any]:
         """Metrics of a finished kernel run from its recorder and simulation."""

@@ -26,14 +26,18 @@ Scene kinds
     One grain bouncing on a plane wall (wall restitution and contact time).
 ``aggregate``
     Two BPCA or BCCA dust aggregates of JKR grains collide (the JKR kernel's regime).
+``pile``
+    Grains at rest on a jittered lattice in a box settle under gravity for a fixed time; both
+    engines run it from the same initial positions (the engines' cross-check).
 """
 from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from .materials import Material
 from .safe import SafeName, SafeOverride, SafeRelPath, SafeText, check_magnitude
@@ -390,6 +394,28 @@ class DropSetup(_Strict):
         return self.wall_material or self.material
 
 
+class PileSetup(_Strict):
+    """Identical grains at rest on a jittered simple-cubic lattice in the container, filled
+    layer by layer from the floor, settling under gravity for ``duration``.
+
+    The lattice spacing is a = (container x edge) / ``sites_per_row`` along x, y and z; site
+    (i, j, k) sits at container.lo + ((i, j, k) + 1/2) a, and each coordinate is moved by a
+    uniform random offset in +-``jitter`` d (d = 2 r; seeded by the scene's ``seed``).
+    """
+
+    material: SafeName
+    radius: float = Field(gt=0, description="grain radius, m")
+    count: int = Field(gt=0, le=100_000, description="grains")
+    sites_per_row: int = Field(ge=1, le=1000, description="lattice sites along x and along y")
+    jitter: float = Field(default=0.0, ge=0, description="largest offset of a coordinate from "
+                          "its lattice site, grain diameters")
+    duration: float = Field(gt=0, description="simulated time, s (rounded up to whole "
+                            "output.thermo_every intervals, the kinetic-energy samples)")
+    window_margin: float = Field(
+        default=1.0, gt=0, description="distance of the porosity window from the side walls, "
+        "the floor and the free surface, grain diameters")
+
+
 class SceneBase(_Strict):
     """Fields every scene has."""
 
@@ -404,6 +430,10 @@ class SceneBase(_Strict):
     output: Output = Field(default_factory=Output)
     numerics: Numerics = Field(default_factory=Numerics)
     seed: int = Field(default=1, ge=0, description="seed for every random choice of the scene")
+    #: The folder relative paths in the scene (``bed.scene``) resolve from: that of the file
+    #: that names them (None: the current directory).  Not a field: not part of the scene's
+    #: data, its TOML or its case id (:mod:`orchestrator.scene.sources`, ``base_dir``).
+    _base_dir: Path | None = PrivateAttr(default=None)
 
     @field_validator("name")
     @classmethod
@@ -628,8 +658,16 @@ class AggregateScene(SceneBase):
     aggregates: AggregateSetup
 
 
+class PileScene(SceneBase):
+    """A prepared pile settling in its container (both engines; the engines' cross-check)."""
+
+    kind: Literal["pile"]
+    pile: PileSetup
+    container: Container
+
+
 ProjectileScene = (ImpactScene, PenetrationScene)
 Scene = Annotated[Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene,
-                        AggregateScene, DropScene], Field(discriminator="kind")]
+                        AggregateScene, DropScene, PileScene], Field(discriminator="kind")]
 SceneModel = Union[BedScene, PairScene, ImpactScene, PenetrationScene, HornScene, AggregateScene,
-                   DropScene]
+                   DropScene, PileScene]

@@ -64,6 +64,7 @@ def synthetic_bed_dump(bed, directory: Path) -> Path:
 VARIANTS: dict[str, tuple[str, list[str], int]] = {
     "bed-quick@np4": ("bed-quick", [], 4),
     "impact-quick@np4": ("impact-quick", [], 4),
+    "pile-quick@jkr": ("pile-quick", ['engine="jkr"'], 1),
     "bed-quick@cohesion-rolling": (
         "bed-quick", ['effects=["gravity", "walls", "friction", "cohesion", "rolling_resistance"]',
                       "contact.cohesion_energy_density=1000.0", "contact.rolling_friction=0.1"], 1),

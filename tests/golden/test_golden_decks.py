@@ -84,6 +84,9 @@ def test_deck_has_only_the_effects_asked_for(name):
                 assert any(re.search(sig, c) for c in cmds), f"{name}: '{effect}' not rendered"
     else:
         effects = json.loads(files["kernel.json"])["effects"]
-        for effect, flag in KERNEL_FLAGS.items():
+        flags = dict(KERNEL_FLAGS)
+        if effects["hertz_mode"]:  # Hertz mode: the kernel's sliding spring is Coulomb friction
+            flags["friction"] = flags.pop("sliding")
+        for effect, flag in flags.items():
             if not scene.has(effect):
                 assert effects[flag] in (False, None), f"{name}: kernel '{flag}' is on"

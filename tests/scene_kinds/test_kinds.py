@@ -76,6 +76,21 @@ class TestHorn(SceneKindConformance):
     metrics = ["launched_grains", "caught_grains", "recovered_mass_fraction"]
 
 
+class TestPile(SceneKindConformance):
+    kind = "pile"
+    impossible = (["pile.jitter=0.2"], "pile.jitter")
+    # 20 grains, 5 ms of settling (KE still rising: the decay times are NaN, not asked for)
+    tiny = ("pile-quick", ["pile.count=20", "pile.duration=0.005"], None)
+    metrics = ["pile_height_m", "coordination_all", "ke_peak_J"]
+
+
+class TestPileOnTheKernel(SceneKindConformance):
+    kind = "pile"
+    impossible = (['container.walls=["x", "y"]'], "container.walls")
+    tiny = ("pile-quick", ["pile.count=20", "pile.duration=0.005"], "jkr")
+    metrics = ["pile_height_m", "coordination_all", "ke_peak_J", "energy_closure"]
+
+
 def test_every_registered_kind_has_its_conformance_tests():
     tested = {cls.kind for cls in SceneKindConformance.__subclasses__()}
     assert tested == set(registered_kinds())

@@ -110,6 +110,12 @@ HEADLINES: dict[str, tuple[Headline, ...]] = {
                  "1 for an elastic Hertz contact"),
         Headline("rebound_height_m", "rebound height", "mm", None, 1e3),
     ),
+    "pile": (
+        Headline("porosity", "porosity of the bulk window", "", POROSITY_RANGE),
+        Headline("mean_coordination", "mean coordination number (window)", "",
+                 "6 frictionless (isostatic) down to about 4 at high friction"),
+        Headline("t_ke_1e-4_s", "time for KE to fall below 1e-4 of its peak", "s"),
+    ),
 }
 
 
