@@ -16,7 +16,7 @@ from .rundir import (DEFAULT_ROOT, FINISHED, RESULT_FILE, SCENE_FILE, CaseLock,
 from .rundir import utc_now as _now
 from .scene.canonical import canonical_scene
 from .scene.kind import kind_of
-from .scene.loader import dump_scene_toml, load_scene
+from .scene.loader import base_dir_of, dump_scene_toml, load_scene, read_toml
 from .scene.model import SceneModel
 from .scene.support import support_warnings
 from .user_errors import make_dir, planning_errors, run_failed
@@ -207,6 +207,8 @@ def _run_locked(sc: SceneModel, plan: Plan, cid: str, eng: Engine, version: str,
                     dt_over_tau=plan.timestep.dt_over_tau, np=np,
                     timestep=plan.timestep.as_dict(), notes=list(plan.notes), started_at=_now(),
                     info={"pid": os.getpid(), "inputs": dict(plan.inputs)})
+    if plan.dependencies and base_dir_of(sc) is not None:  # where scene.toml's paths start
+        result.info["scene_dir"] = str(base_dir_of(sc))
     atomic_write_text(directory / SCENE_FILE, dump_scene_toml(sc))
     atomic_write_json(directory / RESULT_FILE, result.to_dict())
     bar = _ProgressBar(enabled=progress, label=f"{sc.name}/{cid}")
@@ -296,7 +298,9 @@ def reanalyse(case: str | os.PathLike[str], root: str | os.PathLike[str] | None 
     data = read_result(directory)
     if not data or data.get("status") != FINISHED:
         raise OrchestratorError(f"{directory} holds no finished case to re-analyse")
-    sc = load_scene(directory / SCENE_FILE)
+    # relative paths in scene.toml resolve from where the case's scene came from
+    sc = load_scene(read_toml(directory / SCENE_FILE),
+                    base_dir=data.get("info", {}).get("scene_dir"))
     plan = make_plan(sc, data["engine"])
     recorded = data.get("info", {}).get("inputs") or {}
     if root is None and all(Path(v).exists() for v in recorded.values()) and \

@@ -80,7 +80,8 @@ def run_case(task: dict[str, Any]) -> dict[str, Any]:
     Parameters
     ----------
     task
-        ``scene`` (resolved scene data), ``out`` (run root), ``np``, ``engine``, ``timeout``,
+        ``scene`` (resolved scene data), ``scene_dir`` (where its relative paths resolve
+        from; None: the current directory), ``out`` (run root), ``np``, ``engine``, ``timeout``,
         ``busy_timeout`` (s to wait while another process runs the same case; None: no limit),
         ``key``, ``case_id`` (expected), ``scene_name``.
 
@@ -92,6 +93,7 @@ def run_case(task: dict[str, Any]) -> dict[str, Any]:
         ``case_time_s`` (the whole call, s), ``busy_wait_s`` and ``worker`` (``host:pid``).
     """
     from .. import api
+    from ..scene.loader import load_scene
 
     if _STOPPING:  # this worker was stopped (SIGTERM): run nothing more
         raise SystemExit(128 + signal.SIGTERM)
@@ -103,7 +105,9 @@ def run_case(task: dict[str, Any]) -> dict[str, Any]:
     busy_since: float | None = None
     while True:
         try:
-            res = api.run(task["scene"], task["out"], np=task.get("np", 1),
+            scene = task["scene"] if task.get("scene_dir") is None else \
+                load_scene(task["scene"], base_dir=task["scene_dir"])
+            res = api.run(scene, task["out"], np=task.get("np", 1),
                           engine=task.get("engine"), timeout=task.get("timeout"))
         except CaseBusyError as err:
             now = time.perf_counter()

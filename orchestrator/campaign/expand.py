@@ -25,7 +25,7 @@ from ..errors import SceneError
 from ..plan import make_plan
 from ..rundir import FINISHED, case_dir, case_id, read_result
 from ..scene.loader import apply_override
-from ..scene.validate import scene_to_dict, validate_scene
+from ..scene.validate import names_a_path, scene_to_dict, validate_scene
 from .errors import CampaignError
 from .placeholders import PlaceholderError, get_path, placeholder_fields, substitute
 from .model import CampaignDefinition as Campaign
@@ -65,6 +65,9 @@ class Case:
     case_id: str | None = None
     engine: str | None = None
     timeout: float | None = None
+    #: Where the scene's relative paths resolve from (:func:`paths_dir`; None: the current
+    #: directory).
+    scene_dir: str | None = None
 
     @property
     def resolved(self) -> bool:
@@ -192,6 +195,14 @@ def engine_check(plan: Any, cid: str, np: int) -> None:
     eng.check(plan)
 
 
+def paths_dir(step: Step, combo: dict[str, Any]) -> Path | None:
+    """Where a case's relative paths (``bed.scene``) resolve from: the campaign file's folder
+    when the campaign sets the path (``set`` or a variation), else the base scene's folder."""
+    if any(names_a_path(f) for f in [*step.set, *combo]):
+        return step.campaign_dir
+    return step.scene_dir
+
+
 def resolve_scene(step: Step, combo: dict[str, Any],
                   lookup: Callable[[str], Any] | None = None, np: int = 1,
                   check_engine: bool = True) -> tuple[dict[str, Any], dict[str, Any], str, str]:
@@ -218,7 +229,7 @@ def resolve_scene(step: Step, combo: dict[str, Any],
                                    f"{', '.join(step.depends_on)}")
         raw = substitute(raw, lookup)
     with planning_errors(f"step '{step.name}'"):  # no traceback for any combination of values
-        sc = validate_scene(raw, f"step '{step.name}'")
+        sc = validate_scene(raw, f"step '{step.name}'", paths_dir(step, combo))
         plan = make_plan(sc, step.engine)
     params = {}
     for name in list(combo) + [h for h in holders if h not in combo]:
@@ -253,7 +264,7 @@ def check_template(step: Step, combo: dict[str, Any]) -> list[tuple[str, object,
             except SceneError:
                 pass
     try:
-        validate_scene(raw, f"step '{step.name}'")
+        validate_scene(raw, f"step '{step.name}'", paths_dir(step, combo))
     except SceneError as err:
         return _scene_problems(step, combo, err, ignore=holders)
     return []
@@ -295,6 +306,7 @@ def expand_nodes(campaign: Campaign, np: int = 1) -> list[Case]:
                     case.scene, case.params, case.engine, case.case_id = resolve_scene(
                         step, combos[i], np=np)
                     case.scene_name = case.scene["name"]
+                    case.scene_dir = _dir_text(paths_dir(step, combos[i]))
                 except SceneError as err:
                     probs += _scene_problems(step, combos[i], err)
             step_nodes.append(case)
@@ -341,7 +353,12 @@ def resolve_case(campaign: Campaign, case: Case, results: dict[str, dict[str, An
     case.scene, case.params, case.engine, case.case_id = resolve_scene(
         step, combo, upstream_lookup(campaign, case, results), np=np)
     case.scene_name = case.scene["name"]
+    case.scene_dir = _dir_text(paths_dir(step, combo))
     return case
+
+
+def _dir_text(path: Path | None) -> str | None:
+    return None if path is None else str(path)
 
 
 def collapse(nodes: list[Case]) -> list[Case]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -132,6 +133,11 @@ class Step:
     random: RandomSpec | None = None
     engine: SafeName | None = None
     timeout: float | None = None
+    #: Where relative paths written in the base scene resolve from (its file's folder; the
+    #: campaign file's for an inline scene, the presets' for a preset).
+    scene_dir: Path | None = None
+    #: Where relative paths the campaign itself sets (``set``, variations) resolve from.
+    campaign_dir: Path | None = None
 
     @property
     def depends_on(self) -> list[str]:

@@ -20,7 +20,7 @@ from ..errors import SceneError
 from .executors import Executor, check_cores, failed_outcome, make_executor
 from ..plan import route_engine
 from ..scene.validate import validate_scene
-from .expand import Case, expand_nodes, resolve_case, scene_with
+from .expand import Case, expand_nodes, paths_dir, resolve_case, scene_with
 from .folder import (SPEC_FILE, CampaignLock, campaign_folder, close_log, open_log,
                      write_cases)
 from .placeholders import PlaceholderError
@@ -127,7 +127,7 @@ class CampaignRun:
             return
         self.primary[cid] = key
         task = {"key": key, "case_id": cid, "scene_name": case.scene_name, "scene": case.scene,
-                "out": str(self.root), "np": self.np, "engine": case.engine,
+                "scene_dir": case.scene_dir, "out": str(self.root), "np": self.np, "engine": case.engine,
                 "timeout": case.timeout, "busy_timeout": self.busy_timeout}
         self.in_flight[executor.submit(task)] = (cid, task)
 
@@ -310,7 +310,8 @@ def _engines(camp: Campaign, np: int) -> tuple[tuple[str, int], ...]:
     names = set()
     for step in camp.steps:
         try:
-            names.add(route_engine(validate_scene(scene_with(step, {})), step.engine))
+            names.add(route_engine(validate_scene(scene_with(step, {}), None,
+                                                  paths_dir(step, {})), step.engine))
         except Exception:
             continue
     return tuple((n, np) for n in sorted(names))

@@ -20,7 +20,7 @@ from pydantic import ValidationError
 from ..api import RESULT_FIELDS
 from ..errors import SceneError
 from ..problems import dotted_path, validation_problems
-from ..scene.loader import preset_names, scene_data
+from ..scene.loader import preset_names, scene_data, source_dir
 from ..scene.model import SceneModel
 from ..scene.validate import scene_to_dict
 from .errors import CampaignError
@@ -167,18 +167,19 @@ def _problems(err: ValidationError) -> list[tuple[str, object, str]]:
 
 
 def _load_base_scene(scene: str | dict[str, Any], base_dir: Path, where: str,
-                     label: str) -> tuple[dict[str, Any], str]:
+                     label: str) -> tuple[dict[str, Any], str, Path]:
+    """The base scene's data, its label, and the folder its relative paths resolve from."""
     if isinstance(scene, dict):
-        return copy.deepcopy(scene), f"{where} (inline)"
+        return copy.deepcopy(scene), f"{where} (inline)", base_dir
     path = Path(scene)
     candidate = path if path.is_absolute() else base_dir / path
     try:
         if path.suffix == ".toml" or candidate.exists():
             data, _ = scene_data(candidate)
-            return data, str(candidate)
+            return data, str(candidate), source_dir(candidate)
         if scene in preset_names():
             data, _ = scene_data(scene)
-            return data, f"preset '{scene}'"
+            return data, f"preset '{scene}'", source_dir(scene)
     except SceneError as err:
         raise CampaignError([(where, scene, str(err))], label) from err
     raise CampaignError([(where, scene, f"neither a TOML file (relative to {base_dir}) nor a "
@@ -194,10 +195,11 @@ def _steps(spec: CampaignSpec, base_dir: Path, label: str) -> list[Step]:
     out = []
     for name, block, where in blocks:
         assert block.scene is not None
-        scene, source = _load_base_scene(block.scene, base_dir, where, label)
+        scene, source, scene_dir = _load_base_scene(block.scene, base_dir, where, label)
         out.append(Step(name=name, scene=scene, scene_source=source, set=dict(block.set),
                         grid=dict(block.grid), zips=[dict(g) for g in block.zip],
-                        random=block.random, engine=block.engine, timeout=block.timeout))
+                        random=block.random, engine=block.engine, timeout=block.timeout,
+                        scene_dir=scene_dir, campaign_dir=base_dir))
     return out
 
 

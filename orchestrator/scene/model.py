@@ -454,6 +454,13 @@ class SceneBase(_Strict):
         """Whether the scene calls for ``effect``."""
         return effect in self.effects
 
+    def __eq__(self, other: object) -> bool:
+        """Scenes are equal when their data are (where their relative paths resolve from,
+        ``_base_dir``, is not part of the data)."""
+        if not isinstance(other, BaseModel):
+            return NotImplemented
+        return type(self) is type(other) and self.__dict__ == other.__dict__
+
 
 class BedScene(SceneBase):
     """Granular bed preparation: pour, settle, save."""

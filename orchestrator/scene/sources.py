@@ -91,6 +91,30 @@ def apply_override(data: dict[str, Any], field: str, value: Any) -> None:
                 node = seq[i]
 
 
+def resolve_source(source: str | Path, base_dir: Path | None = None) -> str | Path:
+    """Where a scene named by ``source`` (a TOML path or a preset name) is read from: a
+    relative path from ``base_dir`` (the folder of the file that names it; None: the current
+    directory); an absolute path, and a preset name that is no file there, as given."""
+    path = Path(source)
+    if base_dir is None or path.is_absolute():
+        return source
+    candidate = Path(base_dir) / path
+    if path.suffix == ".toml" or candidate.exists():
+        return candidate
+    return source
+
+
+def source_dir(source: str | Path | dict[str, Any], base_dir: Path | None = None) -> Path | None:
+    """The folder relative paths inside the scene read from ``source`` resolve from: a file's
+    own folder (absolute), the presets' folder for a preset, ``base_dir`` for a dict."""
+    if isinstance(source, dict):
+        return base_dir
+    path = Path(source)
+    if path.suffix == ".toml" or path.exists():
+        return path.resolve().parent
+    return preset_path(str(source)).parent
+
+
 def scene_data(source: str | Path | dict[str, Any]) -> tuple[dict[str, Any], str]:
     """Raw scene data and a label for messages, from a path, a preset name or a dict."""
     if isinstance(source, dict):

@@ -17,7 +17,7 @@ from ..problems import MISSING, Problem, dotted_path, validation_problems
 from ..scene.kind import kind_of
 from .materials import library, material_known, resolve_material  # noqa: F401  (re-exported)
 from .model import EFFECTS, Scene, SceneModel
-from .sources import apply_override, parse_override, scene_data
+from .sources import apply_override, parse_override, resolve_source, scene_data, source_dir
 from .support import check_support
 
 _ADAPTER: TypeAdapter = TypeAdapter(Scene)
@@ -106,23 +106,43 @@ def _check_contact_law(scene: SceneModel) -> list[tuple[str, object, str]]:
     return probs
 
 
+def names_a_path(field: str) -> bool:
+    """Whether an override sets the path of a scene this one starts from (``bed.scene``)."""
+    return field.rsplit(".", 1)[-1] == "scene"
+
+
 def load_source(source: str | Path | dict[str, Any], overrides: list[str] | None = None,
-                label: str | None = None) -> SceneModel:
+                label: str | None = None, base_dir: Path | None = None) -> SceneModel:
     """Read a scene from a TOML path, a preset name or a dict, apply ``FIELD=VALUE``
-    overrides and validate it (``label`` names it in messages)."""
+    overrides and validate it (``label`` names it in messages).
+
+    Relative paths in the scene resolve from the folder of the file that names them: a TOML
+    file's own folder, the presets' folder, ``base_dir`` for a dict (None: the current
+    directory); a path an override names (``--set bed.scene=...``) from the current directory.
+    """
     data, default_label = scene_data(source)
+    paths_dir = source_dir(source, base_dir)
     for text in overrides or []:
-        apply_override(data, *parse_override(text))
-    return validate_scene(data, label or default_label)
+        field, value = parse_override(text)
+        apply_override(data, field, value)
+        if names_a_path(field):
+            paths_dir = None
+    return validate_scene(data, label or default_label, paths_dir)
+
+
+def base_dir_of(scene: SceneModel) -> Path | None:
+    """The folder the scene's relative paths resolve from (None: the current directory)."""
+    return scene._base_dir
 
 
 def load_dependencies(scene: SceneModel) -> dict[str, SceneModel]:
     """The validated scenes ``scene`` starts from (its kind's ``dependency_sources``), by name;
-    the name is the kind each must be.  Errors name the field as ``<name>.scene -> <field>``."""
+    the name is the kind each must be; a relative path resolves from :func:`base_dir_of`.
+    Errors name the field as ``<name>.scene -> <field>``."""
     deps: dict[str, SceneModel] = {}
     for name, (source, overrides) in kind_of(scene).dependency_sources(scene).items():
         try:
-            dep = load_source(source, overrides)
+            dep = load_source(resolve_source(source, base_dir_of(scene)), overrides)
         except SceneError as err:
             raise SceneError([(f"{name}.scene -> {f}", v, r) for f, v, r in err.problems]) from err
         if dep.kind != name:
@@ -136,8 +156,10 @@ def load_bed_of(scene: SceneModel) -> SceneModel:
     return load_dependencies(scene)["bed"]
 
 
-def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneModel:
-    """Validate a scene given as a plain dict (parsed TOML), returning the scene object.
+def validate_scene(data: dict[str, Any], source: str | None = None,
+                   base_dir: Path | None = None) -> SceneModel:
+    """Validate a scene given as a plain dict (parsed TOML), returning the scene object;
+    its relative paths resolve from ``base_dir`` (None: the current directory).
 
     Raises
     ------
@@ -148,6 +170,7 @@ def validate_scene(data: dict[str, Any], source: str | None = None) -> SceneMode
         scene = _ADAPTER.validate_python(data)
     except ValidationError as err:
         raise SceneError(problems_from_pydantic(err, data), source) from err
+    scene._base_dir = Path(base_dir) if base_dir is not None else None
     probs = _check_materials(scene) + _check_effect_parameters(scene) + _check_contact_law(scene)
     try:
         deps = load_dependencies(scene)
