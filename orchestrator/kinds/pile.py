@@ -158,7 +158,8 @@ class PileKind(SceneKind):
         c = s.container
         grain = plan.type_of(s.pile.material)
         steps = run_steps(plan)
-        common.update(walls=container_walls(c.lo, c.hi, c.walls, plan.type_of(wall_material(s)).index),
+        wall_type = plan.type_of(wall_material(s)).index
+        common.update(walls=container_walls(c.lo, c.hi, c.walls, wall_type),
                       boundary=c.boundary, max_steps=steps)
         x = lattice_positions(s)
         n = len(x)

@@ -41,6 +41,38 @@ so text written with ``%.17g`` reads back bit for bit:
 The tests compare this parser with ``float()`` on random doubles of all
 magnitudes (``%.17g``, ``%.16g``, ``%.15g``, ``%g``, ``%.6e``, ``%.20e``,
 ``%.25g``, ``repr``), negatives, zeros and the classic hard cases.
+
+``parse_block`` arguments
+-------------------------
+``buf`` (uint8, shape (nbytes,))
+    The text block.  Its last byte must be ``b"\\n"`` (a sentinel that lets the inner loops
+    run without bounds checks).  Bytes ``<= 32`` other than ``\\n`` count as blanks.
+``ncols`` (int)
+    Values expected on every non-blank line.  ``> 0``: ``out`` is filled column-major, value
+    j of non-blank line i going to ``out[j * nrows + row0 + i]`` (so each column is a
+    contiguous slice); ``<= 0``: no line check, values in text order.
+``nrows``, ``row0`` (int)
+    Rows of the whole table and the row of this block's first line (a block may be one of
+    several chunks of a table).
+``stop_at_item`` (bool)
+    Stop at a line starting with ``I`` (the next ``ITEM:``): ``OK`` once ``nrows`` lines are
+    read, ``SHORT`` before; ``status[STOP]`` is where.  Lets the caller parse a frame without
+    first searching for its end.
+``out`` (float64, shape (capacity,))
+    Receives the values.  Tokens left to the caller hold NaN.
+``fb_start``, ``fb_end``, ``fb_index`` (int64, shape (max_fallback,))
+    For the ``status[NFALLBACK]`` tokens the parser did not convert: their byte span
+    ``buf[fb_start[i]:fb_end[i]]`` and their index in ``out``.
+``status`` (int64, shape (ParseStatus.SIZE,))
+    See :class:`ParseStatus`.
+``pow_hi``, ``pow_lo``, ``pow10``
+    Tables (:data:`POW5_HI`, :data:`POW5_LO`, exact 10**k for k <= 22).
+
+The parser is one loop over the bytes.  What it calls inside the loop is inlined
+(``inline="always"``: the exponent, the check of a mantissa of more than 19 digits) or a plain
+compiled function on a path taken at most once per token (Eisel-Lemire), once per block or
+only on errors.  The digit loops and the conversion's fast path stay in the loop: moving them
+into helpers (inlined or not) measured 20-60 % slower in ``benchmarks/bench_dump_reader.py``.
 """
 
 from __future__ import annotations
@@ -263,56 +295,76 @@ def _digits_careful(buf, i):
     return i, m, q, ndigits, truncated
 
 
+#: Constants of the hot loop (numba freezes module-level scalars into the compiled code).
+_TEN = np.uint64(10)
+_E8 = np.uint64(100000000)
+_ZERO = np.uint64(0)
+_TWO53 = np.uint64(9007199254740992)
+_SIGN_BIT = np.uint64(1) << np.uint64(63)
+
+
+@njit(cache=True, nogil=True)
+def _finish(status, ncols, k, nlines, line, nfb, tokens, i):
+    """The status at the end of the block: its last line (without a newline) counted, or
+    refused when it holds a wrong number of values."""
+    if tokens != 0:
+        if ncols > 0 and tokens != ncols:
+            _fail(status, 1, k, nlines, line, nfb, tokens, i)
+            return
+        nlines += 1
+    _fail(status, 0, k, nlines, line, nfb, 0, i)
+
+
+@njit(cache=True, nogil=True)
+def _count_rest_of_line(buf, i, tokens):
+    """(values on the line, index of its newline), counting from ``buf[i]`` on (a line with
+    too many values: the error path)."""
+    while buf[i] != 10:
+        if buf[i] > 32 and (i == 0 or buf[i - 1] <= 32):
+            tokens += 1
+        i += 1
+    return tokens, i
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _exponent(buf, i):
+    """``(i_end, e, ok)`` of an exponent ``[eE][+-]digits`` whose ``e`` is ``buf[i]``; ``ok``
+    is False when no digit follows; ``|e|`` saturates near 1e5."""
+    i += 1
+    c = buf[i]
+    eneg = c == 45
+    if c == 45 or c == 43:
+        i += 1
+    nexp = 0
+    ev = 0
+    d = np.int64(buf[i]) - 48
+    while 0 <= d <= 9:
+        if ev < 100000:
+            ev = ev * 10 + d
+        nexp += 1
+        i += 1
+        d = np.int64(buf[i]) - 48
+    return i, -ev if eneg else ev, nexp > 0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _truncated_bits(m, q, pow_hi, pow_lo):
+    """``(bits, ok)`` of a value with more than 19 significant digits, which lies in
+    ``[m, m + 1) * 10**q``: when both ends round to the same double, that is it."""
+    bits, ok = _eisel_lemire(m, q, pow_hi, pow_lo)
+    bits2, ok2 = _eisel_lemire(m + np.uint64(1), q, pow_hi, pow_lo)
+    return bits, ok and ok2 and bits == bits2
+
+
 @njit(cache=True, nogil=True)
 def parse_block(buf, ncols, nrows, row0, stop_at_item, out, fb_start, fb_end, fb_index, status,
                 pow_hi, pow_lo, pow10):
-    """Parse whitespace-separated numbers from ``buf`` into ``out``.
-
-    Parameters
-    ----------
-    buf : ndarray of uint8, shape (nbytes,)
-        The text block.  Its last byte must be ``b"\\n"`` (a sentinel that
-        lets the inner loops run without bounds checks).  Bytes ``<= 32``
-        other than ``\\n`` count as blanks.
-    ncols : int
-        Values expected on every non-blank line.  ``> 0``: ``out`` is filled
-        column-major, value j of non-blank line i going to
-        ``out[j * nrows + row0 + i]`` (so each column is a contiguous slice);
-        ``<= 0``: no line check, values in text order.
-    nrows, row0 : int
-        Rows of the whole table and the row of this block's first line
-        (a block may be one of several chunks of a table).
-    stop_at_item : bool
-        Stop at a line starting with ``I`` (the next ``ITEM:``): ``OK`` once
-        ``nrows`` lines are read, ``SHORT`` before; ``status[STOP]`` is where.
-        Lets the caller parse a frame without first searching for its end.
-    out : ndarray of float64, shape (capacity,)
-        Receives the values.  Tokens left to the caller hold NaN.
-    fb_start, fb_end, fb_index : ndarray of int64, shape (max_fallback,)
-        For the ``status[NFALLBACK]`` tokens this parser did not convert: their
-        byte span ``buf[fb_start[i]:fb_end[i]]`` and their index in ``out``.
-    status : ndarray of int64, shape (ParseStatus.SIZE,)
-        See :class:`ParseStatus`.
-    pow_hi, pow_lo, pow10 : ndarray
-        Tables (:data:`POW5_HI`, :data:`POW5_LO`, exact 10**k for k <= 22).
-    """
-    n = buf.size
-    cap = out.size
-    maxfb = fb_start.size
+    """Parse whitespace-separated numbers from ``buf`` (uint8, ending in a sentinel newline)
+    into ``out`` (float64): the arguments are described under "parse_block" in the module
+    docstring, the outcome in :class:`ParseStatus`."""
+    n, cap, maxfb = buf.size, out.size, fb_start.size
     bits_view = out.view(np.uint64)
-    k = 0
-    line = 0
-    nlines = 0
-    tokens = 0
-    nfb = 0
-    i = 0
-    line_start = 0
-    ten = np.uint64(10)
-    e8 = np.uint64(100000000)
-    zero = np.uint64(0)
-    one = np.uint64(1)
-    two53 = np.uint64(9007199254740992)
-    sign_bit = np.uint64(1) << np.uint64(63)
+    k = line = nlines = tokens = nfb = i = line_start = 0  # values, lines, ..., byte index
     while i < n:
         c = buf[i]
         if c == 10:
@@ -335,22 +387,15 @@ def parse_block(buf, ncols, nrows, row0, stop_at_item, out, fb_start, fb_end, fb
             return
         if ncols > 0:
             if tokens >= ncols:  # too many values on this line: count them, then fail
-                extra = tokens
-                while buf[i] != 10:
-                    if buf[i] > 32 and (i == 0 or buf[i - 1] <= 32):
-                        extra += 1
-                    i += 1
+                extra, i = _count_rest_of_line(buf, i, tokens)
                 _fail(status, 1, k, nlines, line, nfb, extra, i)
-                return
-            if row0 + nlines >= nrows:
-                _fail(status, 2, k, nlines, line, nfb, tokens, i)
                 return
             idx = tokens * nrows + row0 + nlines
         else:
-            if k >= cap:
-                _fail(status, 2, k, nlines, line, nfb, tokens, i)
-                return
             idx = k
+        if (row0 + nlines >= nrows) if ncols > 0 else (k >= cap):  # no room for the value
+            _fail(status, 2, k, nlines, line, nfb, tokens, i)
+            return
         # ---- sign, leading zeros, digits, fraction
         neg = c == 45  # '-'
         if c == 45 or c == 43:
@@ -360,11 +405,11 @@ def parse_block(buf, ncols, nrows, row0, stop_at_item, out, fb_start, fb_end, fb
         while buf[i] == 48:
             i += 1
             nz += 1
-        m = zero
+        m = _ZERO
         nd = 0
         d = np.int64(buf[i]) - 48
         while 0 <= d <= 9:
-            m = m * ten + np.uint64(d)
+            m = m * _TEN + np.uint64(d)
             nd += 1
             i += 1
             d = np.int64(buf[i]) - 48
@@ -380,69 +425,41 @@ def parse_block(buf, ncols, nrows, row0, stop_at_item, out, fb_start, fb_end, fb
                 is8, v8 = _eight_digits(buf, i)
                 if not is8:
                     break
-                m = m * e8 + v8
+                m = m * _E8 + v8
                 nd += 8
                 nfrac += 8
                 i += 8
             d = np.int64(buf[i]) - 48
             while 0 <= d <= 9:
-                m = m * ten + np.uint64(d)
+                m = m * _TEN + np.uint64(d)
                 nd += 1
                 nfrac += 1
                 i += 1
                 d = np.int64(buf[i]) - 48
         good = nd + nz + nfrac > 0
-        truncated = False
-        q = -nfrac
+        truncated, q = False, -nfrac
         if nd > 19:
             _, m, q, _, truncated = _digits_careful(buf, digits_start)
         c = buf[i]
         if good and (c == 101 or c == 69):  # 'e' 'E'
-            i += 1
-            c = buf[i]
-            eneg = c == 45
-            if c == 45 or c == 43:
-                i += 1
-            nexp = 0
-            ev = 0
-            d = np.int64(buf[i]) - 48
-            while 0 <= d <= 9:
-                if ev < 100000:
-                    ev = ev * 10 + d
-                nexp += 1
-                i += 1
-                d = np.int64(buf[i]) - 48
-            if nexp == 0:
-                good = False
-            q = q - ev if eneg else q + ev
+            i, e, good = _exponent(buf, i)
+            q += e
         if buf[i] > 32:
             good = False
-        # ---- to binary
+        # ---- to binary: Clinger's fast path, else exact bits (zero, Eisel-Lemire)
         if good:
+            bits, exact = _ZERO, True
             if truncated:
-                # more than 19 significant digits: the value lies in
-                # [m, m + 1) * 10**q; if both ends round alike, that is it.
-                bits, ok = _eisel_lemire(m, q, pow_hi, pow_lo)
-                bits2, ok2 = _eisel_lemire(m + one, q, pow_hi, pow_lo)
-                if ok and ok2 and bits == bits2:
-                    bits_view[idx] = (bits | sign_bit) if neg else bits
-                else:
-                    good = False
-            elif m == zero:
-                bits_view[idx] = sign_bit if neg else zero
-            elif m <= two53 and -22 <= q <= 22:
+                bits, good = _truncated_bits(m, q, pow_hi, pow_lo)
+            elif m <= _TWO53 and -22 <= q <= 22 and m != _ZERO:
                 v = np.float64(m)
-                if q < 0:
-                    v = v / pow10[-q]
-                else:
-                    v = v * pow10[q]
+                v = v / pow10[-q] if q < 0 else v * pow10[q]
                 out[idx] = -v if neg else v
-            else:
-                bits, ok = _eisel_lemire(m, q, pow_hi, pow_lo)
-                if ok:
-                    bits_view[idx] = (bits | sign_bit) if neg else bits
-                else:
-                    good = False
+                exact = False
+            elif m != _ZERO:
+                bits, good = _eisel_lemire(m, q, pow_hi, pow_lo)
+            if good and exact:  # zero, more than 19 digits, or Eisel-Lemire
+                bits_view[idx] = (bits | _SIGN_BIT) if neg else bits
         if not good:
             while buf[i] > 32:
                 i += 1
@@ -456,13 +473,7 @@ def parse_block(buf, ncols, nrows, row0, stop_at_item, out, fb_start, fb_end, fb
             nfb += 1
         k += 1
         tokens += 1
-    if tokens != 0:
-        if ncols > 0 and tokens != ncols:
-            _fail(status, 1, k, nlines, line, nfb, tokens, i)
-            return
-        nlines += 1
-    _fail(status, 0, k, nlines, line, nfb, 0, i)
-
+    _finish(status, ncols, k, nlines, line, nfb, tokens, i)
 
 
 @njit(cache=True, nogil=True)
