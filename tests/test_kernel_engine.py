@@ -47,7 +47,8 @@ def test_liggghts_refuses_jkr_physics(tmp_path):
 
 
 def test_kernel_refuses_granular_beds(tmp_path, small_bed):
-    with pytest.raises(ImpossibleCombinationError, match="runs 'pair', 'aggregate' and 'drop'"):
+    with pytest.raises(ImpossibleCombinationError,
+                       match="runs 'pair', 'aggregate', 'drop' and 'pile' scenes, not 'bed'"):
         api.run(small_bed, tmp_path / "runs", engine="jkr")
 
 
