@@ -125,14 +125,64 @@ def tiled(c: A.CollisionSetup, copies: int, radius: float) -> tuple[np.ndarray, 
     return np.vstack(xs), np.vstack(vs)
 
 
-def run_kernel(x, v, m, dt, steps, threads, warm=20):
+def crossing_steps(c: A.CollisionSetup, v: float, dt: float) -> int:
+    """Steps the aggregates' centres take to meet from the set-up at the initial speed: the sum
+    of the two half extents along x over v (the crossing time), in steps of dt."""
+    half = [0.5 * np.ptp(c.positions[c.labels == k, 0]) for k in (0, 1)]
+    return int(round((half[0] + half[1]) / v / dt))
+
+
+def handover_state(c: A.CollisionSetup, n_agg: int, v: float, seed: int, m: Material,
+                   dt: float, dt_frac: float, frac: float, threads: int = 1
+                   ) -> tuple[dict, dict]:
+    """The collision advanced by ``frac`` of its crossing time (the kernel, 1+ threads), so the
+    timed window starts with the aggregates in contact: positions, velocities and spins (in
+    the set-up's grain order) and a summary (``threads`` numba threads; the kernel's result
+    does not depend on them). Cached under benchmarks/_data (git ignores it) by
+    (N, v, seed, dt/t_c, frac). Both codes start from this state as from a fresh set-up:
+    pairs closer than 2 r (1 + 1e-9) start in contact (LAMMPS: overlapping pairs), so neither
+    gets the other's contact history."""
+    steps = int(round(frac * crossing_steps(c, v, dt)))
+    key = f"handover_n{n_agg}_v{v:g}_seed{seed}_dt{dt_frac:g}_f{frac:g}_s{steps}.npz"
+    path = DATA / key
+    if path.exists():
+        z = np.load(path)
+        info = json.loads(str(z["info"]))
+        return {k: z[k] for k in ("positions", "velocities", "omegas")}, info
+    if steps == 0:
+        st = {"positions": c.positions, "velocities": c.velocities, "omegas": c.omegas}
+        return st, {"steps": 0, "counters": {}, "seconds": 0.0}
+    t0 = time.perf_counter()
     numba.set_num_threads(threads)
-    sim = Simulation(x, v, None, m, Effects(), dt=dt, energy_check_every=max(steps, 1))
+    sim = Simulation(c.positions, c.velocities, None, m, Effects(), dt=dt,
+                     energy_check_every=min(steps, 5000))
+    sim.run(steps)
+    s = sim.state()
+    e = sim.energies()
+    info = {"steps": steps, "counters": sim.counters, "seconds": time.perf_counter() - t0,
+            "kinetic_fraction": (e["kinetic_translational"] / sim.history[0]["kinetic_translational"]
+                                 if "kinetic_translational" in e else None)}
+    st = {k: s[k] for k in ("positions", "velocities", "omegas")}
+    DATA.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+    np.savez(tmp, info=json.dumps(info), **st)
+    os.replace(tmp, path)
+    return st, info
+
+
+def run_kernel(x, v, w, m, dt, steps, threads, warm=20):
+    numba.set_num_threads(threads)
+    sim = Simulation(x, v, w, m, Effects(), dt=dt, energy_check_every=max(steps, 1),
+                     max_initial_overlap=0.25 * m.radius)
     sim.run(warm)
+    c0 = sim.counters
     t0 = time.perf_counter()
     sim.run(steps)
     el = time.perf_counter() - t0
-    return x.shape[0] * steps / el, sim, el
+    c1 = sim.counters
+    window = {"formed": c1["formed"] - c0["formed"], "broken": c1["broken"] - c0["broken"],
+              "rebuilds": c1["rebuilds"] - c0["rebuilds"], "contacts": c1["contacts"]}
+    return x.shape[0] * steps / el, sim, el, window
 
 
 def lammps_available() -> bool:
@@ -146,7 +196,7 @@ def lammps_available() -> bool:
         return False
 
 
-def run_lammps(x, v, m, dt, steps, warm=10):
+def run_lammps(x, v, w, m, dt, steps, warm=10):
     import lammps
 
     r = m.radius
@@ -176,6 +226,8 @@ fix 1 all nve/sphere
 timestep {dt}
 thermo {steps + warm}
 """)
+    if w is not None:
+        lmp.scatter_atoms("omega", 1, 3, (ctypes.c_double * (3 * n))(*np.ravel(w).tolist()))
     lmp.command(f"run {warm}")
     t0 = time.perf_counter()
     lmp.command(f"run {steps}")
@@ -205,6 +257,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dt-frac", type=float, default=0.02, help="dt / t_c (0.02)")
     ap.add_argument("--threads", default="1,2", help="thread counts to time (1,2)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--handover", type=float, default=0.25,
+                    help="fraction of the crossing time the collision is advanced (by the "
+                         "kernel) before the timed window, so both codes are timed with the "
+                         "aggregates in contact (0.25; 0 = the set-up, the approach)")
+    ap.add_argument("--pin", default=None,
+                    help="CPU list for the timed runs (os.sched_setaffinity, e.g. '0'); "
+                         "default: as started")
     ap.add_argument("--repeat", type=int, default=3, help="interleaved repetitions (3)")
     ap.add_argument("--no-lammps", action="store_true")
     ap.add_argument("--scaling", action="store_true", help="cost vs N (1e4, 1e5) and memory")
@@ -235,8 +294,19 @@ def main(argv: list[str] | None = None) -> int:
             args.json.write_text(json.dumps(res, indent=2, default=float))
         return 0
     c = scene(args.n_agg, args.v, args.seed, m)
-    x, v = c.positions, c.velocities
+    st, info = handover_state(c, args.n_agg, args.v, args.seed, m, dt, args.dt_frac,
+                              args.handover)
+    x, v, w = st["positions"], st["velocities"], st["omegas"]
     n = x.shape[0]
+    res["handover"] = {"fraction": args.handover, "crossing_steps": crossing_steps(c, args.v, dt),
+                       **info}
+    print(f"\n# hand-over: the kernel advanced the set-up {info['steps']} steps ("
+          f"{args.handover:g} of the crossing time, {crossing_steps(c, args.v, dt)} steps); "
+          f"counters then {info['counters']}; both codes start from that state "
+          "(positions, velocities, spins; touching pairs bonded)")
+    if args.pin:
+        os.sched_setaffinity(0, {int(q) for q in args.pin.split(",")})
+        print(f"# timed runs pinned to CPUs {sorted(os.sched_getaffinity(0))}")
     use_lammps = False
     if not args.no_lammps:
         use_lammps = lammps_available()
@@ -247,13 +317,13 @@ def main(argv: list[str] | None = None) -> int:
     # repetitions interleave the codes, so that a change of machine load hits all of them
     for rep in range(args.repeat):
         for th in threads:
-            rate, sim, el = run_kernel(x, v, m, dt, args.steps, th)
+            rate, sim, el, window = run_kernel(x, v, w, m, dt, args.steps, th)
             layer = numba.threading_layer()
             rates.setdefault(f"k{th}", []).append(rate)
             print(f"  [{rep}] kernel {th} thread(s): {rate / 1e6:.3f} M atom-steps/s ({el:.2f} s; "
-                  f"{sim.counters}; load {load()[0]:.2f})", flush=True)
+                  f"in the window {window}; load {load()[0]:.2f})", flush=True)
         if use_lammps:
-            lam, el = run_lammps(x, v, m, dt, args.lammps_steps or args.steps)
+            lam, el = run_lammps(x, v, w, m, dt, args.lammps_steps or args.steps)
             rates.setdefault("lammps", []).append(lam)
             print(f"  [{rep}] LAMMPS 1 core: {lam / 1e6:.3f} M atom-steps/s ({el:.2f} s; "
                   f"load {load()[0]:.2f})", flush=True)
@@ -292,7 +362,7 @@ def main(argv: list[str] | None = None) -> int:
             r0 = rss()
             xt, vt = tiled(c, copies, m.radius)
             steps = max(20, int(args.steps * 8000 / xt.shape[0]))
-            rate, sim, el = run_kernel(xt, vt, m, dt, steps, th, warm=5)
+            rate, sim, el, _ = run_kernel(xt, vt, None, m, dt, steps, th, warm=5)
             r1 = rss()
             row = {"n": xt.shape[0], "steps": steps, "rate": rate,
                    "ns_per_atom_step": 1e9 / rate * th,
