@@ -976,17 +976,36 @@ def reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, param
 
 
 # ============================================================================ contact tables
+# Contact marks. A neighbour-list entry nbr[i, q] = j of a pair that is a live contact is
+# stored as ~j (= -j - 1 < 0), so the detection of new contacts skips it with a sign test
+# instead of searching i's contact slots: nearly every touching neighbour pair is a contact,
+# so the search was most of the detection's cost. Marks are set when a contact is made,
+# cleared when it breaks, and rebuilt from the contact table after every neighbour-list build
+# and at the start of every call (so a list built elsewhere is marked too). The contacts made
+# and their order are exactly those of the search.
 @njit(cache=True, nogil=True, error_model="numpy")
-def _in_contact(i, j, slots, nslot, contact_pairs):
-    for k in range(nslot[i]):
-        p = slots[i, k]
-        if contact_pairs[p, 0] == j or contact_pairs[p, 1] == j:
-            return True
-    return False
+def _set_mark(i, j, nbr, nnbr, on):
+    """Mark (``on``) or unmark the entry j of grain i's neighbour list, if present."""
+    for q in range(nnbr[i]):
+        e = nbr[i, q]
+        if e == j or e == ~j:
+            nbr[i, q] = ~j if on else j
+            return
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _count_block(b, x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts):
+def mark_contacts(nbr, nnbr, contact_pairs, npair):
+    """Clear every mark, then mark the entries of the live contacts (pairs i < j)."""
+    for i in range(nnbr.shape[0]):
+        for q in range(nnbr[i]):
+            if nbr[i, q] < 0:
+                nbr[i, q] = ~nbr[i, q]
+    for p in range(npair):
+        _set_mark(contact_pairs[p, 0], contact_pairs[p, 1], nbr, nnbr, True)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _count_block(b, x, nbr, nnbr, form2, counts):
     n = x.shape[0]
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
@@ -994,6 +1013,8 @@ def _count_block(b, x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts):
     for i in range(lo, hi):
         for q in range(nnbr[i]):
             j = nbr[i, q]
+            if j < 0:
+                continue
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
             dz = x[j, 2] - x[i, 2]
@@ -1001,15 +1022,15 @@ def _count_block(b, x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts):
             touching = d2 <= form2
             if HERTZ:
                 touching = d2 < form2
-            if touching and not _in_contact(i, j, slots, nslot, contact_pairs):
+            if touching:
                 c += 1
     counts[b] = c
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _count_par(x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts):
+def _count_par(x, nbr, nnbr, form2, counts):
     for b in prange(counts.shape[0]):
-        _count_block(np.int64(b), x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts)
+        _count_block(np.int64(b), x, nbr, nnbr, form2, counts)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1089,15 +1110,16 @@ def add_contacts(pairs, x, contact_pairs, contact_state, slots, nslot, cnt, para
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def detect_new(x, nbr, nnbr, slots, nslot, contact_pairs, contact_state, cnt, dtot, params, counts):
-    """Make contacts for touching pairs of the neighbour list that are not yet in contact."""
+    """Make contacts for touching pairs of the neighbour list that are not yet in contact
+    (unmarked entries, see :func:`mark_contacts`); marks them."""
     form = params[P_FORM]
     form2 = form * form
     nb = counts.shape[0]
     if _parallel(x.shape[0], params):
-        _count_par(x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts)
+        _count_par(x, nbr, nnbr, form2, counts)
     else:
         for b in range(nb):
-            _count_block(b, x, nbr, nnbr, slots, nslot, contact_pairs, form2, counts)
+            _count_block(b, x, nbr, nnbr, form2, counts)
     for b in range(nb):
         if counts[b] == 0:
             continue
@@ -1106,6 +1128,8 @@ def detect_new(x, nbr, nnbr, slots, nslot, contact_pairs, contact_state, cnt, dt
         for i in range(lo, hi):
             for q in range(nnbr[i]):
                 j = nbr[i, q]
+                if j < 0:
+                    continue
                 dx = x[j, 0] - x[i, 0]
                 dy = x[j, 1] - x[i, 1]
                 dz = x[j, 2] - x[i, 2]
@@ -1113,10 +1137,11 @@ def detect_new(x, nbr, nnbr, slots, nslot, contact_pairs, contact_state, cnt, dt
                 touching = d2 <= form2
                 if HERTZ:
                     touching = d2 < form2
-                if touching and not _in_contact(i, j, slots, nslot, contact_pairs):
+                if touching:
                     contact_pairs, contact_state, slots = add_contact(i, j, x, contact_pairs,
                                                                       contact_state, slots, nslot,
                                                                       cnt, dtot, params)
+                    nbr[i, q] = ~j
     return contact_pairs, contact_state, slots
 
 
@@ -1153,9 +1178,9 @@ def _fold_dissipation(p, contact_state, dtot):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status):
+def remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status, nbr, nnbr):
     """Remove contacts flagged broken (highest index first, swap with last); fold their
-    dissipation accumulators into the global totals."""
+    dissipation accumulators into the global totals; unmark their neighbour-list entries."""
     npair = cnt[K_NPAIR]
     nb = _nblocks(npair)
     for b in range(nb - 1, -1, -1):
@@ -1171,6 +1196,7 @@ def remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_st
             j = contact_pairs[p, 1]
             _drop_slot(i, p, slots, nslot)
             _drop_slot(j, p, slots, nslot)
+            _set_mark(i, j, nbr, nnbr, False)
             last = cnt[K_NPAIR] - 1
             if p != last:
                 li = contact_pairs[last, 0]
@@ -1250,6 +1276,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
     status[S_INDEX] = -1
     status[S_INDEX2] = -1
     status[S_DONE] = 0
+    mark_contacts(nbr, nnbr, contact_pairs, cnt[K_NPAIR])
     for s in range(nsteps):
         most, bad = kick_drift(x, v, w, f, t, xref, blkmax, blkbad, params)
         if bad >= 0:
@@ -1264,6 +1291,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
                 for d in range(3):
                     xref[i, d] = x[i, d]
             cnt[K_REBUILDS] += 1
+            mark_contacts(nbr, nnbr, contact_pairs, cnt[K_NPAIR])
         contact_pairs, contact_state, slots = detect_new(x, nbr, nnbr, slots, nslot, contact_pairs,
                                                          contact_state, cnt, dtot, params,
                                      counts)
@@ -1273,7 +1301,8 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
         nbroken, ovl = pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params,
                                    moving, pair_status)
         if nbroken > 0:
-            remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status)
+            remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status, nbr,
+                          nnbr)
         bad = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params,
                           moving, grain_status, wall_state, wall_table)
         cnt[K_STEP] += 1
