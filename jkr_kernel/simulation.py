@@ -23,6 +23,7 @@ from .errors import NumericalInstabilityError, OverlapError, TimeStepError
 from .material import Material
 from .model import ContactModel
 from .neighbors import build_half_list
+from .ordering import morton_order
 from .state import GrainState
 from .timestep import max_dt as _max_dt
 from .timestep import recommended_dt as _recommended_dt
@@ -77,7 +78,18 @@ class Simulation:
     max_overlap : float [m] or None
         Compression at which grains count as interpenetrated (NumericalInstabilityError);
         default 0.5 r.
+    reorder : bool or None
+        Store the grains internally in Morton order of cells of edge 2 r (ordering.py), so
+        that a contact's grains are close in memory (faster for large N); None (default):
+        when N >= :data:`REORDER_MIN`. Every output (:meth:`state`, :meth:`contacts`, error
+        messages) is in the caller's grain order and ids; only the summation order of the
+        forces and energies changes (results agree to round-off, and a given input still
+        gives bit-identical results). The permutation is ``self.order`` (internal row k
+        holds the caller's grain ``order[k]``).
     """
+
+    #: grains from which ``reorder=None`` sorts them spatially
+    REORDER_MIN = 4096
 
     def __init__(self, positions: Any, velocities: Any = None, omegas: Any = None,
                  material: Material | None = None, effects: Effects | None = None,
@@ -86,15 +98,17 @@ class Simulation:
                  skin: float | None = None, energy_check_every: int = 1000,
                  energy_tolerance: float = 1e-2, max_initial_overlap: float | None = None,
                  contact_tolerance: float = 1e-9, v_ref: float | None = None,
-                 max_overlap: float | None = None) -> None:
+                 max_overlap: float | None = None, reorder: bool | None = None) -> None:
         model = ContactModel.build(material, effects, gravity)
-        grains = GrainState.from_arrays(positions, velocities, omegas, ids)
+        grains = self._spatially_ordered(GrainState.from_arrays(positions, velocities, omegas,
+                                                                ids), model, reorder)
         self.model = model
         self.material = model.material
         self.effects = model.effects
         self.hertz = model.hertz
         self.gravity = model.gravity
-        self.ids = grains.ids
+        self._ids = grains.ids                  # ids of the internal rows
+        self.ids = self._caller_order(grains.ids)    # ids in the caller's grain order
         self.walls = self._resolve_walls(walls)
         self.spec: KernelSpec = model.kernel_spec(self.walls)
         self.v_ref = self._reference_speed(grains, v_ref)
@@ -111,6 +125,29 @@ class Simulation:
         self._start(self._initial_pairs(grains.positions, contact_tolerance))
 
     # ------------------------------------------------------------------ setup helpers
+    def _spatially_ordered(self, grains: GrainState, model: ContactModel,
+                           reorder: bool | None) -> GrainState:
+        """``grains`` permuted into Morton order (see ``reorder``); sets ``self.order`` and
+        its inverse ``self._rank`` (caller's grain g is internal row ``_rank[g]``)."""
+        n = grains.n
+        if reorder is None:
+            reorder = n >= self.REORDER_MIN
+        if not reorder:
+            self.order = np.arange(n, dtype=np.int64)
+            self._rank = self.order
+            return grains
+        order = morton_order(grains.positions, 2.0 * model.material.radius)
+        self.order = order
+        self._rank = np.empty(n, np.int64)
+        self._rank[order] = np.arange(n, dtype=np.int64)
+        return GrainState(np.ascontiguousarray(grains.positions[order]),
+                          np.ascontiguousarray(grains.velocities[order]),
+                          np.ascontiguousarray(grains.omegas[order]), grains.ids[order])
+
+    def _caller_order(self, a: np.ndarray) -> np.ndarray:
+        """A per-grain array (internal rows) in the caller's grain order (a copy)."""
+        return a[self._rank]
+
     def _resolve_walls(self, walls: Any) -> Walls | None:
         if walls is None:
             return None
@@ -174,7 +211,7 @@ class Simulation:
                 k = int(bad[np.argmax(ovl[bad])])
                 raise OverlapError(f"{bad.size} grains overlap the wall {wall.name} by more "
                                    f"than {tol:.3e} m; largest {ovl[k]:.3e} m (grain "
-                                   f"{self.ids[k]})", [(int(self.ids[k]), -1, float(ovl[k]))])
+                                   f"{self._ids[k]})", [(int(self._ids[k]), -1, float(ovl[k]))])
 
     def _allocate(self, grains: GrainState) -> None:
         """The kernel's state arrays; tables of disabled effects get no columns."""
@@ -236,7 +273,7 @@ class Simulation:
         if len(pairs) == 0:
             return
         order = np.argsort(d, kind="stable")
-        worst = [(int(self.ids[pairs[k, 0]]), int(self.ids[pairs[k, 1]]), float(two_r - d[k]))
+        worst = [(int(self._ids[pairs[k, 0]]), int(self._ids[pairs[k, 1]]), float(two_r - d[k]))
                  for k in order[:10]]
         unit = "" if self.hertz else f" = {worst[0][2] / self.material.delta_0:.3g} delta_0"
         listing = ", ".join(f"({a}, {b}): {o:.3e} m" for a, b, o in worst)
@@ -357,10 +394,10 @@ class Simulation:
             i, j = int(st[P.S_INDEX]), int(st[P.S_INDEX2])
             d = float(np.linalg.norm(self._x[j] - self._x[i]))
             raise NumericalInstabilityError(
-                f"step {self.step}: grains {self.ids[i]} and {self.ids[j]} interpenetrate "
+                f"step {self.step}: grains {self._ids[i]} and {self._ids[j]} interpenetrate "
                 f"(compression {2 * self.material.radius - d:.3e} m > max_overlap "
                 f"{self.max_overlap:.3e} m); reduce dt or the impact speed",
-                self.step, [self.ids[i], self.ids[j]], "overlap")
+                self.step, [self._ids[i], self._ids[j]], "overlap")
 
     def _partners(self, i: int) -> list[int]:
         out = []
@@ -371,9 +408,9 @@ class Simulation:
         return out
 
     def _raise_nan(self, i: int, step: int) -> None:
-        ids = [int(self.ids[i])] + [int(self.ids[j]) for j in self._partners(i)]
+        ids = [int(self._ids[i])] + [int(self._ids[j]) for j in self._partners(i)]
         raise NumericalInstabilityError(
-            f"step {step}: non-finite state at grain {self.ids[i]} (x={self._x[i].tolist()}, "
+            f"step {step}: non-finite state at grain {self._ids[i]} (x={self._x[i].tolist()}, "
             f"v={self._v[i].tolist()}); grains involved (with contact partners): {ids}",
             step, ids, "nan")
 
@@ -397,7 +434,7 @@ class Simulation:
             dke = np.abs(ke - self._ke_last)
             dke[~np.isfinite(dke)] = np.inf
             worst = np.argsort(-dke, kind="stable")[:5]
-            ids = [int(self.ids[i]) for i in worst]
+            ids = [int(self._ids[i]) for i in worst]
             first = self._last["step"] if "step" in self._last else self.step
             raise NumericalInstabilityError(
                 f"energy total jumped by {jump:.3e} J ({jump / scale:.3e} of the energy scale "
@@ -420,10 +457,11 @@ class Simulation:
         return {k: np.array([h[k] for h in self.history]) for k in keys}
 
     def contacts(self) -> dict[str, np.ndarray]:
-        """Live contacts: grain ids (P, 2), indices (P, 2), and the contact-state columns."""
+        """Live contacts: grain ids (P, 2), indices (P, 2) into the caller's grain arrays
+        (the first grain is the pointer n1's), and the contact-state columns."""
         npair = self.n_contacts
         idx = self._contact_pairs[:npair, :2].astype(np.int64)
-        out = {"ids": self.ids[idx], "index": idx}
+        out = {"ids": self._ids[idx], "index": self.order[idx]}
         lay = self.layout
         for name, key in (("n1", "N1"), ("n2", "N2"), ("shear_history", "XI")):
             if key in lay:
@@ -436,9 +474,10 @@ class Simulation:
         """Copies of positions [m], velocities [m/s], omegas [rad/s], forces [N], torques
         [N m], ids and contacts (P, 2 ids)."""
         n = self._x.shape[0]
-        return {"positions": self._x.copy(), "velocities": self._v.copy(),
-                "omegas": self._w.copy(), "forces": self._f.copy(),
-                "torques": self._t.copy() if self._t.shape[0] == n else np.zeros((n, 3)),
+        back = self._caller_order
+        return {"positions": back(self._x), "velocities": back(self._v),
+                "omegas": back(self._w), "forces": back(self._f),
+                "torques": back(self._t) if self._t.shape[0] == n else np.zeros((n, 3)),
                 "ids": self.ids.copy(), "contacts": self.contacts()["ids"],
                 "step": np.int64(self.step), "time": np.float64(self.time)}
 
