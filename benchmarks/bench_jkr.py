@@ -170,10 +170,10 @@ def handover_state(c: A.CollisionSetup, n_agg: int, v: float, seed: int, m: Mate
     return st, info
 
 
-def run_kernel(x, v, w, m, dt, steps, threads, warm=20):
+def run_kernel(x, v, w, m, dt, steps, threads, warm=20, reorder=None):
     numba.set_num_threads(threads)
     sim = Simulation(x, v, w, m, Effects(), dt=dt, energy_check_every=max(steps, 1),
-                     max_initial_overlap=0.25 * m.radius)
+                     max_initial_overlap=0.25 * m.radius, reorder=reorder)
     sim.run(warm)
     c0 = sim.counters
     t0 = time.perf_counter()
@@ -248,6 +248,50 @@ def kernel_bytes(sim: Simulation) -> int:
     return sum(a.nbytes for a in arrs)
 
 
+def bytes_per_atom_step(sim: Simulation) -> float:
+    """Bytes one time step reads and writes per grain, counted from the arrays each pass of
+    the step streams through (a model, not a hardware counter): the grain pass reads and
+    writes x, v, omega, writes F, T and reads x_ref, the slot lists and, per slot, the force
+    and torque columns of the contact row; the contact pass reads both grains' x, v, omega
+    and the pair indices, reads and writes the contact row (all its columns); the detection
+    reads the neighbour list and, for each entry not marked as a contact, both positions."""
+    n = sim._x.shape[0]
+    npair = sim.n_contacts
+    row = sim._contact_state.shape[1] * sim._contact_state.itemsize
+    f8 = 8
+    grain = (3 * 2 * 3 + 3 + 3 + 3) * f8 + sim._nslot.itemsize
+    grain += float(np.sum(sim._nslot)) / n * (sim._slots.itemsize + 9 * f8)
+    pair = npair / n * (2 * 9 * f8 + 3 * sim._contact_pairs.itemsize + 2 * row)
+    nn = sim._nnbr[:n]
+    unmarked = float(np.sum(nn)) - npair
+    detect = sim._nnbr.itemsize + (float(np.sum(nn)) * sim._nbr.itemsize
+                                   + max(unmarked, 0.0) * 2 * 3 * f8) / n
+    return grain + pair + detect
+
+
+def stream_triad_gbs(n_doubles: int, repeat: int = 5) -> float:
+    """Memory bandwidth [GB/s] of a one-thread numba stream triad a = b + s c over arrays of
+    ``n_doubles`` float64 (24 bytes per element moved: two reads, one write; best of
+    ``repeat``)."""
+    from numba import njit
+
+    @njit(cache=False)
+    def triad(a, b, c, s):
+        for k in range(a.shape[0]):
+            a[k] = b[k] + s * c[k]
+
+    a = np.zeros(n_doubles)
+    b = np.ones(n_doubles)
+    c = np.full(n_doubles, 2.0)
+    triad(a, b, c, 3.0)
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        triad(a, b, c, 3.0)
+        best = min(best, time.perf_counter() - t0)
+    return 24.0 * n_doubles / best / 1e9
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n-agg", type=int, default=4000, help="grains per aggregate (4000)")
@@ -261,6 +305,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="fraction of the crossing time the collision is advanced (by the "
                          "kernel) before the timed window, so both codes are timed with the "
                          "aggregates in contact (0.25; 0 = the set-up, the approach)")
+    ap.add_argument("--unordered", action="store_true",
+                    help="also time the kernel on one thread with reorder=False (the grains in "
+                         "the set-up's order)")
+    ap.add_argument("--bandwidth", action="store_true",
+                    help="measure the memory bandwidth (numba stream triad, one thread) and "
+                         "report the share the kernel's modelled traffic reaches")
     ap.add_argument("--pin", default=None,
                     help="CPU list for the timed runs (os.sched_setaffinity, e.g. '0'); "
                          "default: as started")
@@ -304,9 +354,17 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.handover:g} of the crossing time, {crossing_steps(c, args.v, dt)} steps); "
           f"counters then {info['counters']}; both codes start from that state "
           "(positions, velocities, spins; touching pairs bonded)")
+    every_cpu = os.sched_getaffinity(0)
+    pinned = {int(q) for q in args.pin.split(",")} if args.pin else every_cpu
+    # numba's worker threads take the affinity of the thread that starts them: start them
+    # unpinned (a short run at the most threads), then pin only the main thread, which runs
+    # the one-thread kernel and LAMMPS (os.sched_setaffinity(0) applies to the calling thread)
+    run_kernel(x, v, w, m, dt, 2, max(threads), warm=1)
     if args.pin:
-        os.sched_setaffinity(0, {int(q) for q in args.pin.split(",")})
-        print(f"# timed runs pinned to CPUs {sorted(os.sched_getaffinity(0))}")
+        print(f"# one-thread kernel and LAMMPS runs pinned to CPUs {sorted(pinned)}")
+
+    def pin(th: int) -> None:
+        os.sched_setaffinity(0, pinned if th == 1 else every_cpu)
     use_lammps = False
     if not args.no_lammps:
         use_lammps = lammps_available()
@@ -315,20 +373,31 @@ def main(argv: list[str] | None = None) -> int:
     layer = None
     rates: dict[str, list[float]] = {}
     # repetitions interleave the codes, so that a change of machine load hits all of them
+    variants = [(th, None) for th in threads] + ([(1, False)] if args.unordered else [])
     for rep in range(args.repeat):
-        for th in threads:
-            rate, sim, el, window = run_kernel(x, v, w, m, dt, args.steps, th)
+        for th, reorder in variants:
+            pin(th)
+            rate, sim, el, window = run_kernel(x, v, w, m, dt, args.steps, th, reorder=reorder)
             layer = numba.threading_layer()
-            rates.setdefault(f"k{th}", []).append(rate)
-            print(f"  [{rep}] kernel {th} thread(s): {rate / 1e6:.3f} M atom-steps/s ({el:.2f} s; "
-                  f"in the window {window}; load {load()[0]:.2f})", flush=True)
+            key = f"k{th}" if reorder is None else f"k{th}u"
+            rates.setdefault(key, []).append(rate)
+            if reorder is None:
+                res.setdefault("bytes_per_atom_step", bytes_per_atom_step(sim))
+            tag = "" if reorder is None else ", caller's grain order"
+            print(f"  [{rep}] kernel {th} thread(s){tag}: {rate / 1e6:.3f} M atom-steps/s "
+                  f"({el:.2f} s; in the window {window}; load {load()[0]:.2f})", flush=True)
         if use_lammps:
+            pin(1)
             lam, el = run_lammps(x, v, w, m, dt, args.lammps_steps or args.steps)
             rates.setdefault("lammps", []).append(lam)
             print(f"  [{rep}] LAMMPS 1 core: {lam / 1e6:.3f} M atom-steps/s ({el:.2f} s; "
                   f"load {load()[0]:.2f})", flush=True)
+    pin(2)
     rows = [{"code": f"jkr_kernel ({layer})", "threads": th, "rates": rates[f"k{th}"]}
             for th in threads]
+    if args.unordered:
+        rows.append({"code": f"jkr_kernel ({layer}), reorder=False", "threads": 1,
+                     "rates": rates["k1u"]})
     if use_lammps:
         rows.append({"code": "LAMMPS GRANULAR (serial)", "threads": 1, "rates": rates["lammps"]})
     for rrow in rows:
@@ -348,6 +417,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {rrow['code']} | {th} | {rrow['best'] / 1e6:.3f} ({rrow['median'] / 1e6:.3f}) "
               f"| {sp} | {vs_l} |")
     res["collision"] = {"n": n, "rows": rows}
+    bpa = res.get("bytes_per_atom_step")
+    if bpa:
+        k1 = rows[0]
+        print(f"\nmodelled traffic: {bpa:.0f} bytes per atom-step -> "
+              f"{bpa * k1['median'] / 1e9:.2f} GB/s at the median one-thread rate")
+    if args.bandwidth and bpa:
+        pin(1)
+        bw = {"dram_gbs": stream_triad_gbs(2**25), "cache_gbs": stream_triad_gbs(2**19)}
+        pin(2)
+        res["bandwidth"] = bw
+        for key, label in (("dram_gbs", "3 x 256 MiB arrays"), ("cache_gbs", "3 x 4 MiB arrays")):
+            print(f"stream triad, one thread, {label}: {bw[key]:.2f} GB/s; the kernel's one-thread "
+                  f"traffic is {bpa * rows[0]['median'] / 1e9 / bw[key]:.1%} of it")
 
     if args.scaling:
         targets = [10_000, 100_000] + ([1_000_000] if args.large else [])
