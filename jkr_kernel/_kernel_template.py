@@ -878,11 +878,8 @@ def _wall_pending_damping(i, v, w, f, t, params, wall_state, wall_table):
 # ============================================================================ grain sums
 @njit(cache=True, nogil=True, error_model="numpy")
 def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
-                  grain_status, wall_state, wall_table, drift, xref, blkmax, blkbad):
+                  grain_status, wall_state, wall_table):
     n = x.shape[0]
-    dt = params[P_DT]
-    most = 0.0
-    dbad = -1
     lo = b * BLOCK
     hi = min(n, lo + BLOCK)
     m = params[P_MASS]
@@ -944,81 +941,38 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, 
                 w[i, 2] += half_kick_w * tz
         s = (fx + fy + fz + tx + ty + tz + v[i, 0] + v[i, 1] + v[i, 2] + w[i, 0] + w[i, 1]
              + w[i, 2] + x[i, 0] + x[i, 1] + x[i, 2])
-        if not math.isfinite(s):
-            if bad < 0:
-                bad = i
-        elif drift:
-            # fused with the next step's opening half kick and drift: the operations of
-            # kick_drift, in its order, on the values just computed (one pass instead of two)
-            v[i, 0] += half_kick_v * fx
-            v[i, 1] += half_kick_v * fy
-            v[i, 2] += half_kick_v * fz
-            x[i, 0] += dt * v[i, 0]
-            x[i, 1] += dt * v[i, 1]
-            x[i, 2] += dt * v[i, 2]
-            if TORQUES:
-                w[i, 0] += half_kick_w * tx
-                w[i, 1] += half_kick_w * ty
-                w[i, 2] += half_kick_w * tz
-            dx = x[i, 0] - xref[i, 0]
-            dy = x[i, 1] - xref[i, 1]
-            dz = x[i, 2] - xref[i, 2]
-            d2 = dx * dx + dy * dy + dz * dz
-            if d2 > most:
-                most = d2
-            if dbad < 0 and not math.isfinite(d2 + w[i, 0] + w[i, 1] + w[i, 2]):
-                dbad = i
+        if bad < 0 and not math.isfinite(s):
+            bad = i
     grain_status[b] = bad
-    if drift:
-        blkmax[b] = most
-        blkbad[b] = dbad
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
-                grain_status, wall_state, wall_table, drift, xref, blkmax, blkbad):
+                grain_status, wall_state, wall_table):
     for b in prange(grain_status.shape[0]):
         _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, contact_pairs, contact_state,
-                      params, kick, grain_status, wall_state, wall_table, drift, xref, blkmax,
-                      blkbad)
+                      params, kick, grain_status, wall_state,
+                      wall_table)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
-                grain_status, wall_state, wall_table, drift, xref, blkmax, blkbad):
-    """Sum each grain's contacts (and gravity) into F, T; optionally the closing half kick and,
-    with ``drift`` (needs ``kick``), the next step's opening half kick and drift (as
-    :func:`kick_drift`, whose results it leaves in ``blkmax``, ``blkbad``). A grain whose state
-    is not finite after the closing kick is not drifted.
+                grain_status, wall_state, wall_table):
+    """Sum each grain's contacts (and gravity) into F, T; optionally the closing half kick.
 
     Returns the first grain index with a non-finite state, or -1.
     """
     if _parallel(x.shape[0], params):
         _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
-                    grain_status, wall_state, wall_table, drift, xref, blkmax, blkbad)
+                    grain_status, wall_state, wall_table)
     else:
         for b in range(grain_status.shape[0]):
             _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params,
-                          kick, grain_status, wall_state, wall_table, drift, xref, blkmax,
-                          blkbad)
+                          kick, grain_status, wall_state, wall_table)
     for b in range(grain_status.shape[0]):
         if grain_status[b] >= 0:
             return grain_status[b]
     return -1
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _drift_result(blkmax, blkbad):
-    """(largest squared displacement since the last list build [m^2], first non-finite grain
-    or -1) from the per-block results of a drift."""
-    most = 0.0
-    bad = -1
-    for b in range(blkmax.shape[0]):
-        if blkmax[b] > most:
-            most = blkmax[b]
-        if bad < 0 and blkbad[b] >= 0:
-            bad = blkbad[b]
-    return most, bad
 
 
 # ============================================================================ contact tables
@@ -1275,10 +1229,9 @@ def compute_forces(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, cn
     # time-stepping call sites
     pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params, moving, pair_status)
     grain_status = np.zeros(_nblocks(x.shape[0]), np.int64)
-    ngb = _nblocks(x.shape[0])
     grain_status_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state,
-                                      params, moving, grain_status, wall_state, wall_table,
-                                      moving, x, np.zeros(ngb), np.zeros(ngb, np.int64))
+                                      params, moving, grain_status, wall_state,
+                               wall_table)
     if WALL and DAMPING and init:
         # as for the pairs below: the first wall damping forces act in one half kick only
         for i in range(x.shape[0]):
@@ -1325,11 +1278,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
     status[S_DONE] = 0
     mark_contacts(nbr, nnbr, contact_pairs, cnt[K_NPAIR])
     for s in range(nsteps):
-        if s == 0:
-            most, bad = kick_drift(x, v, w, f, t, xref, blkmax, blkbad, params)
-        else:
-            # the previous step's grain pass did this step's opening half kick and drift
-            most, bad = _drift_result(blkmax, blkbad)
+        most, bad = kick_drift(x, v, w, f, t, xref, blkmax, blkbad, params)
         if bad >= 0:
             cnt[K_STEP] += 1
             status[S_DONE] = s + 1
@@ -1354,11 +1303,8 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
         if nbroken > 0:
             remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status, nbr,
                           nnbr)
-        # the last step ends synchronised; an over-compressed contact stops the run here
-        drift = moving and s + 1 < nsteps and ovl < 0
         bad = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params,
-                          moving, grain_status, wall_state, wall_table, drift, xref, blkmax,
-                          blkbad)
+                          moving, grain_status, wall_state, wall_table)
         cnt[K_STEP] += 1
         status[S_DONE] = s + 1
         if bad >= 0:
