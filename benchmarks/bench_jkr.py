@@ -177,11 +177,14 @@ def run_kernel(x, v, w, m, dt, steps, threads, warm=20, reorder=None):
     sim.run(warm)
     c0 = sim.counters
     t0 = time.perf_counter()
+    p0 = time.process_time()
     sim.run(steps)
     el = time.perf_counter() - t0
+    cpu = time.process_time() - p0
     c1 = sim.counters
     window = {"formed": c1["formed"] - c0["formed"], "broken": c1["broken"] - c0["broken"],
               "rebuilds": c1["rebuilds"] - c0["rebuilds"], "contacts": c1["contacts"]}
+    window["cpu_rate"] = x.shape[0] * steps / cpu
     return x.shape[0] * steps / el, sim, el, window
 
 
@@ -230,10 +233,12 @@ thermo {steps + warm}
         lmp.scatter_atoms("omega", 1, 3, (ctypes.c_double * (3 * n))(*np.ravel(w).tolist()))
     lmp.command(f"run {warm}")
     t0 = time.perf_counter()
+    p0 = time.process_time()
     lmp.command(f"run {steps}")
     el = time.perf_counter() - t0
+    cpu = time.process_time() - p0
     lmp.close()
-    return n * steps / el, el
+    return n * steps / el, el, n * steps / cpu
 
 
 def rss() -> int:
@@ -381,6 +386,7 @@ def main(argv: list[str] | None = None) -> int:
             layer = numba.threading_layer()
             key = f"k{th}" if reorder is None else f"k{th}u"
             rates.setdefault(key, []).append(rate)
+            rates.setdefault(key + "_cpu", []).append(window.pop("cpu_rate"))
             if reorder is None:
                 res.setdefault("bytes_per_atom_step", bytes_per_atom_step(sim))
             tag = "" if reorder is None else ", caller's grain order"
@@ -388,40 +394,44 @@ def main(argv: list[str] | None = None) -> int:
                   f"({el:.2f} s; in the window {window}; load {load()[0]:.2f})", flush=True)
         if use_lammps:
             pin(1)
-            lam, el = run_lammps(x, v, w, m, dt, args.lammps_steps or args.steps)
+            lam, el, lam_cpu = run_lammps(x, v, w, m, dt, args.lammps_steps or args.steps)
             rates.setdefault("lammps", []).append(lam)
+            rates.setdefault("lammps_cpu", []).append(lam_cpu)
             print(f"  [{rep}] LAMMPS 1 core: {lam / 1e6:.3f} M atom-steps/s ({el:.2f} s; "
-                  f"load {load()[0]:.2f})", flush=True)
+                  f"{lam_cpu / 1e6:.3f} per CPU-second; load {load()[0]:.2f})", flush=True)
     pin(2)
-    rows = [{"code": f"jkr_kernel ({layer})", "threads": th, "rates": rates[f"k{th}"]}
-            for th in threads]
-    if args.unordered:
-        rows.append({"code": f"jkr_kernel ({layer}), reorder=False", "threads": 1,
-                     "rates": rates["k1u"]})
+    keys = [f"k{th}" for th in threads] + (["k1u"] if args.unordered else [])
+    rows = [{"code": f"jkr_kernel ({layer})" + (", reorder=False" if k.endswith("u") else ""),
+             "threads": int(k[1:].rstrip("u")), "key": k} for k in keys]
     if use_lammps:
-        rows.append({"code": "LAMMPS GRANULAR (serial)", "threads": 1, "rates": rates["lammps"]})
+        rows.append({"code": "LAMMPS GRANULAR (serial)", "threads": 1, "key": "lammps"})
     for rrow in rows:
-        rrow["best"] = max(rrow["rates"])
+        rrow["rates"] = rates[rrow["key"]]
+        rrow["cpu_rates"] = rates[rrow["key"] + "_cpu"]
         rrow["median"] = float(np.median(rrow["rates"]))
-    base = rows[0]["best"]
-    lam = rows[-1]["best"] if use_lammps else None
-    lam_med = rows[-1]["median"] if use_lammps else None
-    print(f"\nbest (median) of {args.repeat} interleaved repetitions:")
-    print("| code | threads | M atom-steps/s | vs 1 thread | per core vs LAMMPS |")
-    print("|---|---|---|---|---|")
+        rrow["cpu_median"] = float(np.median(rrow["cpu_rates"]))
+    base = rows[0]
+    lam = rows[-1] if use_lammps else None
+    print(f"\nmedians of {args.repeat} interleaved repetitions (wall clock; per CPU-second = "
+          "atom-steps / process CPU time, the per-core cost with the machine's load taken out)")
+    print("| code | threads | M atom-steps/s (wall) | vs 1 thread (wall) | M atom-steps per "
+          "CPU-s | per core vs LAMMPS (CPU time) | per core vs LAMMPS (wall) |")
+    print("|---|---|---|---|---|---|---|")
     for rrow in rows:
         th = rrow["threads"]
-        vs_l = (f"{rrow['best'] / th / lam:.2f}x ({rrow['median'] / th / lam_med:.2f}x)"
-                if lam else "-")
-        sp = "-" if rrow["code"].startswith("LAMMPS") else f"{rrow['best'] / base:.2f}x"
-        print(f"| {rrow['code']} | {th} | {rrow['best'] / 1e6:.3f} ({rrow['median'] / 1e6:.3f}) "
-              f"| {sp} | {vs_l} |")
+        is_lammps = rrow["key"] == "lammps"
+        sp = "-" if is_lammps else f"{rrow['median'] / base['median']:.2f}x"
+        vs_cpu = f"{rrow['cpu_median'] / lam['cpu_median']:.2f}x" if lam else "-"
+        vs_wall = f"{rrow['median'] / th / lam['median']:.2f}x" if lam else "-"
+        print(f"| {rrow['code']} | {th} | {rrow['median'] / 1e6:.3f} | {sp} "
+              f"| {rrow['cpu_median'] / 1e6:.3f} | {vs_cpu} | {vs_wall} |")
     res["collision"] = {"n": n, "rows": rows}
     bpa = res.get("bytes_per_atom_step")
     if bpa:
         k1 = rows[0]
         print(f"\nmodelled traffic: {bpa:.0f} bytes per atom-step -> "
-              f"{bpa * k1['median'] / 1e9:.2f} GB/s at the median one-thread rate")
+              f"{bpa * k1['cpu_median'] / 1e9:.2f} GB/s at the median one-thread rate per "
+              "CPU-second")
     if args.bandwidth and bpa:
         pin(1)
         bw = {"dram_gbs": stream_triad_gbs(2**25), "cache_gbs": stream_triad_gbs(2**19)}
@@ -429,7 +439,7 @@ def main(argv: list[str] | None = None) -> int:
         res["bandwidth"] = bw
         for key, label in (("dram_gbs", "3 x 256 MiB arrays"), ("cache_gbs", "3 x 4 MiB arrays")):
             print(f"stream triad, one thread, {label}: {bw[key]:.2f} GB/s; the kernel's one-thread "
-                  f"traffic is {bpa * rows[0]['median'] / 1e9 / bw[key]:.1%} of it")
+                  f"traffic is {bpa * rows[0]['cpu_median'] / 1e9 / bw[key]:.1%} of it")
 
     if args.scaling:
         targets = [10_000, 100_000] + ([1_000_000] if args.large else [])
