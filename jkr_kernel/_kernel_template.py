@@ -556,7 +556,9 @@ def _history_spring(xi, vi, vj, wi, wj, nc, delta, sep, fn, advance_state, fj, t
     return xi, ftd, fj, ti, tj, lost, cut
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+# fastmath "contract" only: lets LLVM fuse a * b + c into one FMA instruction (one rounding
+# instead of two; deterministic, and NaN/inf still propagate and are caught: no "nnan"/"ninf")
+@njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
 def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
                 pair_status):
     """Evaluate the contacts of block b: forces, torques, state and energy bookkeeping.
