@@ -5,6 +5,15 @@
     python benchmarks/bench_jkr.py --scaling --large   # + N = 1e6
     python benchmarks/bench_jkr.py --n-agg 1000 --steps 300 --no-lammps
     python benchmarks/bench_jkr.py --n-agg 256000 --setup-only   # generation and set-up only
+    python benchmarks/bench_jkr.py --unordered --bandwidth --pin 0   # + reorder=False, triad
+    python benchmarks/bench_jkr.py --n-agg 32000 --handover 0.05 --steps 200 --pin 0
+
+The timed window starts while the aggregates are in contact: the kernel first advances the
+set-up by ``--handover`` (default 0.25) of the crossing time (the two half extents along x
+over v), the state is cached under benchmarks/_data, and both codes start from it (positions,
+velocities, spins; pairs closer than 2 r bonded in the kernel, overlapping pairs in LAMMPS, so
+neither gets the other's contact history). Rates are given per wall-clock second and per
+CPU-second of the process (the per-core cost with the machine's load taken out).
 
 Measured in one run: the kernel on 1 and 2 threads (numba.set_num_threads) and, when the
 ``lammps`` module imports (pip ``lammps`` + ``mpich``; libmpi.so.12 is preloaded from the venv's
