@@ -5,6 +5,15 @@
     python benchmarks/bench_jkr.py --scaling --large   # + N = 1e6
     python benchmarks/bench_jkr.py --n-agg 1000 --steps 300 --no-lammps
     python benchmarks/bench_jkr.py --n-agg 256000 --setup-only   # generation and set-up only
+    python benchmarks/bench_jkr.py --unordered --bandwidth --pin 0   # + reorder=False, triad
+    python benchmarks/bench_jkr.py --n-agg 32000 --handover 0.05 --steps 200 --pin 0
+
+The timed window starts while the aggregates are in contact: the kernel first advances the
+set-up by ``--handover`` (default 0.25) of the crossing time (the two half extents along x
+over v), the state is cached under benchmarks/_data, and both codes start from it (positions,
+velocities, spins; pairs closer than 2 r bonded in the kernel, overlapping pairs in LAMMPS, so
+neither gets the other's contact history). Rates are given per wall-clock second and per
+CPU-second of the process (the per-core cost with the machine's load taken out).
 
 Measured in one run: the kernel on 1 and 2 threads (numba.set_num_threads) and, when the
 ``lammps`` module imports (pip ``lammps`` + ``mpich``; libmpi.so.12 is preloaded from the venv's
@@ -125,14 +134,67 @@ def tiled(c: A.CollisionSetup, copies: int, radius: float) -> tuple[np.ndarray, 
     return np.vstack(xs), np.vstack(vs)
 
 
-def run_kernel(x, v, m, dt, steps, threads, warm=20):
-    numba.set_num_threads(threads)
-    sim = Simulation(x, v, None, m, Effects(), dt=dt, energy_check_every=max(steps, 1))
-    sim.run(warm)
+def crossing_steps(c: A.CollisionSetup, v: float, dt: float) -> int:
+    """Steps the aggregates' centres take to meet from the set-up at the initial speed: the sum
+    of the two half extents along x over v (the crossing time), in steps of dt."""
+    half = [0.5 * np.ptp(c.positions[c.labels == k, 0]) for k in (0, 1)]
+    return int(round((half[0] + half[1]) / v / dt))
+
+
+def handover_state(c: A.CollisionSetup, n_agg: int, v: float, seed: int, m: Material,
+                   dt: float, dt_frac: float, frac: float, threads: int = 1
+                   ) -> tuple[dict, dict]:
+    """The collision advanced by ``frac`` of its crossing time (the kernel, 1+ threads), so the
+    timed window starts with the aggregates in contact: positions, velocities and spins (in
+    the set-up's grain order) and a summary (``threads`` numba threads; the kernel's result
+    does not depend on them). Cached under benchmarks/_data (git ignores it) by
+    (N, v, seed, dt/t_c, frac). Both codes start from this state as from a fresh set-up:
+    pairs closer than 2 r (1 + 1e-9) start in contact (LAMMPS: overlapping pairs), so neither
+    gets the other's contact history."""
+    steps = int(round(frac * crossing_steps(c, v, dt)))
+    key = f"handover_n{n_agg}_v{v:g}_seed{seed}_dt{dt_frac:g}_f{frac:g}_s{steps}.npz"
+    path = DATA / key
+    if path.exists():
+        z = np.load(path)
+        info = json.loads(str(z["info"]))
+        return {k: z[k] for k in ("positions", "velocities", "omegas")}, info
+    if steps == 0:
+        st = {"positions": c.positions, "velocities": c.velocities, "omegas": c.omegas}
+        return st, {"steps": 0, "counters": {}, "seconds": 0.0}
     t0 = time.perf_counter()
+    numba.set_num_threads(threads)
+    sim = Simulation(c.positions, c.velocities, None, m, Effects(), dt=dt,
+                     energy_check_every=min(steps, 5000))
+    sim.run(steps)
+    s = sim.state()
+    e = sim.energies()
+    info = {"steps": steps, "counters": sim.counters, "seconds": time.perf_counter() - t0,
+            "kinetic_fraction": (e["kinetic_translational"] / sim.history[0]["kinetic_translational"]
+                                 if "kinetic_translational" in e else None)}
+    st = {k: s[k] for k in ("positions", "velocities", "omegas")}
+    DATA.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+    np.savez(tmp, info=json.dumps(info), **st)
+    os.replace(tmp, path)
+    return st, info
+
+
+def run_kernel(x, v, w, m, dt, steps, threads, warm=20, reorder=None):
+    numba.set_num_threads(threads)
+    sim = Simulation(x, v, w, m, Effects(), dt=dt, energy_check_every=max(steps, 1),
+                     max_initial_overlap=0.25 * m.radius, reorder=reorder)
+    sim.run(warm)
+    c0 = sim.counters
+    t0 = time.perf_counter()
+    p0 = time.process_time()
     sim.run(steps)
     el = time.perf_counter() - t0
-    return x.shape[0] * steps / el, sim, el
+    cpu = time.process_time() - p0
+    c1 = sim.counters
+    window = {"formed": c1["formed"] - c0["formed"], "broken": c1["broken"] - c0["broken"],
+              "rebuilds": c1["rebuilds"] - c0["rebuilds"], "contacts": c1["contacts"]}
+    window["cpu_rate"] = x.shape[0] * steps / cpu
+    return x.shape[0] * steps / el, sim, el, window
 
 
 def lammps_available() -> bool:
@@ -146,7 +208,7 @@ def lammps_available() -> bool:
         return False
 
 
-def run_lammps(x, v, m, dt, steps, warm=10):
+def run_lammps(x, v, w, m, dt, steps, warm=10):
     import lammps
 
     r = m.radius
@@ -176,12 +238,16 @@ fix 1 all nve/sphere
 timestep {dt}
 thermo {steps + warm}
 """)
+    if w is not None:
+        lmp.scatter_atoms("omega", 1, 3, (ctypes.c_double * (3 * n))(*np.ravel(w).tolist()))
     lmp.command(f"run {warm}")
     t0 = time.perf_counter()
+    p0 = time.process_time()
     lmp.command(f"run {steps}")
     el = time.perf_counter() - t0
+    cpu = time.process_time() - p0
     lmp.close()
-    return n * steps / el, el
+    return n * steps / el, el, n * steps / cpu
 
 
 def rss() -> int:
@@ -196,6 +262,50 @@ def kernel_bytes(sim: Simulation) -> int:
     return sum(a.nbytes for a in arrs)
 
 
+def bytes_per_atom_step(sim: Simulation) -> float:
+    """Bytes one time step reads and writes per grain, counted from the arrays each pass of
+    the step streams through (a model, not a hardware counter): the grain pass reads and
+    writes x, v, omega, writes F, T and reads x_ref, the slot lists and, per slot, the force
+    and torque columns of the contact row; the contact pass reads both grains' x, v, omega
+    and the pair indices, reads and writes the contact row (all its columns); the detection
+    reads the neighbour list and, for each entry not marked as a contact, both positions."""
+    n = sim._x.shape[0]
+    npair = sim.n_contacts
+    row = sim._contact_state.shape[1] * sim._contact_state.itemsize
+    f8 = 8
+    grain = (3 * 2 * 3 + 3 + 3 + 3) * f8 + sim._nslot.itemsize
+    grain += float(np.sum(sim._nslot)) / n * (sim._slots.itemsize + 9 * f8)
+    pair = npair / n * (2 * 9 * f8 + 3 * sim._contact_pairs.itemsize + 2 * row)
+    nn = sim._nnbr[:n]
+    unmarked = float(np.sum(nn)) - npair
+    detect = sim._nnbr.itemsize + (float(np.sum(nn)) * sim._nbr.itemsize
+                                   + max(unmarked, 0.0) * 2 * 3 * f8) / n
+    return grain + pair + detect
+
+
+def stream_triad_gbs(n_doubles: int, repeat: int = 5) -> float:
+    """Memory bandwidth [GB/s] of a one-thread numba stream triad a = b + s c over arrays of
+    ``n_doubles`` float64 (24 bytes per element moved: two reads, one write; best of
+    ``repeat``)."""
+    from numba import njit
+
+    @njit(cache=False)
+    def triad(a, b, c, s):
+        for k in range(a.shape[0]):
+            a[k] = b[k] + s * c[k]
+
+    a = np.zeros(n_doubles)
+    b = np.ones(n_doubles)
+    c = np.full(n_doubles, 2.0)
+    triad(a, b, c, 3.0)
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        triad(a, b, c, 3.0)
+        best = min(best, time.perf_counter() - t0)
+    return 24.0 * n_doubles / best / 1e9
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n-agg", type=int, default=4000, help="grains per aggregate (4000)")
@@ -205,6 +315,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dt-frac", type=float, default=0.02, help="dt / t_c (0.02)")
     ap.add_argument("--threads", default="1,2", help="thread counts to time (1,2)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--handover", type=float, default=0.25,
+                    help="fraction of the crossing time the collision is advanced (by the "
+                         "kernel) before the timed window, so both codes are timed with the "
+                         "aggregates in contact (0.25; 0 = the set-up, the approach)")
+    ap.add_argument("--unordered", action="store_true",
+                    help="also time the kernel on one thread with reorder=False (the grains in "
+                         "the set-up's order)")
+    ap.add_argument("--bandwidth", action="store_true",
+                    help="measure the memory bandwidth (numba stream triad, one thread) and "
+                         "report the share the kernel's modelled traffic reaches")
+    ap.add_argument("--pin", default=None,
+                    help="CPU list for the timed runs (os.sched_setaffinity, e.g. '0'); "
+                         "default: as started")
     ap.add_argument("--repeat", type=int, default=3, help="interleaved repetitions (3)")
     ap.add_argument("--no-lammps", action="store_true")
     ap.add_argument("--scaling", action="store_true", help="cost vs N (1e4, 1e5) and memory")
@@ -235,8 +358,27 @@ def main(argv: list[str] | None = None) -> int:
             args.json.write_text(json.dumps(res, indent=2, default=float))
         return 0
     c = scene(args.n_agg, args.v, args.seed, m)
-    x, v = c.positions, c.velocities
+    st, info = handover_state(c, args.n_agg, args.v, args.seed, m, dt, args.dt_frac,
+                              args.handover)
+    x, v, w = st["positions"], st["velocities"], st["omegas"]
     n = x.shape[0]
+    res["handover"] = {"fraction": args.handover, "crossing_steps": crossing_steps(c, args.v, dt),
+                       **info}
+    print(f"\n# hand-over: the kernel advanced the set-up {info['steps']} steps ("
+          f"{args.handover:g} of the crossing time, {crossing_steps(c, args.v, dt)} steps); "
+          f"counters then {info['counters']}; both codes start from that state "
+          "(positions, velocities, spins; touching pairs bonded)")
+    every_cpu = os.sched_getaffinity(0)
+    pinned = {int(q) for q in args.pin.split(",")} if args.pin else every_cpu
+    # numba's worker threads take the affinity of the thread that starts them: start them
+    # unpinned (a short run at the most threads), then pin only the main thread, which runs
+    # the one-thread kernel and LAMMPS (os.sched_setaffinity(0) applies to the calling thread)
+    run_kernel(x, v, w, m, dt, 2, max(threads), warm=1)
+    if args.pin:
+        print(f"# one-thread kernel and LAMMPS runs pinned to CPUs {sorted(pinned)}")
+
+    def pin(th: int) -> None:
+        os.sched_setaffinity(0, pinned if th == 1 else every_cpu)
     use_lammps = False
     if not args.no_lammps:
         use_lammps = lammps_available()
@@ -245,39 +387,68 @@ def main(argv: list[str] | None = None) -> int:
     layer = None
     rates: dict[str, list[float]] = {}
     # repetitions interleave the codes, so that a change of machine load hits all of them
+    variants = [(th, None) for th in threads] + ([(1, False)] if args.unordered else [])
     for rep in range(args.repeat):
-        for th in threads:
-            rate, sim, el = run_kernel(x, v, m, dt, args.steps, th)
+        for th, reorder in variants:
+            pin(th)
+            rate, sim, el, window = run_kernel(x, v, w, m, dt, args.steps, th, reorder=reorder)
             layer = numba.threading_layer()
-            rates.setdefault(f"k{th}", []).append(rate)
-            print(f"  [{rep}] kernel {th} thread(s): {rate / 1e6:.3f} M atom-steps/s ({el:.2f} s; "
-                  f"{sim.counters}; load {load()[0]:.2f})", flush=True)
+            key = f"k{th}" if reorder is None else f"k{th}u"
+            rates.setdefault(key, []).append(rate)
+            rates.setdefault(key + "_cpu", []).append(window.pop("cpu_rate"))
+            if reorder is None:
+                res.setdefault("bytes_per_atom_step", bytes_per_atom_step(sim))
+            tag = "" if reorder is None else ", caller's grain order"
+            print(f"  [{rep}] kernel {th} thread(s){tag}: {rate / 1e6:.3f} M atom-steps/s "
+                  f"({el:.2f} s; in the window {window}; load {load()[0]:.2f})", flush=True)
         if use_lammps:
-            lam, el = run_lammps(x, v, m, dt, args.lammps_steps or args.steps)
+            pin(1)
+            lam, el, lam_cpu = run_lammps(x, v, w, m, dt, args.lammps_steps or args.steps)
             rates.setdefault("lammps", []).append(lam)
+            rates.setdefault("lammps_cpu", []).append(lam_cpu)
             print(f"  [{rep}] LAMMPS 1 core: {lam / 1e6:.3f} M atom-steps/s ({el:.2f} s; "
-                  f"load {load()[0]:.2f})", flush=True)
-    rows = [{"code": f"jkr_kernel ({layer})", "threads": th, "rates": rates[f"k{th}"]}
-            for th in threads]
+                  f"{lam_cpu / 1e6:.3f} per CPU-second; load {load()[0]:.2f})", flush=True)
+    pin(2)
+    keys = [f"k{th}" for th in threads] + (["k1u"] if args.unordered else [])
+    rows = [{"code": f"jkr_kernel ({layer})" + (", reorder=False" if k.endswith("u") else ""),
+             "threads": int(k[1:].rstrip("u")), "key": k} for k in keys]
     if use_lammps:
-        rows.append({"code": "LAMMPS GRANULAR (serial)", "threads": 1, "rates": rates["lammps"]})
+        rows.append({"code": "LAMMPS GRANULAR (serial)", "threads": 1, "key": "lammps"})
     for rrow in rows:
-        rrow["best"] = max(rrow["rates"])
+        rrow["rates"] = rates[rrow["key"]]
+        rrow["cpu_rates"] = rates[rrow["key"] + "_cpu"]
         rrow["median"] = float(np.median(rrow["rates"]))
-    base = rows[0]["best"]
-    lam = rows[-1]["best"] if use_lammps else None
-    lam_med = rows[-1]["median"] if use_lammps else None
-    print(f"\nbest (median) of {args.repeat} interleaved repetitions:")
-    print("| code | threads | M atom-steps/s | vs 1 thread | per core vs LAMMPS |")
-    print("|---|---|---|---|---|")
+        rrow["cpu_median"] = float(np.median(rrow["cpu_rates"]))
+    base = rows[0]
+    lam = rows[-1] if use_lammps else None
+    print(f"\nmedians of {args.repeat} interleaved repetitions (wall clock; per CPU-second = "
+          "atom-steps / process CPU time, the per-core cost with the machine's load taken out)")
+    print("| code | threads | M atom-steps/s (wall) | vs 1 thread (wall) | M atom-steps per "
+          "CPU-s | per core vs LAMMPS (CPU time) | per core vs LAMMPS (wall) |")
+    print("|---|---|---|---|---|---|---|")
     for rrow in rows:
         th = rrow["threads"]
-        vs_l = (f"{rrow['best'] / th / lam:.2f}x ({rrow['median'] / th / lam_med:.2f}x)"
-                if lam else "-")
-        sp = "-" if rrow["code"].startswith("LAMMPS") else f"{rrow['best'] / base:.2f}x"
-        print(f"| {rrow['code']} | {th} | {rrow['best'] / 1e6:.3f} ({rrow['median'] / 1e6:.3f}) "
-              f"| {sp} | {vs_l} |")
+        is_lammps = rrow["key"] == "lammps"
+        sp = "-" if is_lammps else f"{rrow['median'] / base['median']:.2f}x"
+        vs_cpu = f"{rrow['cpu_median'] / lam['cpu_median']:.2f}x" if lam else "-"
+        vs_wall = f"{rrow['median'] / th / lam['median']:.2f}x" if lam else "-"
+        print(f"| {rrow['code']} | {th} | {rrow['median'] / 1e6:.3f} | {sp} "
+              f"| {rrow['cpu_median'] / 1e6:.3f} | {vs_cpu} | {vs_wall} |")
     res["collision"] = {"n": n, "rows": rows}
+    bpa = res.get("bytes_per_atom_step")
+    if bpa:
+        k1 = rows[0]
+        print(f"\nmodelled traffic: {bpa:.0f} bytes per atom-step -> "
+              f"{bpa * k1['cpu_median'] / 1e9:.2f} GB/s at the median one-thread rate per "
+              "CPU-second")
+    if args.bandwidth and bpa:
+        pin(1)
+        bw = {"dram_gbs": stream_triad_gbs(2**25), "cache_gbs": stream_triad_gbs(2**19)}
+        pin(2)
+        res["bandwidth"] = bw
+        for key, label in (("dram_gbs", "3 x 256 MiB arrays"), ("cache_gbs", "3 x 4 MiB arrays")):
+            print(f"stream triad, one thread, {label}: {bw[key]:.2f} GB/s; the kernel's one-thread "
+                  f"traffic is {bpa * rows[0]['cpu_median'] / 1e9 / bw[key]:.1%} of it")
 
     if args.scaling:
         targets = [10_000, 100_000] + ([1_000_000] if args.large else [])
@@ -292,7 +463,7 @@ def main(argv: list[str] | None = None) -> int:
             r0 = rss()
             xt, vt = tiled(c, copies, m.radius)
             steps = max(20, int(args.steps * 8000 / xt.shape[0]))
-            rate, sim, el = run_kernel(xt, vt, m, dt, steps, th, warm=5)
+            rate, sim, el, _ = run_kernel(xt, vt, None, m, dt, steps, th, warm=5)
             r1 = rss()
             row = {"n": xt.shape[0], "steps": steps, "rate": rate,
                    "ns_per_atom_step": 1e9 / rate * th,
