@@ -18,7 +18,8 @@ import numpy as np
 from .dust_outcome import (Classification, RemnantHistory, classify_state,
                            contact_indices, convergence, detachment_warning, fragments)
 
-__all__ = ["aggregate_metrics", "fragments", "outcome_metrics", "structure"]
+__all__ = ["aggregate_metrics", "fragments", "initial_structure", "outcome_metrics",
+           "structure"]
 
 
 def structure(x: np.ndarray, r: float, n_contacts: int) -> dict[str, float]:
@@ -29,6 +30,36 @@ def structure(x: np.ndarray, r: float, n_contacts: int) -> dict[str, float]:
     return {"radius_of_gyration_m": rg, "filling_factor": n * r**3 / rc**3 if rg > 0 else None,
             "filling_factor_rg": n * r**3 / rg**3 if rg > 0 else None,
             "coordination_number": 2.0 * n_contacts / n}
+
+
+def initial_structure(x0: np.ndarray, contacts0: np.ndarray, labels: np.ndarray,
+                      r: float) -> dict[str, float | None]:
+    """Structure of the two aggregates before the collision: the mean of their filling factors
+    (phi = N r^3 / R_c^3, R_c = sqrt(5/3) R_g; and with R_g itself) and the mean coordination
+    number of all grains (2 x contacts inside an aggregate / grains).
+
+    Parameters
+    ----------
+    x0 : ndarray, shape (N, 3)
+        Start positions, m.
+    contacts0 : ndarray of int, shape (P, 2)
+        Contacts at the start, 0-based indices.
+    labels : ndarray of int, shape (N,)
+        Original aggregate of each grain (0 or 1).
+    r : float
+        Grain radius, m.
+    """
+    phi, phi_rg = [], []
+    for lab in (0, 1):  # an aggregate of one grain has no structure to measure
+        st = structure(x0[labels == lab], r, 0)
+        if (labels == lab).sum() > 1 and st["filling_factor"] is not None:
+            phi.append(st["filling_factor"])
+            phi_rg.append(st["filling_factor_rg"])
+    c = np.asarray(contacts0, dtype=np.int64).reshape(-1, 2)
+    inside = int((labels[c[:, 0]] == labels[c[:, 1]]).sum()) if len(c) else 0
+    return {"initial_filling_factor": float(np.mean(phi)) if phi else None,
+            "initial_filling_factor_rg": float(np.mean(phi_rg)) if phi_rg else None,
+            "initial_coordination_number": 2.0 * inside / len(labels)}
 
 
 def outcome_metrics(cls: Classification, n: int) -> dict[str, Any]:
@@ -120,6 +151,8 @@ def aggregate_metrics(state: dict[str, Any], labels: np.ndarray, r: float, plan:
         "fragment_size_distribution": {int(k): int(c) for k, c in enumerate(counts) if c},
         "final_relative_speed_m_s": rel,
         **{f"largest_{k}": val for k, val in st.items()},
+        **initial_structure(history.start["positions"], history.start["contacts"],
+                            np.asarray(labels), r),
         "convergence": conv,
         "energy": {k: float(val) for k, val in energies.items()},
         "warnings": warnings,

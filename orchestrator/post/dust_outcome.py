@@ -267,7 +267,8 @@ class RemnantHistory:
         self.rows.append({"step": step, "time_s": step * self.dt, "largest": rem.largest,
                           "second": rem.second, "fragments": rem.fragments})
         if self.start is None:
-            self.start = {"positions": state["positions"], "velocities": state["velocities"]}
+            self.start = {"positions": state["positions"], "velocities": state["velocities"],
+                          "contacts": contact_indices(state)}
         if self.first_contact_step is None:
             idx = contact_indices(state)
             if (self.labels[idx[:, 0]] != self.labels[idx[:, 1]]).any():
