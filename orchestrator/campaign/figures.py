@@ -27,6 +27,9 @@ BUNDLED: dict[str, str] = {
     "drag_ensemble": "orchestrator.campaign.review_figures:drag_ensemble",
     "horn_recovery": "orchestrator.campaign.review_figures:horn_recovery",
     "dust_remnant": "orchestrator.campaign.review_figures:dust_remnant",
+    "dust_growth": "orchestrator.campaign.dust_figures:dust_growth",
+    "dust_ejecta": "orchestrator.campaign.dust_figures:dust_ejecta",
+    "dust_regime": "orchestrator.campaign.dust_figures:dust_regime",
 }
 #: Modules that register figures when imported (missing ones are skipped).
 PLUGIN_MODULES: list[str] = []
