@@ -148,7 +148,8 @@ def dust_growth(table: pd.DataFrame) -> Any:
     for _, g in th.iterrows():
         res = g["_result"]
         x = res.speeds / g["speed_scale_m_s"]
-        label = f"{g['material']} {g['n_a']}+{g['n_b']} ({g['impact_parameters']} b)"
+        label = (f"{g['material']} {g['n_a']}+{g['n_b']} ({g['impact_parameters']} b): "
+                 f"{g['u_crit_over_scale']:.3g} +- {g['u_crit_over_scale_err']:.2g}")
         line = ax.errorbar(x, res.mean, yerr=res.sem, fmt="o-", ms=3, capsize=2, lw=0.8,
                            label=label)
         if math.isfinite(g["u_crit_over_scale"]):
