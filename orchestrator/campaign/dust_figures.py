@@ -68,6 +68,17 @@ def _first(row: pd.Series, columns: tuple[str, ...]) -> tuple[float, str | None]
     return math.nan, None
 
 
+def _setup_or_none(row: pd.Series) -> dict[str, Any] | None:
+    """:func:`case_setup` of the row's run directory, None when its scene cannot be read (a
+    case of another version's scene model, or a folder that is gone)."""
+    from ..errors import OrchestratorError
+
+    try:
+        return case_setup(str(row["run_dir"]))
+    except (OSError, OrchestratorError, ValueError, AttributeError):
+        return None
+
+
 def aggregate_cases(table: pd.DataFrame) -> pd.DataFrame:
     """One row per finished aggregate case with its set-up and the derived quantities:
     ``growth`` (L1/N_big - 1), ``ejecta`` (grains outside the largest remnant),
@@ -78,13 +89,20 @@ def aggregate_cases(table: pd.DataFrame) -> pd.DataFrame:
     rows = table[(table["status"] == "finished") & table[AGGREGATE_METRIC].notna()]
     out = []
     for _, row in rows.iterrows():
-        s = case_setup(str(row["run_dir"]))
+        s = _setup_or_none(row)
+        energy, _ = _first(row, ENERGY_COLUMNS)
+        phi, phi_col = _first(row, FILLING_FACTOR_COLUMNS)
+        if s is None:  # a scene this version cannot read: only what the row itself says
+            if math.isfinite(energy):
+                out.append({"campaign": row.get("campaign"), "case_id": row["case_id"],
+                            "e_imp_over_e_roll": energy, "filling_factor": phi,
+                            "filling_factor_column": phi_col,
+                            "outcome": str(row.get("metric.outcome", "?"))})
+            continue
         n_big, n_tot = max(s["n_a"], s["n_b"]), s["n_a"] + s["n_b"]
         mu = s["mass"] * s["n_a"] * s["n_b"] / n_tot
-        energy, _ = _first(row, ENERGY_COLUMNS)
         if math.isnan(energy):
             energy = 0.5 * mu * s["speed"] ** 2 / s["e_roll"]
-        phi, phi_col = _first(row, FILLING_FACTOR_COLUMNS)
         frac = row.get("metric.largest_remnant_mass_fraction")
         largest = float(row[AGGREGATE_METRIC])
         ejecta = round(n_tot * (1.0 - float(frac))) if frac is not None and pd.notna(frac) \
@@ -100,13 +118,21 @@ def aggregate_cases(table: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def _with_set_up(cases: pd.DataFrame) -> pd.DataFrame:
+    """The cases whose scene was read (sizes, speed and grain constants known)."""
+    if cases.empty or "n_a" not in cases.columns:
+        return pd.DataFrame()
+    return cases[cases["n_a"].notna()].astype({"n_a": int, "n_b": int, "n_big": int,
+                                                "n_proj": int})
+
+
 def growth_thresholds(table: pd.DataFrame, *, samples: int = 2000) -> pd.DataFrame:
     """u_crit of every (material, structure, sizes) group of equal aggregates: the zero crossing
     of the mean net growth over impact parameters (:func:`orchestrator.post.growth.growth_threshold`),
     in m/s and over sqrt(E_break/m), with the bootstrap standard deviation and 16-84 % range."""
     from ..post.growth import growth_threshold
 
-    cases = aggregate_cases(table)
+    cases = _with_set_up(aggregate_cases(table))
     if cases.empty:
         return pd.DataFrame()
     out = []
@@ -180,7 +206,7 @@ def ejecta_fit(table: pd.DataFrame) -> tuple[pd.DataFrame, Any]:
     None with fewer than three cases with ejecta)."""
     from ..post.dust_ejecta import fit_ejecta
 
-    cases = aggregate_cases(table)
+    cases = _with_set_up(aggregate_cases(table))
     if cases.empty:
         return cases, None
     su = cases["u_over_scale"] / EQ12_FACTOR

@@ -89,11 +89,15 @@ def test_regime_figure_takes_whichever_campaign_tables_exist(tmp_path):
     other = pd.DataFrame([
         _row(tmp_path, "review-dust-bounce", 0, "ice", [20, 20], 5.0, 0.0, 1.0, "bouncing", 0.4),
         _row(tmp_path, "review-dust-bounce", 1, "ice", [20, 20], 5.0, 0.0, 1.0, "bouncing", None)])
+    # a case whose scene this version cannot read: drawn from the row's own energy metric
+    gone = dict(other.iloc[0], case_id="gone", run_dir=str(tmp_path / "nowhere"),
+                **{"metric.impact_energy_over_e_roll": 50.0})
+    other = pd.concat([other, pd.DataFrame([gone])], ignore_index=True)
     folder = tmp_path / "root" / "campaigns" / "review-dust-bounce"
     folder.mkdir(parents=True)
     write_table(other, folder, "review-dust-bounce")
     merged = df.campaign_tables(own, ["review-dust-bounce", "review-fig6-compression"])
-    assert len(merged) == 4  # the compression campaign has no table: skipped
+    assert len(merged) == 5  # the compression campaign has no table: skipped
     cases = df.aggregate_cases(merged)
     # E_imp / E_roll = (1/2) (m N/2) u^2 / E_roll with ice m = 4.189e-18 kg, E_roll = 4.74e-16 J
     hit = cases[cases["outcome"] == "hit_and_stick"].iloc[0]
@@ -101,5 +105,7 @@ def test_regime_figure_takes_whichever_campaign_tables_exist(tmp_path):
                                                      rel=2e-3)
     fig = df.dust_regime(own, campaigns=["review-dust-bounce", "review-fig6-compression"])
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
-    assert "bouncing (2)" in labels and "hit and stick (1)" in labels
+    assert "bouncing (3)" in labels and "hit and stick (1)" in labels
+    assert cases[cases["case_id"] == "gone"]["e_imp_over_e_roll"].iloc[0] == 50.0
+    assert df.growth_thresholds(merged, samples=10)["cases"].sum() == 4  # 'gone' left out
     assert "1 without a filling factor" in fig.axes[0].get_title()
