@@ -240,6 +240,9 @@ def dust_ejecta(table: pd.DataFrame) -> Any:
     return fig
 
 
+#: Impact parameter (over R_c,a + R_c,b) from which ``dust_regime`` draws a case open
+#: (oblique): grazing passes that exchange or shed a few grains are classed ``bouncing`` too.
+OBLIQUE = 0.5
 #: Marker and colour of each outcome class in ``dust_regime``.
 REGIME_STYLE = {
     "hit_and_stick": ("o", "tab:green"), "sticking_with_restructuring": ("s", "tab:olive"),
@@ -273,11 +276,19 @@ def dust_regime(table: pd.DataFrame, *, campaigns: list[str] | None = None) -> A
         return None
     fig, (ax,) = _figure()
     no_phi = cases["filling_factor"].isna()
+    b = cases["impact_parameter"] if "impact_parameter" in cases.columns else \
+        pd.Series(np.nan, index=cases.index)
+    oblique = b.fillna(0.0) >= OBLIQUE
     for cls, g in cases.groupby("outcome"):
         marker, colour = REGIME_STYLE.get(cls, ("*", "k"))
-        ok = g[g["filling_factor"].notna()]
-        ax.semilogx(ok["e_imp_over_e_roll"], ok["filling_factor"], marker, color=colour,
-                    ms=5, alpha=0.7, ls="none", label=f"{cls.replace('_', ' ')} ({len(g)})")
+        for sel, face in ((~oblique, colour), (oblique, "none")):
+            ok = g[g["filling_factor"].notna() & sel.loc[g.index]]
+            ax.semilogx(ok["e_imp_over_e_roll"], ok["filling_factor"], marker, color=colour,
+                        mfc=face, ms=5, alpha=0.7, ls="none",
+                        label=f"{cls.replace('_', ' ')} ({len(g)})" if face != "none" else None)
+    if oblique.any():
+        ax.plot([], [], "o", color="k", mfc="none", ls="none",
+                label=f"open: b >= {OBLIQUE} (R_c,a + R_c,b), oblique")
     ax.axhline(0.3, color="0.5", lw=0.6, ls=":", label="filling factor 0.3 (bouncing, 6.3)")
     for lo, hi in ((0.1, 1.0),):
         ax.axvspan(lo, hi, color="0.9", zorder=0, label="E_imp = (0.1-1) E_roll (6.1)")
