@@ -200,10 +200,12 @@ def dust_growth(table: pd.DataFrame) -> Any:
     return fig
 
 
-def ejecta_fit(table: pd.DataFrame) -> tuple[pd.DataFrame, Any]:
+def ejecta_fit(table: pd.DataFrame, *, min_u_over_u_crit: float = 0.0
+               ) -> tuple[pd.DataFrame, Any]:
     """The aggregate cases with ``x`` = (M_proj / m)(u / u_crit), u_crit = 20 sqrt(E_break/m),
-    and the power-law fit of their ejecta (:func:`orchestrator.post.dust_ejecta.fit_ejecta`;
-    None with fewer than three cases with ejecta)."""
+    and the power-law fit of the ejecta of those with u / u_crit >= ``min_u_over_u_crit``
+    (:func:`orchestrator.post.dust_ejecta.fit_ejecta`; None with fewer than three cases with
+    ejecta)."""
     from ..post.dust_ejecta import fit_ejecta
 
     cases = _with_set_up(aggregate_cases(table))
@@ -211,10 +213,11 @@ def ejecta_fit(table: pd.DataFrame) -> tuple[pd.DataFrame, Any]:
         return cases, None
     su = cases["u_over_scale"] / EQ12_FACTOR
     cases = cases.assign(u_over_u_crit=su, x=cases["n_proj"] * su)
-    if (cases["ejecta"] > 0).sum() < 3:
+    sel = cases[cases["u_over_u_crit"] >= min_u_over_u_crit]
+    if (sel["ejecta"] > 0).sum() < 3:
         return cases, None
-    return cases, fit_ejecta(cases["n_proj"].to_numpy(), su.to_numpy(),
-                             cases["ejecta"].to_numpy())
+    return cases, fit_ejecta(sel["n_proj"].to_numpy(), sel["u_over_u_crit"].to_numpy(),
+                             sel["ejecta"].to_numpy())
 
 
 def dust_ejecta(table: pd.DataFrame) -> Any:
