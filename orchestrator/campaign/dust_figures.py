@@ -235,7 +235,8 @@ def dust_ejecta(table: pd.DataFrame) -> Any:
     if fit is not None:
         ax.loglog(xx, fit.coefficient * xx**fit.alpha, "-", color="0.3", lw=0.8,
                   label=f"fit: exponent {fit.alpha:.2f} +- {fit.alpha_err:.2f} "
-                        f"(u: {fit.alpha_u:.2f} +- {fit.alpha_u_err:.2f})")
+                        f"(separately, u: {fit.alpha_u:.2f} +- {fit.alpha_u_err:.2f}, "
+                        f"M_proj: {fit.beta:.2f} +- {fit.beta_err:.2f})")
     ax.set_xlabel("M_proj u / (m u_crit), u_crit = 20 sqrt(E_break / m)")
     ax.set_ylabel("ejecta mass / m (grains outside the largest remnant)")
     ax.set_title("ejecta against projectile momentum (eq. 13)")
