@@ -278,6 +278,8 @@ def dust_regime(table: pd.DataFrame, *, campaigns: list[str] | None = None) -> A
     cases = aggregate_cases(campaign_tables(table, list(campaigns or [])))
     if cases.empty:
         return None
+    missed = int((cases["outcome"] == "missed").sum())  # never touched: no outcome to map
+    cases = cases[cases["outcome"] != "missed"]
     fig, (ax,) = _figure()
     no_phi = cases["filling_factor"].isna()
     b = cases["impact_parameter"] if "impact_parameter" in cases.columns else \
@@ -294,6 +296,8 @@ def dust_regime(table: pd.DataFrame, *, campaigns: list[str] | None = None) -> A
         ax.plot([], [], "o", color="k", mfc="none", ls="none",
                 label=f"open: b >= {OBLIQUE} (R_c,a + R_c,b), oblique")
     ax.axhline(0.3, color="0.5", lw=0.6, ls=":", label="filling factor 0.3 (bouncing, 6.3)")
+    ax.set_ylim(0, max(0.35, float(np.nanmax(cases["filling_factor"].to_numpy(float),
+                                             initial=0.0)) * 1.1))
     for lo, hi in ((0.1, 1.0),):
         ax.axvspan(lo, hi, color="0.9", zorder=0, label="E_imp = (0.1-1) E_roll (6.1)")
     cols = sorted({c for c in cases["filling_factor_column"].dropna()})
@@ -302,6 +306,8 @@ def dust_regime(table: pd.DataFrame, *, campaigns: list[str] | None = None) -> A
     title = f"dust outcomes: {len(cases)} cases, {cases['campaign'].nunique()} campaigns"
     if no_phi.any():
         title += f" ({int(no_phi.sum())} without a filling factor, not drawn)"
+    if missed:
+        title += f"; {missed} that never touched (missed) left out"
     ax.set_title(title, fontsize=8)
     ax.legend(fontsize=6, title=", ".join(c.removeprefix("metric.") for c in cols) or None,
               title_fontsize=6)
