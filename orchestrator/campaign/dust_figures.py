@@ -192,7 +192,9 @@ def dust_growth(table: pd.DataFrame) -> Any:
                     fmt="o-", capsize=3, label=str(mat))
     bx.axhline(EQ12_FACTOR, color="k", lw=0.8, ls="--", label="eq. 12")
     bx.set_xscale("log")
-    bx.set_ylim(bottom=0)
+    top = np.nanmax((th["u_crit_over_scale"] + th["u_crit_over_scale_err"]).to_numpy(float),
+                    initial=0.0)
+    bx.set_ylim(0, max(1.25 * EQ12_FACTOR, 1.1 * top))
     bx.set_xlabel("grains per aggregate")
     bx.set_ylabel("u_crit / sqrt(E_break / m)")
     bx.set_title("critical growth speed against size")
