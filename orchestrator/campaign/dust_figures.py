@@ -128,8 +128,9 @@ def _with_set_up(cases: pd.DataFrame) -> pd.DataFrame:
 
 def growth_thresholds(table: pd.DataFrame, *, samples: int = 2000) -> pd.DataFrame:
     """u_crit of every (material, structure, sizes) group of equal aggregates: the zero crossing
-    of the mean net growth over impact parameters (:func:`orchestrator.post.growth.growth_threshold`),
-    in m/s and over sqrt(E_break/m), with the bootstrap standard deviation and 16-84 % range."""
+    of the mean net growth over impact parameters
+    (:func:`orchestrator.post.growth.growth_threshold`), in m/s and over sqrt(E_break/m), with
+    the bootstrap standard deviation and 16-84 % range."""
     from ..post.growth import growth_threshold
 
     cases = _with_set_up(aggregate_cases(table))
