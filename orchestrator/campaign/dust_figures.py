@@ -313,7 +313,7 @@ def dust_regime(table: pd.DataFrame, *, campaigns: list[str] | None = None) -> A
         title += f"; {missed} that never touched (missed) left out"
     ax.set_title(title, fontsize=8)
     ax.legend(fontsize=6, title=", ".join(c.removeprefix("metric.") for c in cols) or None,
-              title_fontsize=6)
+              title_fontsize=6, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     return fig
 
 
