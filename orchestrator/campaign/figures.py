@@ -27,6 +27,8 @@ BUNDLED: dict[str, str] = {
     "drag_ensemble": "orchestrator.campaign.review_figures:drag_ensemble",
     "horn_recovery": "orchestrator.campaign.review_figures:horn_recovery",
     "dust_remnant": "orchestrator.campaign.review_figures:dust_remnant",
+    "dust_compression": "orchestrator.campaign.dust_structure_figures:dust_compression",
+    "dust_bounce_map": "orchestrator.campaign.dust_structure_figures:dust_bounce_map",
 }
 #: Modules that register figures when imported (missing ones are skipped).
 PLUGIN_MODULES: list[str] = []

@@ -91,5 +91,67 @@ class AggregateKind(SceneKind):
     def kernel_metrics(self, plan: Any, record: Any, sim: Any) -> dict[str, Any]:
         from ..post.dust import aggregate_metrics
 
-        return aggregate_metrics(sim.state(), record.st["labels"], record.r, plan, sim.energies(),
-                                 record.dir, record.energy_rows, record.remnants)
+        state = sim.state()
+        out = aggregate_metrics(state, record.st["labels"], record.r, plan, sim.energies(),
+                                record.dir, record.energy_rows, record.remnants)
+        out.update(_compression(plan, record, state, out))
+        return out
+
+
+#: The outcome classes whose largest remnant is the merged aggregate.
+_MERGED = ("hit_and_stick", "sticking_with_restructuring")
+
+
+def _compression(plan: Any, record: Any, state: dict[str, Any],
+                 out: dict[str, Any]) -> dict[str, Any]:
+    """Fractal dimension of the largest remnant, impact energy over E_roll, the hit-and-stick
+    reference and the compression ratios (:mod:`orchestrator.post.dust_compression`)."""
+    from ..engines.kernel_setup import grain_material
+    from ..post.aggregate_structure import correlation_dimension
+    from ..post.dust_compression import compression_metrics
+    from ..post.dust_outcome import contact_indices, fragments
+    from ..post.support import set_missing
+
+    labels = np.asarray(record.st["labels"])
+    x = np.asarray(state["positions"])
+    frag = fragments(len(x), contact_indices(state))
+    largest = frag == np.argmax(np.bincount(frag))
+    start = record.remnants.start
+    grain = grain_material(plan)
+    merged = out.get("outcome") in _MERGED
+    extra = compression_metrics(np.asarray(start["positions"]), np.asarray(start["velocities"]),
+                                labels, x, largest, merged, record.r, grain.mass, grain.e_roll)
+    extra["largest_fractal_dimension"] = correlation_dimension(x[largest], record.r)
+    extra.update(_settling(record.remnants, largest, extra, out))
+    if not merged:
+        set_missing(extra, f"outcome {out.get('outcome')}: the largest remnant is not the merged "
+                    "aggregate", "compression_rg_ratio", "filling_factor_over_hit_and_stick",
+                    "fractal_dimension_rg_n")
+    elif extra["fractal_dimension_rg_n"] is None:
+        set_missing(extra, "the merged aggregate's R_g is not larger than its parents': the "
+                    "R_g-N relation gives no dimension", "fractal_dimension_rg_n")
+    if extra["largest_fractal_dimension"] is None:
+        set_missing(extra, "largest remnant too small (R_g <= 4.5 r) for the correlation fit",
+                    "largest_fractal_dimension")
+    missing = {**out.get("missing", {}), **extra.pop("missing", {})}
+    if missing:
+        extra["missing"] = missing
+    return extra
+
+
+def _settling(history: Any, largest: np.ndarray, extra: dict[str, Any],
+              out: dict[str, Any]) -> dict[str, Any]:
+    """Whether the compression had settled: R_g of the final largest remnant's grains at two
+    thirds of the run over the hit-and-stick R_g (``compression_rg_ratio_at_check``), and the
+    kinetic energy left at the end over E_imp (translation and rotation of the grains)."""
+    from ..post.aggregate_structure import radius_of_gyration
+
+    res: dict[str, Any] = {"compression_rg_ratio_at_check": None}
+    rg_hs = extra.get("hit_and_stick_radius_of_gyration_m")
+    if history.check is not None and rg_hs and extra.get("compression_rg_ratio") is not None:
+        xc = np.asarray(history.check["positions"])[largest]
+        res["compression_rg_ratio_at_check"] = radius_of_gyration(xc) / rg_hs
+    kinetic = out.get("energy", {}).get("kinetic")
+    res["kinetic_energy_over_impact_energy"] = (kinetic / extra["impact_energy_J"]
+                                                if kinetic is not None else None)
+    return res
