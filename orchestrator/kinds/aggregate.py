@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from ..scene.kind import Problem, SceneKind, body, register
-from ..scene.model import AggregateScene
+from ..scene.model import AggregateScene, AggregateSetup
 
 
 @register
@@ -30,6 +30,13 @@ class AggregateKind(SceneKind):
         if scene.has("walls"):
             probs.append(("effects", scene.effects,
                           "an aggregate collision has no container: remove 'walls'"))
+        a = scene.aggregates
+        if a.structure != "BAM":
+            for name in ("migrations", "launch_disk", "shots"):
+                if getattr(a, name) != AggregateSetup.model_fields[name].default:
+                    probs.append((f"aggregates.{name}", getattr(a, name),
+                                  f"only BAM aggregates take {name} (structure is "
+                                  f"{a.structure})"))
         return probs
 
     def materials(self, scene: AggregateScene, deps: dict[str, Any]) -> list[tuple[Any, str]]:
@@ -74,8 +81,11 @@ class AggregateKind(SceneKind):
         # just inside the equilibrium compression: the kernel refuses initial overlaps above
         # delta_0, and the bonds then start at rest within 0.1 % of it
         overlap = 0.999 * grain_material(plan).delta_0
+        options = ({"migrations": a.migrations, "launch_disk": a.launch_disk, "shots": a.shots}
+                   if a.structure == "BAM" else None)
         parts = [agg.bonded_at_equilibrium(
-            cached_aggregate(a.structure, n, r, seed=(s.seed, k), root=plan.cache_root), r, overlap)
+            cached_aggregate(a.structure, n, r, seed=(s.seed, k), root=plan.cache_root,
+                             options=options), r, overlap)
             for k, n in enumerate(a.sizes)]
         rc = [math.sqrt(5.0 / 3.0) * agg.radius_of_gyration(xx) if len(xx) > 1 else r
               for xx in parts]

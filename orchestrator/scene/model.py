@@ -352,7 +352,9 @@ class AggregateSetup(_Strict):
 
     material: SafeName
     radius: float = Field(gt=0, description="monomer radius, m")
-    structure: Literal["BPCA", "BCCA"] = "BPCA"
+    structure: Literal["BPCA", "BCCA", "BAM"] = Field(
+        default="BPCA", description="BPCA, BCCA, or BAM (ballistic aggregation with migration: "
+        "compact aggregates of chosen coordination and filling factor, jkr_kernel/migration.py)")
     sizes: Annotated[list[Annotated[int, Field(le=1_000_000)]],
                      Field(min_length=2, max_length=2)] = Field(
         description="grains in each aggregate")
@@ -364,6 +366,18 @@ class AggregateSetup(_Strict):
         default=3.0, gt=0, description="simulated time in units of (R_c,a + R_c,b) / speed")
     min_duration_jkr_times: float = Field(
         default=200.0, gt=0, description="... but at least this many JKR times t_c")
+    migrations: float = Field(
+        default=1.0, ge=0, le=2,
+        description="BAM only: mean migrations of each added grain after its first contact, "
+        "0 to 2 (mean coordination about 2 (1 + migrations))")
+    launch_disk: float = Field(
+        default=1.0, ge=0, le=1,
+        description="BAM only: launch-disk radius over the aggregate's extent + 2 r (1: whole "
+        "cross-section, 0: every shot aimed at the centre of mass; smaller is denser)")
+    shots: int = Field(
+        default=1, ge=1, le=100,
+        description="BAM only: candidate positions per added grain, the most central kept "
+        "(more is denser)")
 
     @field_validator("sizes")
     @classmethod
