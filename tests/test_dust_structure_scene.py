@@ -48,4 +48,3 @@ def test_tiny_bcca_collision_reports_compression(tmp_path):
         assert 0.5 < m["compression_rg_ratio"] < 1.5
     else:
         assert m["compression_rg_ratio"] is None
-        assert "compression_rg_ratio" in m["missing"]

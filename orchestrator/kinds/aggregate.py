@@ -115,12 +115,14 @@ _MERGED = ("hit_and_stick", "sticking_with_restructuring")
 def _compression(plan: Any, record: Any, state: dict[str, Any],
                  out: dict[str, Any]) -> dict[str, Any]:
     """Fractal dimension of the largest remnant, impact energy over E_roll, the hit-and-stick
-    reference and the compression ratios (:mod:`orchestrator.post.dust_compression`)."""
+    reference and the compression ratios (:mod:`orchestrator.post.dust_compression`).  The
+    compression ratios and the R_g-N dimension are None unless the outcome is a sticking
+    class (the largest remnant is then the merged aggregate); no warning is raised for that,
+    it is what the outcome says."""
     from ..engines.kernel_setup import grain_material
     from ..post.aggregate_structure import correlation_dimension
     from ..post.dust_compression import compression_metrics
     from ..post.dust_outcome import contact_indices, fragments
-    from ..post.support import set_missing
 
     labels = np.asarray(record.st["labels"])
     x = np.asarray(state["positions"])
@@ -133,19 +135,6 @@ def _compression(plan: Any, record: Any, state: dict[str, Any],
                                 labels, x, largest, merged, record.r, grain.mass, grain.e_roll)
     extra["largest_fractal_dimension"] = correlation_dimension(x[largest], record.r)
     extra.update(_settling(record.remnants, largest, extra, out))
-    if not merged:
-        set_missing(extra, f"outcome {out.get('outcome')}: the largest remnant is not the merged "
-                    "aggregate", "compression_rg_ratio", "filling_factor_over_hit_and_stick",
-                    "fractal_dimension_rg_n")
-    elif extra["fractal_dimension_rg_n"] is None:
-        set_missing(extra, "the merged aggregate's R_g is not larger than its parents': the "
-                    "R_g-N relation gives no dimension", "fractal_dimension_rg_n")
-    if extra["largest_fractal_dimension"] is None:
-        set_missing(extra, "largest remnant too small (R_g <= 4.5 r) for the correlation fit",
-                    "largest_fractal_dimension")
-    missing = {**out.get("missing", {}), **extra.pop("missing", {})}
-    if missing:
-        extra["missing"] = missing
     return extra
 
 
