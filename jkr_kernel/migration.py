@@ -32,10 +32,13 @@ migrations  launch_disk phi(R_c) Z
 2           0.5         0.501    5.96
 =========== =========== ======== =====
 
+(with ``shots`` = 10, the last row reads 0.630 and 5.96).  Z stays just below 6: each grain
+makes at most three contacts as it arrives.
+
 Every contact is at 2 r to round-off (the positions are roots of exact constructions: the
 first contact along the shot, the nearest point of a circle, trilateration) and no pair is
-closer than 2 r (1 - 1e-9).  Cost: O(N^2) (each shot tests every grain): ~1.6 s for 300 grains
-with two migrations; use :mod:`jkr_kernel.aggregate_cache` to keep them.
+closer than 2 r (1 - 1e-9).  Cost: O(N^2) (each shot tests every grain): ~2 s for 300 grains
+with two migrations (x ``shots``); use :mod:`jkr_kernel.aggregate_cache` to keep them.
 """
 from __future__ import annotations
 
