@@ -56,9 +56,8 @@ def dust_compression(table: pd.DataFrame) -> Any:
     ax.set_ylabel("R_g / R_g (hit-and-stick)")
     bx.axhline(2.5, color="k", lw=0.8, ls="--", label="review: compressed D ~ 2.5")
     bx.set_ylabel("fractal dimension (correlation, 3 r to R_g)")
-    first = rows.iloc[0]
-    size = _col(rows, "aggregates.sizes")
-    ax.set_title(f"BCCA {first[size] if size else ''} head-on")
+    ax.set_title("BCCA + BCCA head-on (open triangle: not merged)")
+    bx.set_title("largest remnant")
     ax.legend(fontsize=6)
     bx.legend(fontsize=6)
     return fig
