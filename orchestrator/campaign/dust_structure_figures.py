@@ -66,11 +66,13 @@ def dust_compression(table: pd.DataFrame) -> Any:
 def _outcome_scatter(ax: Any, rows: pd.DataFrame, x: str, y: str) -> None:
     classes = rows["metric.outcome"].astype(str) if "metric.outcome" in rows.columns else \
         pd.Series(["?"] * len(rows), index=rows.index)
-    for cls in sorted(set(classes)):
+    # bouncing drawn last (on top): the seeds of a structure share speed and nearly Z
+    for cls in sorted(set(classes), key=lambda c: (c == "bouncing", c)):
         sel = classes == cls
         marker, colour = _OUTCOME_STYLE.get(cls, ("*", "k"))
-        ax.plot(rows.loc[sel, x], rows.loc[sel, y], marker, color=colour, ms=8, ls="none",
-                label=cls.replace("_", " "))
+        ax.plot(rows.loc[sel, x], rows.loc[sel, y], marker, color=colour,
+                ms=11 if cls == "bouncing" else 7, ls="none", label=cls.replace("_", " "),
+                mfc="none" if cls == "bouncing" else colour, mew=2 if cls == "bouncing" else 1)
 
 
 def dust_bounce_map(table: pd.DataFrame, *, x: str = "aggregates.speed") -> Any:
