@@ -50,7 +50,7 @@ def test_homogeneous_sphere_filling_factor_is_its_packing_fraction():
     # (pi / sqrt(18) = 0.7405) to within the surface roughness of a 14-grain radius ball
     x = fcc_sphere(14.0)
     phi = filling_factor(len(x), R, radius_of_gyration(x))
-    assert phi == pytest.approx(math.pi / math.sqrt(18.0), rel=0.05)
+    assert phi == pytest.approx(math.pi / math.sqrt(18.0), rel=0.05, abs=0)
 
 
 def test_correlation_dimension_of_a_chain_is_one():
