@@ -30,6 +30,8 @@ BUNDLED: dict[str, str] = {
     "dust_growth": "orchestrator.campaign.dust_figures:dust_growth",
     "dust_ejecta": "orchestrator.campaign.dust_figures:dust_ejecta",
     "dust_regime": "orchestrator.campaign.dust_figures:dust_regime",
+    "dust_compression": "orchestrator.campaign.dust_structure_figures:dust_compression",
+    "dust_bounce_map": "orchestrator.campaign.dust_structure_figures:dust_bounce_map",
 }
 #: Modules that register figures when imported (missing ones are skipped).
 PLUGIN_MODULES: list[str] = []

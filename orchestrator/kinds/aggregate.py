@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from ..scene.kind import Problem, SceneKind, body, register
-from ..scene.model import AggregateScene
+from ..scene.model import AggregateScene, AggregateSetup
 
 
 @register
@@ -31,6 +31,13 @@ class AggregateKind(SceneKind):
         if scene.has("walls"):
             probs.append(("effects", scene.effects,
                           "an aggregate collision has no container: remove 'walls'"))
+        a = scene.aggregates
+        if a.structure != "BAM":
+            for name in ("migrations", "launch_disk", "shots"):
+                if getattr(a, name) != AggregateSetup.model_fields[name].default:
+                    probs.append((f"aggregates.{name}", getattr(a, name),
+                                  f"only BAM aggregates take {name} (structure is "
+                                  f"{a.structure})"))
         return probs
 
     def materials(self, scene: AggregateScene, deps: dict[str, Any]) -> list[tuple[Any, str]]:
@@ -75,8 +82,11 @@ class AggregateKind(SceneKind):
         # just inside the equilibrium compression: the kernel refuses initial overlaps above
         # delta_0, and the bonds then start at rest within 0.1 % of it
         overlap = 0.999 * grain_material(plan).delta_0
+        options = ({"migrations": a.migrations, "launch_disk": a.launch_disk, "shots": a.shots}
+                   if a.structure == "BAM" else None)
         parts = [agg.bonded_at_equilibrium(
-            cached_aggregate(a.structure, n, r, seed=(s.seed, k), root=plan.cache_root), r, overlap)
+            cached_aggregate(a.structure, n, r, seed=(s.seed, k), root=plan.cache_root,
+                             options=options), r, overlap)
             for k, n in enumerate(a.sizes)]
         rc = [math.sqrt(5.0 / 3.0) * agg.radius_of_gyration(xx) if len(xx) > 1 else r
               for xx in parts]
@@ -92,5 +102,56 @@ class AggregateKind(SceneKind):
     def kernel_metrics(self, plan: Any, record: Any, sim: Any) -> dict[str, Any]:
         from ..post.dust import aggregate_metrics
 
-        return aggregate_metrics(sim.state(), record.st["labels"], record.r, plan, sim.energies(),
-                                 record.dir, record.energy_rows, record.remnants)
+        state = sim.state()
+        out = aggregate_metrics(state, record.st["labels"], record.r, plan, sim.energies(),
+                                record.dir, record.energy_rows, record.remnants)
+        out.update(_compression(plan, record, state, out))
+        return out
+
+
+#: The outcome classes whose largest remnant is the merged aggregate.
+_MERGED = ("hit_and_stick", "sticking_with_restructuring")
+
+
+def _compression(plan: Any, record: Any, state: dict[str, Any],
+                 out: dict[str, Any]) -> dict[str, Any]:
+    """Fractal dimension of the largest remnant, impact energy over E_roll, the hit-and-stick
+    reference and the compression ratios (:mod:`orchestrator.post.dust_compression`).  The
+    compression ratios and the R_g-N dimension are None unless the outcome is a sticking
+    class (the largest remnant is then the merged aggregate); no warning is raised for that,
+    it is what the outcome says."""
+    from ..engines.kernel_setup import grain_material
+    from ..post.aggregate_structure import correlation_dimension
+    from ..post.dust_compression import compression_metrics
+    from ..post.dust_outcome import contact_indices, fragments
+
+    labels = np.asarray(record.st["labels"])
+    x = np.asarray(state["positions"])
+    frag = fragments(len(x), contact_indices(state))
+    largest = frag == np.argmax(np.bincount(frag))
+    start = record.remnants.start
+    grain = grain_material(plan)
+    merged = out.get("outcome") in _MERGED
+    extra = compression_metrics(np.asarray(start["positions"]), np.asarray(start["velocities"]),
+                                labels, x, largest, merged, record.r, grain.mass, grain.e_roll)
+    extra["largest_fractal_dimension"] = correlation_dimension(x[largest], record.r)
+    extra.update(_settling(record.remnants, largest, extra, out))
+    return extra
+
+
+def _settling(history: Any, largest: np.ndarray, extra: dict[str, Any],
+              out: dict[str, Any]) -> dict[str, Any]:
+    """Whether the compression had settled: R_g of the final largest remnant's grains at two
+    thirds of the run over the hit-and-stick R_g (``compression_rg_ratio_at_check``), and the
+    kinetic energy left at the end over E_imp (translation and rotation of the grains)."""
+    from ..post.aggregate_structure import radius_of_gyration
+
+    res: dict[str, Any] = {"compression_rg_ratio_at_check": None}
+    rg_hs = extra.get("hit_and_stick_radius_of_gyration_m")
+    if history.check is not None and rg_hs and extra.get("compression_rg_ratio") is not None:
+        xc = np.asarray(history.check["positions"])[largest]
+        res["compression_rg_ratio_at_check"] = radius_of_gyration(xc) / rg_hs
+    kinetic = out.get("energy", {}).get("kinetic")
+    res["kinetic_energy_over_impact_energy"] = (kinetic / extra["impact_energy_J"]
+                                                if kinetic is not None else None)
+    return res
