@@ -160,3 +160,45 @@ register_observable(Observable(
 register_observable(Observable(
     "recovered_fraction", "recovered_mass_fraction", "-", "absolute", ("horn",),
     "fraction of the launched grains (equal masses) that reach the catcher"))
+
+
+def _projectile_radius(result: Result) -> float | None:
+    """The projectile radius (m) from the case's resolved ``scene.toml``."""
+    import tomllib
+    from pathlib import Path
+
+    path = Path(result.run_dir) / "scene.toml"
+    if not path.exists():
+        return None
+    return tomllib.loads(path.read_text()).get("projectile", {}).get("radius")
+
+
+def _drag_coefficient_no_linear(result: Result) -> float | None:
+    """C_D of the two-term fit F = 1/2 C_D rho_t S v^2 + c (b = 0, no depth term) of the
+    case's fit window (``penetration.json``)."""
+    from ..post.drag_depth import fit_samples
+    from ..post.penetration import MIN_FIT_SAMPLES, fit_drag
+
+    samples = fit_samples(result.run_dir)
+    rho_t, area = result.metrics.get("bulk_density_kg_m3"), result.metrics.get("cross_section_m2")
+    if samples is None or len(samples[0]) < MIN_FIT_SAMPLES or not rho_t or not area:
+        return None
+    return float(fit_drag(samples[0], samples[2], rho_t, area, linear=False)[0])
+
+
+def _drag_at_one_radius(result: Result) -> float | None:
+    """Mean drag (N) at depth R +- 0.1 R below first contact (R the projectile radius)."""
+    from ..post.drag_depth import drag_at_depth, fit_samples
+
+    samples, radius = fit_samples(result.run_dir), _projectile_radius(result)
+    if samples is None or not radius:
+        return None
+    return drag_at_depth(samples, float(radius), 0.1 * float(radius))
+
+
+register_observable(Observable(
+    "drag_coefficient_no_linear", _drag_coefficient_no_linear, "-", "relative", ("penetration",),
+    "C_D of the two-term fit F = C_D rho_t S v^2 / 2 + c (b = 0) of one penetration"))
+register_observable(Observable(
+    "drag_at_one_radius", _drag_at_one_radius, "N", "relative", ("penetration",),
+    "mean drag force at depth R +- 0.1 R below first contact (R the projectile radius), N"))

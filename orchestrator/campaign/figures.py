@@ -25,6 +25,7 @@ BUNDLED: dict[str, str] = {
     "ejecta_curves": "orchestrator.campaign.review_figures:ejecta_curves",
     "drag_curves": "orchestrator.campaign.review_figures:drag_curves",
     "drag_ensemble": "orchestrator.campaign.review_figures:drag_ensemble",
+    "drag_fig4_depth": "orchestrator.campaign.drag_fig4:drag_fig4_depth",
     "horn_recovery": "orchestrator.campaign.review_figures:horn_recovery",
     "dust_remnant": "orchestrator.campaign.review_figures:dust_remnant",
 }

@@ -15,7 +15,9 @@ intervals cover the true C_D and k in at least 90 % of trials.
 """
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -173,3 +175,87 @@ def integrate_penetration(speed0: float, mass: float, drag_coefficient: float, k
     speed, depth = np.array(vs), np.array(zs)
     drag = 0.5 * drag_coefficient * rho_t * area * speed**2 + b * speed + k * depth + c
     return speed, depth, drag
+
+
+def fixed_depth_fit(speed: np.ndarray, depth: np.ndarray, drag: np.ndarray, rho_t: float,
+                    area: float, k: float, k_err: float = 0.0) -> dict[str, float]:
+    """One run's C_D and c with the depth friction held at ``k``:
+    drag - k z = 1/2 C_D rho_t S v^2 + c.
+
+    For runs at one speed (where v^2 and z are too collinear for k to be fitted), with k taken
+    from a pooled fit over several speeds (:func:`pooled_depth_drag_fit`).
+
+    Parameters
+    ----------
+    speed, depth, drag : array
+        Samples in the fit window: speed (m/s), depth below first contact (m), drag (N).
+    rho_t : float
+        Bulk density of the bed, kg/m^3.
+    area : float
+        Cross-section S of the projectile, m^2.
+    k, k_err : float
+        The fixed depth coefficient and its standard error, N/m.
+
+    Returns
+    -------
+    dict
+        ``drag_coefficient`` (C_D), ``constant_force_N`` (c, N) and ``drag_coefficient_k_err``:
+        how far C_D moves when k moves by ``k_err``.  The fit is linear in k, so this is exact:
+        |dC_D/dk| k_err, with dC_D/dk = -(the v^2 coefficient of z regressed on v^2 and 1).
+    """
+    speed, depth, drag = (np.asarray(a, float) for a in (speed, depth, drag))
+    x = design_matrix(speed, depth, rho_t, area, linear=False)[:, [0, 2]]
+    coef, *_ = np.linalg.lstsq(x, drag - k * depth, rcond=None)
+    slope, *_ = np.linalg.lstsq(x, depth, rcond=None)
+    return {"drag_coefficient": float(coef[0]), "constant_force_N": float(coef[1]),
+            "drag_coefficient_k_err": float(abs(slope[0]) * k_err)}
+
+
+def fixed_depth_group_fit(series: Sequence[Series], rho_t: float, area: float, k: float,
+                          k_err: float = 0.0, one_run_sd: float = math.nan) -> dict[str, Any]:
+    """C_D of a group of impacts of one material with k held fixed (:func:`fixed_depth_fit`).
+
+    Every run gets the same say: C_D and c are the means of the single-run fits.  The error
+    combines the scatter over runs (sd / sqrt(n); with one run, ``one_run_sd``, the scatter of
+    single impacts measured on another group, NaN if not given) and the error of k (the same
+    for every run, so not reduced by averaging): err = sqrt(scatter^2 + k part^2).
+
+    Returns
+    -------
+    dict
+        ``runs``, ``runs_drag_coefficient`` (single-run C_D, run order), ``drag_coefficient``,
+        ``constant_force_N``, ``drag_coefficient_scatter_err``, ``drag_coefficient_k_err``,
+        ``drag_coefficient_err``; without a run with ``MIN_RUN_SAMPLES`` samples, only
+        ``runs`` = 0 and a ``note``.
+    """
+    fits = [fixed_depth_fit(*r, rho_t, area, k, k_err) for r in series
+            if len(r[0]) >= MIN_RUN_SAMPLES]
+    n = len(fits)
+    if n == 0:
+        return {"runs": 0, "note": f"no run with {MIN_RUN_SAMPLES} or more samples in its fit window"}
+    cd = np.array([f["drag_coefficient"] for f in fits])
+    scatter = float(np.std(cd, ddof=1) / math.sqrt(n)) if n >= 2 else float(one_run_sd)
+    k_part = float(np.mean([f["drag_coefficient_k_err"] for f in fits]))
+    return {"runs": n, "runs_drag_coefficient": cd.tolist(), "drag_coefficient": float(cd.mean()),
+            "constant_force_N": float(np.mean([f["constant_force_N"] for f in fits])),
+            "drag_coefficient_scatter_err": scatter, "drag_coefficient_k_err": k_part,
+            "drag_coefficient_err": float(math.hypot(scatter, k_part))}
+
+
+def fit_samples(run_dir: str | Path) -> Series | None:
+    """Speed (m/s), depth below first contact (m) and drag (N) inside a penetration case's fit
+    window (its ``penetration.json``), or None when the case wrote none."""
+    path = Path(run_dir) / "penetration.json"
+    if not path.exists():
+        return None
+    d = json.loads(path.read_text())
+    sel = np.array(d["in_fit"], bool)
+    return tuple(np.array(d[key], float)[sel] for key in ("speed_m_s", "depth_m", "drag_N"))
+
+
+def drag_at_depth(samples: Series, depth: float, half_width: float) -> float | None:
+    """Mean drag (N) of the fit-window samples within ``half_width`` (m) of ``depth`` (m) below
+    first contact, or None when none is there (the sphere stopped short, or the window ended)."""
+    _, z, f = samples
+    near = np.abs(z - depth) <= half_width
+    return float(f[near].mean()) if near.any() else None
