@@ -111,7 +111,7 @@ def _panel(ax: Any, groups: pd.DataFrame, vary: str) -> None:
         f = np.concatenate([s[2] for s in g["_samples"]])
         centre, mean, sem = _binned(v, f, int(g["runs"]))
         line = ax.errorbar(centre, mean, yerr=sem, fmt="o", ms=3, capsize=2,
-                           label=f"{vary} = {g[vary]:g} ({g['runs']} runs): C_D = "
+                           label=f"{vary} = {g[vary]:g} ({g['runs']} run{'s' * (g['runs'] > 1)}): C_D = "
                                  f"{g['drag_coefficient']:.2g} +- {g['drag_coefficient_err']:.2g}")
         vv = np.linspace(0.0, v.max(), 100)
         rho_s = g["bulk_density_kg_m3"] * g["cross_section_m2"]
