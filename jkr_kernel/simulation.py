@@ -15,6 +15,7 @@ from typing import Any, Callable
 import numba
 import numpy as np
 
+from . import checkpoint as _ckpt
 from . import params as P
 from .codegen import kernel_for
 from .effects import Effects, KernelSpec
@@ -445,6 +446,58 @@ class Simulation:
     def coordination_number(self) -> float:
         """Mean number of contacts per grain, 2 P / N."""
         return 2.0 * self.n_contacts / self._x.shape[0]
+
+    # ------------------------------------------------------------------ checkpoints
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """Every array this simulation holds, by attribute name (the kernel's whole state)."""
+        return {k: v for k, v in vars(self).items() if isinstance(v, np.ndarray)}
+
+    def _python_state(self) -> dict[str, Any]:
+        return {"step": int(self.step), "history": self.history, "last": self._last,
+                "kernel": self.kernel.__name__, "layout": dict(self.layout),
+                "dt": self.dt, "n": int(self._x.shape[0])}
+
+    def save_checkpoint(self, path: str | Any, extra: dict[str, np.ndarray] | None = None,
+                        extra_meta: dict[str, Any] | None = None) -> None:
+        """Write the complete state to ``path`` (``.npz``, atomically: temporary file + rename).
+
+        Every array attribute is saved (see :mod:`jkr_kernel.checkpoint`), so
+        :meth:`restore_checkpoint` continues bit for bit. ``extra`` arrays and the JSON-able
+        ``extra_meta`` of the caller travel with it. Call it between :meth:`run` calls or from
+        a run callback (the state is then synchronised).
+        """
+        meta = self._python_state()
+        meta["extra_meta"] = extra_meta or {}
+        _ckpt.save(path, self._arrays(), meta, extra)
+
+    def restore_checkpoint(self, source: str | Any) -> "_ckpt.Checkpoint":
+        """Replace this simulation's state by a checkpoint's (a path or a loaded
+        :class:`~jkr_kernel.checkpoint.Checkpoint`) and return the checkpoint (for its
+        ``extra`` arrays and ``extra_meta``).
+
+        The simulation must have been built for the same scene (material, effects, time step,
+        grains): its parameter vector, array set and layouts are checked, and a checkpoint that
+        does not fit raises :class:`~jkr_kernel.checkpoint.CheckpointError`. A checkpoint of
+        another kernel build (same layout) restores; its ``meta["kernel"]`` says which build
+        wrote it, and the run is then not bit-identical to an uninterrupted one.
+        """
+        ck = source if isinstance(source, _ckpt.Checkpoint) else _ckpt.load(source)
+        now = self._arrays()
+        _ckpt.check_compatible(now, ck.arrays, fixed=("_wall_table",))
+        if ck.arrays["_x"].shape != self._x.shape:
+            raise _ckpt.CheckpointError(f"the checkpoint has {ck.arrays['_x'].shape[0]} grains, "
+                                        f"this simulation {self._x.shape[0]}")
+        mine, theirs = self._params.copy(), ck.arrays["_params"].copy()
+        mine[P.P_PAR] = theirs[P.P_PAR] = 0.0   # the thread count may differ between sittings
+        if not np.array_equal(mine, theirs) or ck.meta.get("layout") != dict(self.layout):
+            raise _ckpt.CheckpointError("the checkpoint belongs to another scene (parameter "
+                                        "vector or contact-table layout differs)")
+        for name, arr in ck.arrays.items():
+            setattr(self, name, np.ascontiguousarray(arr))
+        self.step = int(ck.meta["step"])
+        self.history = list(ck.meta["history"])
+        self._last = dict(ck.meta["last"])
+        return ck
 
     def evaluate_forces(self) -> None:
         """Recompute forces/torques of the current state without moving (for tests)."""

@@ -1,0 +1,130 @@
+"""Checkpoints of a :class:`~jkr_kernel.simulation.Simulation`: every array it holds, written
+atomically to one ``.npz`` file, and read back so that continuing is bit-identical.
+
+What is saved is not a chosen list of fields but **every** ``numpy.ndarray`` attribute of the
+simulation (positions, velocities, spins, forces, torques, the Verlet reference positions, the
+neighbour list, the contact table with its pointer / spring / twist columns and slot lists,
+counters, dissipation totals, parameters, wall state, ids, ...), whatever their order: a kernel
+that permutes grains or contacts (spatial reordering at list rebuilds) still resumes exactly,
+since the permuted arrays and the ids are what is stored. The Python-side scalars (step, the
+energy-check history and the last check) go in as JSON (floats are written with ``repr``, which
+reads back exactly).
+
+File layout (``numpy.savez``, no pickles): ``sim/<attribute>`` arrays, ``extra/<name>`` arrays
+of the caller (e.g. the orchestrator's recorder), ``meta`` (a JSON string: format version,
+kernel module, contact-table layout, step, history, the caller's ``extra_meta``).
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: Bump when the meaning of a checkpoint file changes.
+FORMAT_VERSION = 1
+SIM_PREFIX = "sim/"
+EXTRA_PREFIX = "extra/"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be restored into this simulation (another scene, another
+    contact-table layout, a damaged file)."""
+
+
+@dataclass
+class Checkpoint:
+    """The contents of a checkpoint file.
+
+    Attributes
+    ----------
+    arrays : dict of str to ndarray
+        The simulation's arrays by attribute name.
+    extra : dict of str to ndarray
+        The caller's arrays.
+    meta : dict
+        Format version, kernel module name, layout, step, history, last check, ``extra_meta``.
+    """
+
+    arrays: dict[str, np.ndarray]
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def step(self) -> int:
+        """The step the checkpoint was taken at."""
+        return int(self.meta["step"])
+
+    @property
+    def extra_meta(self) -> dict[str, Any]:
+        """The caller's JSON metadata."""
+        return self.meta.get("extra_meta", {})
+
+
+def write_npz(path: str | os.PathLike[str], arrays: dict[str, np.ndarray]) -> None:
+    """Write ``arrays`` to ``path`` (``.npz``) atomically: a temporary file in the same folder,
+    flushed to disk, then renamed over ``path``; a reader (or a process killed mid-write) sees
+    the old file or the new one, never half of one."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def save(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], meta: dict[str, Any],
+         extra: dict[str, np.ndarray] | None = None) -> None:
+    """Write a checkpoint (see the module docstring for the layout)."""
+    data: dict[str, np.ndarray] = {SIM_PREFIX + k: v for k, v in arrays.items()}
+    for k, v in (extra or {}).items():
+        data[EXTRA_PREFIX + k] = np.asarray(v)
+    data["meta"] = np.array(json.dumps({"format": FORMAT_VERSION, **meta}))
+    write_npz(path, data)
+
+
+def load(path: str | os.PathLike[str]) -> Checkpoint:
+    """Read a checkpoint; a damaged or foreign file raises :class:`CheckpointError`."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            arrays = {k[len(SIM_PREFIX):]: z[k] for k in z.files if k.startswith(SIM_PREFIX)}
+            extra = {k[len(EXTRA_PREFIX):]: z[k] for k in z.files if k.startswith(EXTRA_PREFIX)}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+        raise CheckpointError(f"{path}: not a readable checkpoint ({err})") from err
+    if meta.get("format") != FORMAT_VERSION:
+        raise CheckpointError(f"{path}: checkpoint format {meta.get('format')!r}, this code "
+                              f"reads format {FORMAT_VERSION}")
+    return Checkpoint(arrays, extra, meta)
+
+
+def check_compatible(current: dict[str, np.ndarray], saved: dict[str, np.ndarray],
+                     fixed: tuple[str, ...]) -> None:
+    """Refuse a checkpoint whose arrays do not fit the simulation: another set of arrays,
+    another dtype or number of dimensions, another grain count, or other values of the
+    ``fixed`` arrays (scene constants such as the parameter vector)."""
+    if set(current) != set(saved):
+        raise CheckpointError(f"the checkpoint holds the arrays {sorted(saved)}, this "
+                              f"simulation {sorted(current)} (written by another kernel version)")
+    for name, now in current.items():
+        old = saved[name]
+        if old.dtype != now.dtype or old.ndim != now.ndim or old.shape[1:] != now.shape[1:]:
+            raise CheckpointError(f"array {name}: checkpoint {old.dtype}{old.shape}, this "
+                                  f"simulation {now.dtype}{now.shape} (another contact-table "
+                                  "layout or scene)")
+    for name in fixed:
+        if not np.array_equal(current[name], saved[name]):
+            raise CheckpointError(f"array {name} differs from the checkpoint's: the checkpoint "
+                                  "belongs to another scene (material, time step, grains)")

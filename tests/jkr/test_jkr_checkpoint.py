@@ -1,0 +1,121 @@
+"""Checkpoints: a run continued from a checkpoint is bit-identical to an uninterrupted one.
+
+The kernel is deterministic (tests/jkr/test_jkr_determinism.py); a checkpoint saves every array
+the simulation holds, so save -> new process-like Simulation -> restore -> run must give the
+very same bits as running straight through, whatever chunks the run was cut into.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+
+from jkr_kernel import Effects, Simulation
+from jkr_kernel import aggregates as A
+from jkr_kernel.checkpoint import CheckpointError, load
+
+KEYS = ("positions", "velocities", "omegas", "forces", "torques", "contacts", "ids")
+
+
+def _setup(m, n_each=60, v=20.0):
+    a = A.bpca(n_each, m.radius, seed=21)
+    b = A.bpca(n_each, m.radius, seed=22)
+    return A.collision_setup(a, b, m.radius, v, seed=23, gap=0.05 * m.radius)
+
+
+def _sim(m, c, effects=None, **kw):
+    return Simulation(c.positions, c.velocities, c.omegas, m, effects or Effects(),
+                      dt=0.02 * m.jkr_time, energy_check_every=100, **kw)
+
+
+def _assert_same(a: Simulation, b: Simulation) -> None:
+    sa, sb = a.state(), b.state()
+    for k in KEYS:
+        assert np.array_equal(sa[k], sb[k]), k
+    assert a.step == b.step
+    assert a.energies() == b.energies()
+    assert a.counters == b.counters
+    ha, hb = a.energy_history(), b.energy_history()
+    for k in ha:
+        assert np.array_equal(ha[k], hb[k]), k
+
+
+@pytest.mark.parametrize("effects", [Effects(), Effects(normal_damping=0.3)],
+                         ids=["rolling-sliding-twisting", "with-damping"])
+def test_restored_run_is_bit_identical(ice, tmp_path, effects):
+    c = _setup(ice)
+    straight = _sim(ice, c, effects).run(1500)
+    first = _sim(ice, c, effects).run(650)   # mid-collision, not on an energy-check boundary
+    # the aggregates touch before the checkpoint and keep making and breaking contacts after it
+    assert first.counters["formed"] > 0
+    path = tmp_path / "ck.npz"
+    first.save_checkpoint(path, extra={"mine": np.arange(3)}, extra_meta={"note": "x"})
+    resumed = _sim(ice, c, effects)
+    ck = resumed.restore_checkpoint(path)
+    assert ck.step == 650 and resumed.step == 650
+    assert np.array_equal(ck.extra["mine"], np.arange(3)) and ck.extra_meta == {"note": "x"}
+    resumed.run(850)
+    assert straight.counters["formed"] > first.counters["formed"]
+    _assert_same(straight, resumed)
+
+
+def test_chunked_run_is_bit_identical(ice):
+    # the engine cuts a run into callback chunks; the chunking must not change any bit
+    c = _setup(ice)
+    straight = _sim(ice, c).run(1200)
+    chunked = _sim(ice, c)
+    chunked.run(1200, callback_every=7, callback=lambda s: None)
+    _assert_same(straight, chunked)
+
+
+def test_checkpoint_saves_every_array(ice, tmp_path):
+    # whatever arrays the kernel holds (a reordering kernel adds permutations), all are saved
+    c = _setup(ice, 20)
+    sim = _sim(ice, c).run(100)
+    path = tmp_path / "ck.npz"
+    sim.save_checkpoint(path)
+    arrays = {k for k, v in vars(sim).items() if isinstance(v, np.ndarray)}
+    assert set(load(path).arrays) == arrays
+    assert {"_x", "_v", "_w", "_contact_pairs", "_contact_state", "_nbr", "_xref",
+            "_slots", "_dtot", "_cnt"} <= arrays
+
+
+def test_checkpoint_of_another_scene_is_refused(ice, silicate, tmp_path):
+    c = _setup(ice, 20)
+    path = tmp_path / "ck.npz"
+    _sim(ice, c).run(10).save_checkpoint(path)
+    with pytest.raises(CheckpointError, match="another scene"):
+        _sim(silicate, c).restore_checkpoint(path)
+    with pytest.raises(CheckpointError, match="layout|arrays"):
+        _sim(ice, c, Effects(rolling=False, sliding=False, twisting=False)).restore_checkpoint(path)
+    other = _setup(ice, 25)
+    with pytest.raises(CheckpointError, match="grains|another"):
+        _sim(ice, other).restore_checkpoint(path)
+
+
+def test_damaged_checkpoint_is_refused(ice, tmp_path):
+    path = tmp_path / "ck.npz"
+    path.write_bytes(b"PK\x03\x04 not really a zip")
+    with pytest.raises(CheckpointError, match="not a readable checkpoint"):
+        _sim(ice, _setup(ice, 10)).restore_checkpoint(path)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 threads")
+def test_resume_with_another_thread_count_is_bit_identical(ice, tmp_path):
+    # 2 x 1200 grains: the loops run in parallel (PAR_MIN = 2048); a run checkpointed with one
+    # thread and continued with two equals one run straight through with two
+    old = numba.get_num_threads()
+    c = _setup(ice, 1200, v=15.0)
+    try:
+        numba.set_num_threads(2)
+        straight = _sim(ice, c).run(160)
+        numba.set_num_threads(1)
+        first = _sim(ice, c).run(70)
+        first.save_checkpoint(tmp_path / "ck.npz")
+        numba.set_num_threads(2)
+        resumed = _sim(ice, c)
+        resumed.restore_checkpoint(tmp_path / "ck.npz")
+        resumed.run(90)
+    finally:
+        numba.set_num_threads(old)
+    _assert_same(straight, resumed)
