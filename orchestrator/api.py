@@ -150,7 +150,8 @@ def render(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | 
 def run(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | None = None, *,
         overrides: list[str] | None = None, np: int = 1, force: bool = False,
         engine: str | None = None, timeout: float | None = None,
-        progress: bool = False) -> Result:
+        progress: bool = False, checkpoint_every: float | None = 300.0,
+        checkpoint_every_steps: int | None = None) -> Result:
     """Validate, plan, run and analyse one scene.
 
     Parameters
@@ -170,6 +171,11 @@ def run(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | Non
         Wall-clock limit of the engine run, s.
     progress
         Show a progress bar on stderr.
+    checkpoint_every, checkpoint_every_steps
+        JKR-kernel aggregate and drop runs: wall time between checkpoints, s (None: never),
+        and/or steps between them. A case that did not finish (killed, timed out, failed)
+        and left a checkpoint continues from it when run again (``force`` starts it over);
+        the continued run is bit-identical to an uninterrupted one.
 
     Returns
     -------
@@ -178,7 +184,9 @@ def run(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | Non
         recorded in ``result.json`` (status ``failed``).
     """
     sc, plan, cid = _prepare(scene, overrides, engine)
-    eng = get_engine(plan.engine, np)
+    options = {"checkpoint_every_s": checkpoint_every,
+               "checkpoint_every_steps": checkpoint_every_steps} if plan.engine == "jkr" else {}
+    eng = get_engine(plan.engine, np, **options)
     root = Path(out) if out is not None else DEFAULT_ROOT
     directory = case_dir(root, sc.name, cid)
     existing = read_result(directory)
@@ -196,7 +204,8 @@ def run(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | Non
         existing = read_result(directory)  # another process may have finished it meanwhile
         if existing and existing.get("status") == FINISHED and not force:
             return Result.from_dict(existing, reused=True)
-        clear_case(directory)
+        resume = getattr(eng, "resume_files", None)
+        clear_case(directory, keep=resume(directory) if resume is not None and not force else set())
         return _run_locked(sc, plan, cid, eng, version, directory, np, timeout, progress)
 
 
@@ -280,6 +289,9 @@ class _ProgressBar:
             return
         if total and self._bar.total != total:
             self._bar.total = total
+            # a run continued from a checkpoint starts at its step: rate and ETA count from it
+            self._bar.initial = self._bar.n = min(step, total)
+            self._bar.start_t = self._bar._time()
         self._bar.n = min(step, total) if total else step
         self._bar.refresh()
 

@@ -1,6 +1,7 @@
 """The command line (click): thin; every verb calls the Python API.
 
     python -m orchestrator run SCENE [--out DIR] [--np N] [--set FIELD=VALUE ...] [--force] [--strict]
+                                     [--checkpoint-every SECONDS] [--progress/--no-progress]
     python -m orchestrator render SCENE [--out DIR]
     python -m orchestrator presets
     python -m orchestrator demo                      # one tiny case of every scene + report
@@ -58,10 +59,13 @@ def cli() -> None:
 
 
 def _run(scene: str, out: str | None, np_: int, sets: tuple[str, ...], force: bool,
-         engine: str | None, timeout: float | None, as_json: bool) -> None:
+         engine: str | None, timeout: float | None, as_json: bool,
+         checkpoint_every: float | None = 300.0, progress: bool | None = None) -> None:
     try:
         res = api.run(scene, out, overrides=list(sets), np=np_, force=force, engine=engine,
-                      timeout=timeout, progress=sys.stderr.isatty())
+                      timeout=timeout,
+                      progress=sys.stderr.isatty() if progress is None else progress,
+                      checkpoint_every=checkpoint_every if checkpoint_every else None)
     except ProblemsError as err:  # the scene, an override or --out
         _fail(err, 2)
     except ProgramNotFoundError as err:
@@ -93,13 +97,21 @@ def _run(scene: str, out: str | None, np_: int, sets: tuple[str, ...], force: bo
 @click.option("--json", "as_json", is_flag=True, help="print result.json instead of a summary")
 @click.option("--strict", is_flag=True, help="refuse a scene that cannot support its headline "
               "metric (bulk window, crater box, bed depth) instead of warning")
+@click.option("--checkpoint-every", type=click.FloatRange(min=0), default=300.0,
+              show_default=True, metavar="SECONDS",
+              help="JKR kernel: wall time between checkpoints (0: none); running an unfinished "
+              "case again continues from its last checkpoint")
+@click.option("--progress/--no-progress", default=None,
+              help="progress bar on stderr (default: when stderr is a terminal); kernel runs "
+              "also log progress and ETA to progress.log in the case directory")
 def run(scene: str, out: str | None, np_: int, sets: tuple[str, ...], force: bool,
-        engine: str | None, timeout: float | None, as_json: bool, strict: bool) -> None:
+        engine: str | None, timeout: float | None, as_json: bool, strict: bool,
+        checkpoint_every: float, progress: bool | None) -> None:
     """Run SCENE (a TOML file or a bundled preset name)."""
     from .scene.support import strict_support
 
     with strict_support() if strict else contextlib.nullcontext():
-        _run(scene, out, np_, sets, force, engine, timeout, as_json)
+        _run(scene, out, np_, sets, force, engine, timeout, as_json, checkpoint_every, progress)
 
 
 @cli.command()

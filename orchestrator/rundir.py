@@ -113,10 +113,11 @@ class CaseLock:
         self._fh.close()
 
 
-def clear_case(directory: Path) -> None:
-    """Remove everything in a case directory except its lock (for a clean re-run)."""
+def clear_case(directory: Path, keep: set[str] | frozenset[str] = frozenset()) -> None:
+    """Remove everything in a case directory except its lock and the files named in ``keep``
+    (for a clean re-run, or one that continues from a checkpoint the engine keeps)."""
     for child in directory.iterdir():
-        if child.name == LOCK_FILE:
+        if child.name == LOCK_FILE or child.name in keep:
             continue
         if child.is_dir() and not child.is_symlink():
             shutil.rmtree(child)

@@ -19,6 +19,8 @@ from ..errors import ImpossibleCombinationError, RunFailedError
 from ..plan import Plan
 from ..scene.kind import kind_of, registered_kinds
 from .execution import Execution, ProgressCallback
+from .kernel_checkpoint import (CHECKPOINT_FILE, PROGRESS_FILE, CaseCheckpoint,
+                                CheckpointPolicy, ProgressLog, peak_rss_bytes, poll_interval)
 from .kernel_setup import (grain_material, kernel_effects, make_simulation,  # noqa: F401
                            pair_state)
 
@@ -76,8 +78,11 @@ class KernelEngine:
 
     name = "jkr"
 
-    def __init__(self, threads: int | None = None):
+    def __init__(self, threads: int | None = None, checkpoint_every_s: float | None = 300.0,
+                 checkpoint_every_steps: int | None = None):
         self.threads = threads
+        #: When aggregate and drop runs write checkpoints (wall seconds or steps).
+        self.checkpoints = CheckpointPolicy(checkpoint_every_s, checkpoint_every_steps)
         self._state: dict[str, Any] | None = None
         self._files: tuple[int, str, dict[str, str]] | None = None  # (id(plan), case id, files)
 
@@ -130,11 +135,11 @@ class KernelEngine:
 
     def execute(self, plan: Plan, directory: Path, *, timeout: float | None = None,
                 progress: ProgressCallback | None = None) -> Execution:
-        """Run the kernel; write trajectory, final state and energies; collect metrics."""
-        import numba
+        """Run the kernel; write trajectory, final state and energies; collect metrics.
 
-        import jkr_kernel
-        from ..post.dump_writer import DumpWriter
+        Aggregate and drop runs write checkpoints (:mod:`.kernel_checkpoint`) and continue from
+        the case's checkpoint when there is one (a re-run after the process was killed)."""
+        import numba
 
         s = plan.scene
         if self.threads:
@@ -143,34 +148,131 @@ class KernelEngine:
             from .sticking import execute_sticking
             return execute_sticking(plan, directory, timeout=timeout, progress=progress)
         st = self._state or initial_state(plan)
-        r = grain_radius(s)
         t0 = time.perf_counter()
         sim = make_simulation(plan, st)
-        record = _Recorder(plan, st, directory, DumpWriter, r)
-        total = st["steps"]
+        session = _Session(plan, st, directory, sim, self.checkpoints)
+        session.run(progress, timeout, t0)
+        wall = time.perf_counter() - t0
+        metrics = session.record.metrics(sim)
+        session.finished()
+        steps_now = int(sim.step) - session.start_step
+        info = {"threads": numba.get_num_threads(), "counters": sim.counters,
+                "atom_steps_per_s": len(st["positions"]) * steps_now / wall if wall > 0 else None,
+                **session.info(wall)}
+        return Execution(wall_time_s=session.wall_before + wall, steps=int(sim.step),
+                         metrics=metrics, warnings=[*session.warnings,
+                                                    *metrics.pop("warnings", [])], info=info)
+
+    def resume_files(self, directory: Path) -> set[str]:
+        """The files of an unfinished case that a re-run continues from (``api.run`` keeps
+        them): the checkpoint, the trajectory written up to it, the progress log."""
+        if (directory / CHECKPOINT_FILE).exists():
+            return {CHECKPOINT_FILE, TRAJECTORY_FILE, PROGRESS_FILE}
+        return set()
+
+
+class _Session:
+    """One sitting of a kernel run: the recorder, the checkpoint (restored when the case has
+    one), the progress log, and the run loop between them."""
+
+    def __init__(self, plan: Plan, st: dict[str, Any], directory: Path, sim: Any,
+                 policy: CheckpointPolicy):
+        from ..post.dump_writer import DumpWriter
+
+        self.sim, self.st, self.total = sim, st, int(st["steps"])
+        self.pair = kind_of(plan.scene).kernel_samples_trajectory
+        # two-grain runs take seconds and sample the whole trajectory: no checkpoints
+        self.ckpt = CaseCheckpoint(directory, policy if not self.pair else CheckpointPolicy(None))
+        self.warnings: list[str] = []
+        ck = self._load()
+        self.record = _Recorder(plan, st, directory, DumpWriter, grain_radius(plan.scene),
+                                resume=None if ck is None else ck.extra_meta)
+        self.wall_before, self.sittings = 0.0, 1
+        if ck is not None:
+            self._restore(ck)
+        else:
+            self.record.sample(sim)
+        self.start_step = int(sim.step)
+        self.ckpt.start_at(sim.step)
+        self.log = ProgressLog(directory / PROGRESS_FILE, self.total, sim.step, len(st["positions"]))
+
+    def _load(self) -> Any:
+        from jkr_kernel.checkpoint import CheckpointError
+
+        try:
+            return self.ckpt.load()
+        except CheckpointError as err:
+            raise RunFailedError(f"the case's checkpoint cannot be read: {err}; run with "
+                                 "--force (force=True) to start the case over") from err
+
+    def _restore(self, ck: Any) -> None:
+        from jkr_kernel.checkpoint import CheckpointError
+
+        try:
+            self.sim.restore_checkpoint(ck)
+        except CheckpointError as err:
+            raise RunFailedError(f"the case's checkpoint does not fit this run: {err}; run "
+                                 "with --force (force=True) to start the case over") from err
+        self.record.restore(ck)
+        meta = ck.extra_meta
+        self.wall_before = float(meta.get("wall_time_s", 0.0))
+        self.sittings = int(meta.get("sittings", 1)) + 1
+        if ck.meta.get("kernel") != self.sim.kernel.__name__:
+            self.warnings.append(
+                f"resumed from a checkpoint written by kernel build {ck.meta.get('kernel')} "
+                f"with build {self.sim.kernel.__name__}: the run is not bit-identical to an "
+                "uninterrupted one")
+
+    def run(self, progress: ProgressCallback | None, timeout: float | None, t0: float) -> None:
+        """Run to the end, sampling, checkpointing and logging on the way."""
+        import jkr_kernel
+
+        sample_every = int(self.st["callback_every"])
+        tick = poll_interval(sample_every, len(self.st["positions"]),
+                             self.ckpt.policy.every_steps)
+        self.log.write(self.sim.step, f"sitting {self.sittings} starts", force=True)
 
         def callback(sim_: Any) -> bool:
-            record.sample(sim_)
+            if sim_.step % sample_every == 0 or sim_.step == self.total:
+                self.record.sample(sim_)
             if progress is not None:
-                progress(sim_.step, total)
+                progress(sim_.step, self.total)
+            if self.ckpt.due(sim_.step):
+                self.save(time.perf_counter() - t0)
+                self.log.write(sim_.step, f"checkpoint at step {sim_.step}", force=True)
+            else:
+                self.log.write(sim_.step)
             if timeout is not None and time.perf_counter() - t0 > timeout:
                 raise RunFailedError(f"the JKR kernel ran past the timeout of {timeout:g} s")
             return True
 
         try:
-            record.sample(sim)
-            sim.run(total, callback_every=st["callback_every"], callback=callback)
+            self.sim.run(self.total - self.sim.step, callback_every=tick, callback=callback)
+            if self.ckpt.policy.enabled and self.ckpt.last_step != self.sim.step:
+                self.save(time.perf_counter() - t0)   # the analysis can fail; the run is kept
         except jkr_kernel.NumericalInstabilityError as err:
             raise RunFailedError(f"the JKR kernel stopped at step {err.step}: {err} "
                                  f"(grains {list(err.grain_ids)[:10]})") from err
         finally:
-            record.close()
-        wall = time.perf_counter() - t0
-        metrics = record.metrics(sim)
-        info = {"threads": numba.get_num_threads(), "counters": sim.counters,
-                "atom_steps_per_s": len(st["positions"]) * total / wall if wall > 0 else None}
-        return Execution(wall_time_s=wall, steps=int(sim.step), metrics=metrics,
-                         warnings=metrics.pop("warnings", []), info=info)
+            self.record.close()
+        self.log.write(self.sim.step, "run done", force=True)
+
+    def save(self, wall_now: float) -> None:
+        """Write the checkpoint (the simulation and the recorder's samples)."""
+        extra, meta = self.record.checkpoint_data()
+        meta.update(wall_time_s=self.wall_before + wall_now, sittings=self.sittings)
+        self.ckpt.save(self.sim, extra, meta)
+
+    def finished(self) -> None:
+        """The case's metrics are in: its checkpoint is no longer needed."""
+        self.ckpt.remove()
+
+    def info(self, wall: float) -> dict[str, Any]:
+        """Facts of the run for ``result.json``'s info."""
+        rss = peak_rss_bytes()
+        return {"sittings": self.sittings, "resumed_from_step": self.start_step or None,
+                "checkpoints_written": self.ckpt.written, "wall_time_this_sitting_s": wall,
+                "peak_rss_bytes": rss, "peak_rss_bytes_per_grain": rss / len(self.st["positions"])}
 
 
 def _box(x: np.ndarray, r: float) -> np.ndarray:
@@ -198,12 +300,18 @@ def _dump_text(x, v, w, labels, r) -> str:
 class _Recorder:
     """Samples the simulation: dump frames, energies, and (pairs) the trajectory for analysis."""
 
-    def __init__(self, plan: Plan, st: dict[str, Any], directory: Path, writer_cls: Any, r: float):
+    def __init__(self, plan: Plan, st: dict[str, Any], directory: Path, writer_cls: Any, r: float,
+                 resume: dict[str, Any] | None = None):
         self.plan, self.st, self.dir, self.r = plan, st, directory, r
         every = plan.scene.output.dump_every
         self.dump_every = every
-        self.writer = writer_cls(directory / TRAJECTORY_FILE, boundary=("ss", "ss", "ss")) \
-            if every else None
+        self.writer = None
+        if every:
+            path = directory / TRAJECTORY_FILE
+            if resume is not None:  # drop the frames written after the checkpoint
+                with open(path, "ab") as fh:
+                    fh.truncate(int(resume.get("trajectory_bytes", 0)))
+            self.writer = writer_cls(path, boundary=("ss", "ss", "ss"), append=resume is not None)
         self.energy_rows: list[dict[str, float]] = []
         self.steps: list[int] = []
         self.pos: list[np.ndarray] = []
@@ -238,6 +346,31 @@ class _Recorder:
     def close(self) -> None:
         if self.writer is not None:
             self.writer.close()
+
+    def checkpoint_data(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """The samples so far as arrays and JSON-able data (for the run's checkpoint)."""
+        from ..post.dust_outcome import history_to_checkpoint
+
+        meta: dict[str, Any] = {"energy_rows": self.energy_rows, "trajectory_bytes": 0}
+        extra: dict[str, np.ndarray] = {}
+        if self.writer is not None:
+            self.writer.flush()
+            meta["trajectory_bytes"] = (self.dir / TRAJECTORY_FILE).stat().st_size
+        if self.remnants is not None:
+            arrays, meta["remnants"] = history_to_checkpoint(self.remnants)
+            extra.update({f"remnants_{k}": v for k, v in arrays.items()})
+        return extra, meta
+
+    def restore(self, ck: Any) -> None:
+        """Take the samples back from a checkpoint written by :meth:`checkpoint_data`."""
+        from ..post.dust_outcome import history_from_checkpoint
+
+        meta = ck.extra_meta
+        self.energy_rows = list(meta["energy_rows"])
+        if self.remnants is not None:
+            arrays = {k[len("remnants_"):]: v for k, v in ck.extra.items()
+                      if k.startswith("remnants_")}
+            history_from_checkpoint(self.remnants, arrays, meta["remnants"])
 
     def metrics(self, sim: Any) -> dict[str, Any]:
         state = sim.state()

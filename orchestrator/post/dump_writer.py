@@ -193,6 +193,11 @@ class DumpWriter:
             self._emit(text)
         self.frames_written += 1
 
+    def flush(self) -> None:
+        """Push what was written to the operating system (e.g. before noting the file's length
+        in a checkpoint)."""
+        self._f.flush()
+
     def write(self, frame: Frame) -> None:
         """Append a :class:`Frame` (its box is required)."""
         if frame.box is None:

@@ -334,3 +334,33 @@ def convergence(final: Classification, check: Classification | None, check_step:
                         f"{when}, {final.outcome.value} at the end; run longer "
                         f"(aggregates.duration_crossings)")
     return out, warnings
+
+
+def history_to_checkpoint(history: RemnantHistory) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """A :class:`RemnantHistory` as arrays and JSON-able data (for a run's checkpoint)."""
+    arrays: dict[str, np.ndarray] = {}
+    meta: dict[str, Any] = {"rows": history.rows, "first_contact_step": history.first_contact_step,
+                            "detached_before_contact": history.detached_before_contact,
+                            "check_step": None}
+    if history.start is not None:
+        arrays["start_positions"] = history.start["positions"]
+        arrays["start_velocities"] = history.start["velocities"]
+    if history.check is not None:
+        for key in ("positions", "velocities", "frag"):
+            arrays[f"check_{key}"] = history.check[key]
+        meta["check_step"] = int(history.check["step"])
+    return arrays, meta
+
+
+def history_from_checkpoint(history: RemnantHistory, arrays: dict[str, np.ndarray],
+                            meta: dict[str, Any]) -> None:
+    """Put the samples of :func:`history_to_checkpoint` back into ``history``."""
+    history.rows = list(meta["rows"])
+    history.first_contact_step = meta["first_contact_step"]
+    history.detached_before_contact = int(meta["detached_before_contact"])
+    if "start_positions" in arrays:
+        history.start = {"positions": arrays["start_positions"],
+                         "velocities": arrays["start_velocities"]}
+    if meta["check_step"] is not None:
+        history.check = {key: arrays[f"check_{key}"] for key in ("positions", "velocities", "frag")}
+        history.check["step"] = int(meta["check_step"])

@@ -1,0 +1,132 @@
+"""Long kernel runs survive: a case killed with SIGKILL after a checkpoint continues from it
+when run again, and the continued run is bit-identical to an uninterrupted one.
+
+The kill is real: the case runs in a subprocess (``api.run`` with a checkpoint every
+:data:`EVERY` steps), which gets ``kill -9`` as soon as its first checkpoint is on disk; the
+case lock it held (``flock``) dies with it, its ``result.json`` still says ``running``.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jkr_kernel.checkpoint import load
+from orchestrator import api
+from orchestrator.engines.kernel_checkpoint import (CHECKPOINT_FILE, CheckpointPolicy,
+                                                    poll_interval)
+from orchestrator.post.dump_text import DumpReader
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Two BPCA aggregates of 150 ice grains, head-on at 40 m/s (fragmentation with growth):
+#: ~14,600 steps, contacts made and broken all through the run.
+SCENE = {
+    "name": "agg-resume", "kind": "aggregate", "seed": 7,
+    "effects": ["adhesion", "sliding", "rolling", "twisting"],
+    "aggregates": {"material": "ice", "radius": 1e-7, "structure": "BPCA", "sizes": [150, 150],
+                   "speed": 40.0, "duration_crossings": 1.5},
+    "contact": {"model": "jkr"},
+    "output": {"dump_every": 3000},
+}
+EVERY = 1500
+RUNNER = ("import json, sys\nfrom orchestrator import api\n"
+          "api.run(json.loads(sys.argv[1]), sys.argv[2], checkpoint_every=None, "
+          "checkpoint_every_steps=int(sys.argv[3]))\n")
+
+
+def _final(res: api.Result) -> dict[str, np.ndarray]:
+    with DumpReader(res.path / "final.dump") as reader:
+        frame = list(reader)[-1]
+    return frame.columns
+
+
+def _kill_after_first_checkpoint(root: Path) -> Path:
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT),
+                                                                     os.environ.get("PYTHONPATH")])))
+    proc = subprocess.Popen([sys.executable, "-c", RUNNER, json.dumps(SCENE), str(root), str(EVERY)],
+                            cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 100
+    try:
+        while True:
+            found = list(root.glob(f"agg-resume/*/{CHECKPOINT_FILE}"))
+            if found or proc.poll() is not None or time.monotonic() > deadline:
+                break
+            time.sleep(0.005)
+        assert found, f"no checkpoint appeared (exit {proc.poll()}): {proc.stderr.read()[-2000:]}"
+        os.kill(proc.pid, signal.SIGKILL)
+        assert proc.wait(30) == -signal.SIGKILL      # killed, not finished
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return found[0].parent
+
+
+def test_killed_run_resumes_bit_identical(tmp_path):
+    straight = api.run(SCENE, tmp_path / "straight", checkpoint_every=None)
+    assert straight.ok and straight.info["checkpoints_written"] == 0
+    case = _kill_after_first_checkpoint(tmp_path / "killed")
+    assert json.loads((case / "result.json").read_text())["status"] == "running"
+    assert (case / ".lock").exists()                # left behind; its flock died with the process
+    step = load(case / CHECKPOINT_FILE).step
+    assert 0 < step < straight.steps
+
+    resumed = api.run(SCENE, tmp_path / "killed", checkpoint_every=None,
+                      checkpoint_every_steps=EVERY)
+    assert resumed.ok and resumed.case_id == straight.case_id
+    assert resumed.info["sittings"] == 2 and resumed.info["resumed_from_step"] >= step
+    assert resumed.steps == straight.steps
+    a, b = _final(straight), _final(resumed)
+    for k in ("x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz"):
+        assert np.array_equal(a[k], b[k]), k
+    assert resumed.metrics["energy"] == straight.metrics["energy"]
+    for key in ("outcome", "largest_remnant_over_larger_aggregate", "fragments",
+                "fragment_size_distribution", "convergence"):
+        assert resumed.metrics[key] == straight.metrics[key], key
+    # the samples before the kill came from the checkpoint, the rest from the second sitting
+    for name in ("energy.csv", "remnant.csv", "trajectory.dump"):
+        assert (case / name).read_bytes() == (straight.path / name).read_bytes(), name
+    assert not (case / CHECKPOINT_FILE).exists()    # removed once the case finished
+    assert "sitting 2 starts" in (case / "progress.log").read_text()
+
+
+def test_force_starts_a_killed_case_over(tmp_path):
+    case = _kill_after_first_checkpoint(tmp_path)
+    res = api.run(SCENE, tmp_path, force=True, checkpoint_every=None)
+    assert res.ok and res.info["sittings"] == 1 and res.info["resumed_from_step"] is None
+    assert res.path == case
+
+
+def test_a_damaged_checkpoint_is_reported(tmp_path):
+    from orchestrator.errors import RunFailedError
+
+    res = api.run(SCENE, tmp_path, checkpoint_every=None)
+    (res.path / "result.json").write_text('{"status": "running"}')
+    (res.path / CHECKPOINT_FILE).write_bytes(b"not a checkpoint")
+    with pytest.raises(RunFailedError, match="--force"):
+        api.run(SCENE, tmp_path, checkpoint_every=None)
+
+
+def test_poll_interval_divides_the_sample_interval():
+    assert poll_interval(72, 300) == 72                      # small runs: callbacks as before
+    assert poll_interval(450, 512_000) == 6                  # ~4e6 grain-steps: 7 -> divisor 6
+    assert poll_interval(449, 512_000) == 1                  # a prime: every step
+    assert poll_interval(1000, 300, every_steps=300) == 250
+    for s, n in ((450, 512_000), (1000, 300), (97, 10)):
+        assert s % poll_interval(s, n) == 0
+
+
+def test_checkpoint_policy():
+    p = CheckpointPolicy(every_s=10.0, every_steps=None)
+    assert not p.due(5, 9.9) and p.due(5, 10.0) and not p.due(0, 100.0)
+    assert CheckpointPolicy(None, 100).due(100, 0.0)
+    assert not CheckpointPolicy(None, None).enabled
+    with pytest.raises(ValueError):
+        CheckpointPolicy(every_s=0.0)
