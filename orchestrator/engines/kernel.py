@@ -116,9 +116,11 @@ class KernelEngine:
         return self.input_files(plan, case_id)[SETUP_FILE]
 
     def prepare(self, plan: Plan, directory: Path, case_id: str) -> None:
-        """Write the setup and the initial grains."""
+        """Write the setup and the initial grains (the texts are not kept: a 512,000-grain
+        initial dump is 0.1 GB)."""
         for name, text in self.input_files(plan, case_id).items():
             (directory / name).write_text(text)
+        self._files = None
 
     @staticmethod
     def _setup_json(plan: Plan, case_id: str, st: dict[str, Any]) -> str:
@@ -373,9 +375,14 @@ class _Recorder:
             history_from_checkpoint(self.remnants, arrays, meta["remnants"])
 
     def metrics(self, sim: Any) -> dict[str, Any]:
+        from ..post.dump_writer import DumpWriter
+
         state = sim.state()
-        (self.dir / FINAL_FILE).write_text(_dump_text(state["positions"], state["velocities"],
-                                                      state["omegas"], self.st["labels"], self.r))
+        x = state["positions"]
+        with DumpWriter(self.dir / FINAL_FILE, boundary=("ss", "ss", "ss")) as wr:  # streamed
+            wr.write_frame(int(state["step"]), _box(x, self.r),
+                           _columns(x, state["velocities"], state["omegas"], self.st["labels"],
+                                    self.r))
         self._write_energies()
         return kind_of(self.plan.scene).kernel_metrics(self.plan, self, sim)
 
