@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 
+import numpy as np
 import pytest
 
 from conftest import PAIR, needs_liggghts
@@ -79,6 +80,18 @@ def test_aggregate_collision_reports_fragments_and_structure(tmp_path):
     with DumpReader(res.path / "trajectory.dump") as reader:
         frames = list(reader)
     assert frames and all(f.n_atoms == 80 for f in frames)
+    # the final state for OVITO: origin (A = 0, B = 1) and fragment rank of every grain
+    with DumpReader(res.path / "remnant.dump") as reader:
+        (final,) = list(reader)
+    cols = final.columns
+    assert list(cols)[:6] == ["id", "type", "x", "y", "z", "radius"]
+    assert (cols["origin"] == 0).sum() == 40 and (cols["origin"] == 1).sum() == 40
+    assert np.array_equal(cols["type"], cols["origin"] + 1)
+    assert (cols["fragment"] == 0).sum() == n_big == m["largest_fragments_grains"][0]
+    origin = m["largest_remnant_origin"]
+    assert origin["A"] + origin["B"] == n_big and min(origin.values()) >= 39
+    png = (res.path / "remnant.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 10_000
 
 
 @needs_liggghts

@@ -27,6 +27,7 @@ from .kernel_setup import (grain_material, kernel_effects, make_simulation,  # n
 SETUP_FILE = "kernel.json"
 TRAJECTORY_FILE = "trajectory.dump"
 FINAL_FILE = "final.dump"
+INITIAL_FILE = "initial.dump"
 ENERGY_FILE = "energy.csv"
 #: Effects the kernel implements.
 SUPPORTED = {"adhesion", "sliding", "rolling", "twisting", "normal_damping", "friction", "gravity",
@@ -84,7 +85,7 @@ class KernelEngine:
         #: When aggregate and drop runs write checkpoints (wall seconds or steps).
         self.checkpoints = CheckpointPolicy(checkpoint_every_s, checkpoint_every_steps)
         self._state: dict[str, Any] | None = None
-        self._files: tuple[int, str, dict[str, str]] | None = None  # (id(plan), case id, files)
+        self._files: tuple[int, str, str] | None = None  # (id(plan), case id, set-up JSON)
 
     def version(self) -> str:
         """Kernel and numba versions."""
@@ -97,30 +98,35 @@ class KernelEngine:
         """Refuse what the kernel cannot run."""
         guard(plan)
 
+    def _setup(self, plan: Plan, case_id: str) -> str:
+        """The set-up JSON, guarded; the initial state behind it is built once per plan and
+        case (aggregate generation is not free) and kept for :meth:`execute`."""
+        if self._files is None or self._files[:2] != (id(plan), case_id):
+            guard(plan)
+            st = initial_state(plan)
+            self._state = st
+            self._files = (id(plan), case_id, self._setup_json(plan, case_id, st))
+        return self._files[2]
+
     def input_files(self, plan: Plan, case_id: str) -> dict[str, str]:
-        """The kernel's inputs as files: the setup (JSON) and the initial grains (dump).
-        Built once per plan and case (aggregate generation is not free)."""
-        if self._files is not None and self._files[:2] == (id(plan), case_id):
-            return self._files[2]
-        guard(plan)
-        st = initial_state(plan)
-        self._state = st
-        files = {SETUP_FILE: self._setup_json(plan, case_id, st),
-                 "initial.dump": _dump_text(st["positions"], st["velocities"], st["omegas"],
-                                            st["labels"], grain_radius(plan.scene))}
-        self._files = (id(plan), case_id, files)
-        return files
+        """The kernel's inputs as files: the setup (JSON) and the initial grains (dump)."""
+        setup = self._setup(plan, case_id)
+        st = self._state
+        return {SETUP_FILE: setup,
+                INITIAL_FILE: _dump_text(st["positions"], st["velocities"], st["omegas"],
+                                         st["labels"], grain_radius(plan.scene))}
 
     def render(self, plan: Plan, case_id: str) -> str:
         """The kernel's setup as text (the counterpart of a deck), guarded."""
-        return self.input_files(plan, case_id)[SETUP_FILE]
+        return self._setup(plan, case_id)
 
     def prepare(self, plan: Plan, directory: Path, case_id: str) -> None:
-        """Write the setup and the initial grains (the texts are not kept: a 512,000-grain
-        initial dump is 0.1 GB)."""
-        for name, text in self.input_files(plan, case_id).items():
-            (directory / name).write_text(text)
-        self._files = None
+        """Write the setup and the initial grains (streamed to the file: a 512,000-grain
+        initial dump is 0.1 GB of text)."""
+        (directory / SETUP_FILE).write_text(self._setup(plan, case_id))
+        st = self._state
+        _write_dump(directory / INITIAL_FILE, 0, st["positions"], st["velocities"], st["omegas"],
+                    st["labels"], grain_radius(plan.scene))
 
     @staticmethod
     def _setup_json(plan: Plan, case_id: str, st: dict[str, Any]) -> str:
@@ -288,6 +294,14 @@ def _columns(x: np.ndarray, v: np.ndarray, w: np.ndarray, labels: np.ndarray, r:
             "omegax": w[:, 0], "omegay": w[:, 1], "omegaz": w[:, 2], "radius": np.full(n, r)}
 
 
+def _write_dump(path: Path, step: int, x, v, w, labels, r) -> None:
+    """One frame of the grains to ``path``, streamed (no text of the whole frame in memory)."""
+    from ..post.dump_writer import DumpWriter
+
+    with DumpWriter(path, boundary=("ss", "ss", "ss")) as wr:
+        wr.write_frame(int(step), _box(x, r), _columns(x, v, w, labels, r))
+
+
 def _dump_text(x, v, w, labels, r) -> str:
     import io
 
@@ -375,14 +389,9 @@ class _Recorder:
             history_from_checkpoint(self.remnants, arrays, meta["remnants"])
 
     def metrics(self, sim: Any) -> dict[str, Any]:
-        from ..post.dump_writer import DumpWriter
-
         state = sim.state()
-        x = state["positions"]
-        with DumpWriter(self.dir / FINAL_FILE, boundary=("ss", "ss", "ss")) as wr:  # streamed
-            wr.write_frame(int(state["step"]), _box(x, self.r),
-                           _columns(x, state["velocities"], state["omegas"], self.st["labels"],
-                                    self.r))
+        _write_dump(self.dir / FINAL_FILE, int(state["step"]), state["positions"],
+                    state["velocities"], state["omegas"], self.st["labels"], self.r)
         self._write_energies()
         return kind_of(self.plan.scene).kernel_metrics(self.plan, self, sim)
 

@@ -17,6 +17,8 @@ import numpy as np
 
 from .dust_outcome import (Classification, RemnantHistory, classify_state,
                            contact_indices, convergence, detachment_warning, fragments)
+from .dust_views import (DUMP_FILE, PICTURE_FILE, draw_remnant, largest_fragments,
+                         remnant_origin, write_remnant_dump)
 
 __all__ = ["aggregate_metrics", "fragments", "outcome_metrics", "structure"]
 
@@ -68,7 +70,9 @@ def aggregate_metrics(state: dict[str, Any], labels: np.ndarray, r: float, plan:
                       energies: dict[str, float], directory: Path,
                       energy_rows: list[dict[str, float]],
                       history: RemnantHistory) -> dict[str, Any]:
-    """Metrics of an aggregate collision; writes ``energy.png``.
+    """Metrics of an aggregate collision; writes ``energy.png``, and the final state as
+    ``remnant.dump`` (OVITO-readable, origin and fragment per grain) and ``remnant.png``
+    (:mod:`.dust_views`).
 
     Parameters
     ----------
@@ -92,7 +96,9 @@ def aggregate_metrics(state: dict[str, Any], labels: np.ndarray, r: float, plan:
     Returns
     -------
     dict
-        Outcome class and remnants (:func:`outcome_metrics`), the convergence report under
+        Outcome class and remnants (:func:`outcome_metrics`), the largest remnant's grains by
+        origin (``largest_remnant_origin``), the ten largest fragments
+        (``largest_fragments_grains``), the convergence report under
         ``convergence``, its warnings under ``warnings`` (the engine moves them to the case's
         warnings), the largest remnant's structure, fragment sizes, energies.
     """
@@ -124,8 +130,14 @@ def aggregate_metrics(state: dict[str, Any], labels: np.ndarray, r: float, plan:
         "energy": {k: float(val) for k, val in energies.items()},
         "warnings": warnings,
     }
+    out["largest_remnant_origin"] = remnant_origin(labels, frag)
+    out["largest_fragments_grains"] = largest_fragments(frag)
     _state_support(out, n, int(big.sum()), len(sizes))
     _plot_energy(directory, energy_rows)
+    write_remnant_dump(directory / DUMP_FILE, x, r, labels, frag, int(state.get("step", 0)))
+    draw_remnant(directory / PICTURE_FILE, x, labels, frag,
+                 f"{n} grains: {final.outcome.value}, largest remnant / larger aggregate "
+                 f"{final.remnants.largest:.3f}, {final.remnants.fragments} fragments")
     return out
 
 

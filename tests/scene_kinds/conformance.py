@@ -47,6 +47,11 @@ def _layer_solid_fraction(final: Path) -> float:
     return float((4.0 / 3.0 * math.pi * r**3).sum() / ((hi[0] - lo[0]) * (hi[1] - lo[1]) * height))
 
 
+#: Kernel presets above this many grains are planned but not set up here (generating and
+#: placing 2 x 256,000 grains takes ~10 s and 0.3 GB; benchmarks/bench_jkr.py measures it).
+MAX_SET_UP_GRAINS = 50_000
+
+
 def tiny_plan(preset: str, overrides: list[str], engine: str | None, folder: Path):
     """The plan of a tiny variant of ``preset``, its dependencies replaced by synthetic beds
     (their final dump and a ``result.json`` with the bed's metrics)."""
@@ -105,6 +110,8 @@ class SceneKindConformance:
             folder = tmp_path / str(i)
             folder.mkdir()
             plan = tiny_plan(name, [], None, folder)
+            if plan.engine == "jkr" and plan.grain_count > MAX_SET_UP_GRAINS:
+                continue  # dust-paper: its set-up is measured by bench_jkr.py --setup-only
             files = get_engine(plan.engine).input_files(plan, "conformance")
             if plan.engine == "liggghts":
                 assert kind_named(self.kind).template is not None
