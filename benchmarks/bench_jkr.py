@@ -5,6 +5,9 @@
     python benchmarks/bench_jkr.py --scaling --large   # + N = 1e6
     python benchmarks/bench_jkr.py --n-agg 1000 --steps 300 --no-lammps
     python benchmarks/bench_jkr.py --n-agg 256000 --setup-only   # generation and set-up only
+    python benchmarks/bench_jkr.py --n-agg 256000 --steps 100 --repeat 1 --lammps-steps 50
+                                  # the 2 x 256,000 point (dust-paper's size): set-up, steps/s,
+                                  # process peak RSS per grain, LAMMPS on the same grains
 
 Measured in one run: the kernel on 1 and 2 threads (numba.set_num_threads) and, when the
 ``lammps`` module imports (pip ``lammps`` + ``mpich``; libmpi.so.12 is preloaded from the venv's
@@ -125,13 +128,20 @@ def tiled(c: A.CollisionSetup, copies: int, radius: float) -> tuple[np.ndarray, 
     return np.vstack(xs), np.vstack(vs)
 
 
-def run_kernel(x, v, m, dt, steps, threads, warm=20):
+def run_kernel(x, v, m, dt, steps, threads, warm=20, memory=None):
+    """Atom-steps per second of ``steps`` steps after ``warm`` untimed ones; ``memory`` (a
+    dict) receives the peak RSS while the simulation is built and run, and the build time."""
     numba.set_num_threads(threads)
-    sim = Simulation(x, v, None, m, Effects(), dt=dt, energy_check_every=max(steps, 1))
-    sim.run(warm)
-    t0 = time.perf_counter()
-    sim.run(steps)
-    el = time.perf_counter() - t0
+    with PeakRSS() as peak:
+        t0 = time.perf_counter()
+        sim = Simulation(x, v, None, m, Effects(), dt=dt, energy_check_every=max(steps, 1))
+        t_build = time.perf_counter() - t0
+        sim.run(warm)
+        t0 = time.perf_counter()
+        sim.run(steps)
+        el = time.perf_counter() - t0
+    if memory is not None:
+        memory.update(peak_rss=peak.peak, build_s=t_build)
     return x.shape[0] * steps / el, sim, el
 
 
@@ -219,11 +229,12 @@ def main(argv: list[str] | None = None) -> int:
     dt = args.dt_frac * m.jkr_time
     threads = [int(t) for t in args.threads.split(",")]
     res: dict = {"load_start": load(), "cpus": os.cpu_count(),
-                 "numba_threads": numba.config.NUMBA_NUM_THREADS}
+                 "numba_threads": numba.config.NUMBA_NUM_THREADS, "rss_start": rss()}
     print(f"# jkr_kernel benchmark: 2 x {args.n_agg} BPCA ice grains (r = 0.1 um), v = {args.v} "
           f"m/s, dt = {args.dt_frac} t_c = {dt:.3e} s")
     print(f"# cpus {os.cpu_count()}, numba threads {numba.config.NUMBA_NUM_THREADS}, "
-          f"load average {res['load_start']}")
+          f"load average {res['load_start']}, RSS after the imports "
+          f"{res['rss_start'] / 2**20:.0f} MiB")
     print(f"\n# set-up: two BPCA aggregates of {args.n_agg} (generated fresh), placed with "
           "collision_setup")
     res["setup"], _ = setup_point(args.n_agg, args.v, args.seed, m)
@@ -244,21 +255,27 @@ def main(argv: list[str] | None = None) -> int:
             print("  LAMMPS: python module 'lammps' not importable (pip install lammps mpich)")
     layer = None
     rates: dict[str, list[float]] = {}
+    peaks: dict[str, int] = {}
     # repetitions interleave the codes, so that a change of machine load hits all of them
     for rep in range(args.repeat):
         for th in threads:
-            rate, sim, el = run_kernel(x, v, m, dt, args.steps, th)
+            mem: dict = {}
+            rate, sim, el = run_kernel(x, v, m, dt, args.steps, th, memory=mem)
             layer = numba.threading_layer()
             rates.setdefault(f"k{th}", []).append(rate)
-            print(f"  [{rep}] kernel {th} thread(s): {rate / 1e6:.3f} M atom-steps/s ({el:.2f} s; "
-                  f"{sim.counters}; load {load()[0]:.2f})", flush=True)
+            peaks[f"k{th}"] = max(peaks.get(f"k{th}", 0), mem["peak_rss"])
+            print(f"  [{rep}] kernel {th} thread(s): {rate / 1e6:.3f} M atom-steps/s = "
+                  f"{rate / n:.3g} steps/s ({el:.2f} s; Simulation built in {mem['build_s']:.1f} s; "
+                  f"process peak RSS {mem['peak_rss'] / n:.0f} B/grain; {sim.counters}; "
+                  f"load {load()[0]:.2f})", flush=True)
+            del sim
         if use_lammps:
             lam, el = run_lammps(x, v, m, dt, args.lammps_steps or args.steps)
             rates.setdefault("lammps", []).append(lam)
             print(f"  [{rep}] LAMMPS 1 core: {lam / 1e6:.3f} M atom-steps/s ({el:.2f} s; "
                   f"load {load()[0]:.2f})", flush=True)
-    rows = [{"code": f"jkr_kernel ({layer})", "threads": th, "rates": rates[f"k{th}"]}
-            for th in threads]
+    rows = [{"code": f"jkr_kernel ({layer})", "threads": th, "rates": rates[f"k{th}"],
+             "peak_rss_bytes_per_grain": peaks[f"k{th}"] / n} for th in threads]
     if use_lammps:
         rows.append({"code": "LAMMPS GRANULAR (serial)", "threads": 1, "rates": rates["lammps"]})
     for rrow in rows:
@@ -268,15 +285,17 @@ def main(argv: list[str] | None = None) -> int:
     lam = rows[-1]["best"] if use_lammps else None
     lam_med = rows[-1]["median"] if use_lammps else None
     print(f"\nbest (median) of {args.repeat} interleaved repetitions:")
-    print("| code | threads | M atom-steps/s | vs 1 thread | per core vs LAMMPS |")
-    print("|---|---|---|---|---|")
+    print("| code | threads | M atom-steps/s | steps/s | vs 1 thread | per core vs LAMMPS "
+          "| process peak RSS B/grain |")
+    print("|---|---|---|---|---|---|---|")
     for rrow in rows:
         th = rrow["threads"]
         vs_l = (f"{rrow['best'] / th / lam:.2f}x ({rrow['median'] / th / lam_med:.2f}x)"
                 if lam else "-")
         sp = "-" if rrow["code"].startswith("LAMMPS") else f"{rrow['best'] / base:.2f}x"
+        mem = rrow.get("peak_rss_bytes_per_grain")
         print(f"| {rrow['code']} | {th} | {rrow['best'] / 1e6:.3f} ({rrow['median'] / 1e6:.3f}) "
-              f"| {sp} | {vs_l} |")
+              f"| {rrow['best'] / n:.3g} | {sp} | {vs_l} | {'-' if mem is None else f'{mem:.0f}'} |")
     res["collision"] = {"n": n, "rows": rows}
 
     if args.scaling:
