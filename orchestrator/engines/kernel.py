@@ -158,6 +158,10 @@ class KernelEngine:
         st = self._state or initial_state(plan)
         t0 = time.perf_counter()
         sim = make_simulation(plan, st)
+        # the simulation holds the grains now: keep no second copy (72 bytes per grain)
+        st = {**{k: v for k, v in st.items() if k not in ("positions", "velocities", "omegas")},
+              "n_grains": len(st["positions"])}
+        self._state = None
         session = _Session(plan, st, directory, sim, self.checkpoints)
         session.run(progress, timeout, t0)
         wall = time.perf_counter() - t0
@@ -165,7 +169,7 @@ class KernelEngine:
         session.finished()
         steps_now = int(sim.step) - session.start_step
         info = {"threads": numba.get_num_threads(), "counters": sim.counters,
-                "atom_steps_per_s": len(st["positions"]) * steps_now / wall if wall > 0 else None,
+                "atom_steps_per_s": st["n_grains"] * steps_now / wall if wall > 0 else None,
                 **session.info(wall)}
         return Execution(wall_time_s=session.wall_before + wall, steps=int(sim.step),
                          metrics=metrics, warnings=[*session.warnings,
@@ -202,7 +206,7 @@ class _Session:
             self.record.sample(sim)
         self.start_step = int(sim.step)
         self.ckpt.start_at(sim.step)
-        self.log = ProgressLog(directory / PROGRESS_FILE, self.total, sim.step, len(st["positions"]))
+        self.log = ProgressLog(directory / PROGRESS_FILE, self.total, sim.step, st["n_grains"])
 
     def _load(self) -> Any:
         from jkr_kernel.checkpoint import CheckpointError
@@ -236,7 +240,7 @@ class _Session:
         import jkr_kernel
 
         sample_every = int(self.st["callback_every"])
-        tick = poll_interval(sample_every, len(self.st["positions"]),
+        tick = poll_interval(sample_every, self.st["n_grains"],
                              self.ckpt.policy.every_steps)
         self.log.write(self.sim.step, f"sitting {self.sittings} starts", force=True)
 
@@ -280,7 +284,7 @@ class _Session:
         rss = peak_rss_bytes()
         return {"sittings": self.sittings, "resumed_from_step": self.start_step or None,
                 "checkpoints_written": self.ckpt.written, "wall_time_this_sitting_s": wall,
-                "peak_rss_bytes": rss, "peak_rss_bytes_per_grain": rss / len(self.st["positions"])}
+                "peak_rss_bytes": rss, "peak_rss_bytes_per_grain": rss / self.st["n_grains"]}
 
 
 def _box(x: np.ndarray, r: float) -> np.ndarray:
