@@ -92,7 +92,12 @@ def is_finished(directory: Path) -> bool:
 
 
 class CaseLock:
-    """Exclusive, non-blocking lock on a case directory for the life of a run."""
+    """Exclusive, non-blocking lock on a case directory for the life of a run.
+
+    An ``flock`` on ``.lock``: the operating system releases it when the holding process ends
+    in any way (``kill -9`` included), so a lock file left by a killed run is never stale. The
+    holder writes its process id into the file, for the message another process gets.
+    """
 
     def __init__(self, directory: Path):
         self.directory = directory
@@ -104,8 +109,16 @@ class CaseLock:
         try:
             fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError as err:
+            self._fh.seek(0)
+            holder = self._fh.read().strip()
             self._fh.close()
-            raise CaseBusyError(f"case {self.directory} is being run by another process") from err
+            who = f" (pid {holder})" if holder.isdigit() else ""
+            raise CaseBusyError(f"case {self.directory} is being run by another process{who}") \
+                from err
+        self._fh.seek(0)
+        self._fh.truncate()
+        self._fh.write(str(os.getpid()))
+        self._fh.flush()
         return self
 
     def __exit__(self, *exc: object) -> None:

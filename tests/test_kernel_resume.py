@@ -130,3 +130,29 @@ def test_checkpoint_policy():
     assert not CheckpointPolicy(None, None).enabled
     with pytest.raises(ValueError):
         CheckpointPolicy(every_s=0.0)
+
+
+def test_case_lock_names_its_holder_and_dies_with_it(tmp_path):
+    from orchestrator.errors import CaseBusyError
+    from orchestrator.rundir import CaseLock
+
+    code = ("import sys, time\nfrom pathlib import Path\nfrom orchestrator.rundir import CaseLock\n"
+            "with CaseLock(Path(sys.argv[1])):\n    print('locked', flush=True)\n"
+            "    time.sleep(60)\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT),
+                                                                     os.environ.get("PYTHONPATH")])))
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "locked"
+        with pytest.raises(CaseBusyError, match=f"pid {proc.pid}"):
+            with CaseLock(tmp_path):
+                pass
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    with CaseLock(tmp_path):          # the killed holder's lock file is there, and free
+        assert (tmp_path / ".lock").read_text() == str(os.getpid())
