@@ -251,7 +251,8 @@ class _Session:
                 progress(sim_.step, self.total)
             if self.ckpt.due(sim_.step):
                 self.save(time.perf_counter() - t0)
-                self.log.write(sim_.step, f"checkpoint at step {sim_.step}", force=True)
+                self.log.write(sim_.step, f"checkpoint at step {sim_.step}, "
+                               f"{self.record.closure_note()}", force=True)
             else:
                 self.log.write(sim_.step)
             if timeout is not None and time.perf_counter() - t0 > timeout:
@@ -366,6 +367,16 @@ class _Recorder:
     def close(self) -> None:
         if self.writer is not None:
             self.writer.close()
+
+    def closure_note(self) -> str:
+        """The energy books so far: (total - total at the start) over the kinetic energy at the
+        start, at the last sample, and the share of it dissipated."""
+        if len(self.energy_rows) < 2:
+            return "energy closure: no samples yet"
+        first, last = self.energy_rows[0], self.energy_rows[-1]
+        k0 = first["kinetic"] or float("nan")
+        return (f"energy closure (total - total_0)/K_0 = {(last['total'] - first['total']) / k0:.2e}"
+                f" at step {last['step']}, dissipated {last['dissipated'] / k0:.3g} K_0")
 
     def checkpoint_data(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """The samples so far as arrays and JSON-able data (for the run's checkpoint)."""
