@@ -54,6 +54,10 @@ class Checkpoint:
     arrays: dict[str, np.ndarray]
     extra: dict[str, np.ndarray] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
+    #: (shape, dtype) of every simulation array in the file, read from the headers only.
+    headers: dict[str, tuple[tuple[int, ...], np.dtype]] = field(default_factory=dict)
+    #: The file it was read from (arrays not loaded yet are read from it one at a time).
+    path: Path | None = None
 
     @property
     def step(self) -> int:
@@ -95,36 +99,69 @@ def save(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], meta: dict
     write_npz(path, data)
 
 
-def load(path: str | os.PathLike[str]) -> Checkpoint:
-    """Read a checkpoint; a damaged or foreign file raises :class:`CheckpointError`."""
+def _headers(path: str | os.PathLike[str]) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """(shape, dtype) of the simulation arrays of an ``.npz``, from the ``.npy`` headers."""
+    out = {}
+    with zipfile.ZipFile(path) as zf:
+        for info in zf.infolist():
+            name = info.filename.removesuffix(".npy")
+            if not name.startswith(SIM_PREFIX):
+                continue
+            with zf.open(info) as fh:
+                major, _ = np.lib.format.read_magic(fh)
+                read = (np.lib.format.read_array_header_1_0 if major == 1
+                        else np.lib.format.read_array_header_2_0)
+                shape, _, dtype = read(fh)
+            out[name[len(SIM_PREFIX):]] = (tuple(shape), np.dtype(dtype))
+    return out
+
+
+def load(path: str | os.PathLike[str], with_arrays: bool = True) -> Checkpoint:
+    """Read a checkpoint; a damaged or foreign file raises :class:`CheckpointError`.
+
+    ``with_arrays=False`` reads the metadata, the caller's ``extra`` arrays and the headers of
+    the simulation arrays only; :meth:`Simulation.restore_checkpoint` then reads the arrays one
+    at a time (a resumed run never holds two copies of the kernel state)."""
     try:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
-            arrays = {k[len(SIM_PREFIX):]: z[k] for k in z.files if k.startswith(SIM_PREFIX)}
+            arrays = ({k[len(SIM_PREFIX):]: z[k] for k in z.files if k.startswith(SIM_PREFIX)}
+                      if with_arrays else {})
             extra = {k[len(EXTRA_PREFIX):]: z[k] for k in z.files if k.startswith(EXTRA_PREFIX)}
+        headers = _headers(path)
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
         raise CheckpointError(f"{path}: not a readable checkpoint ({err})") from err
     if meta.get("format") != FORMAT_VERSION:
         raise CheckpointError(f"{path}: checkpoint format {meta.get('format')!r}, this code "
                               f"reads format {FORMAT_VERSION}")
-    return Checkpoint(arrays, extra, meta)
+    return Checkpoint(arrays, extra, meta, headers, Path(path))
 
 
-def check_compatible(current: dict[str, np.ndarray], saved: dict[str, np.ndarray],
-                     fixed: tuple[str, ...]) -> None:
+def read_arrays(ck: Checkpoint, names: list[str] | tuple[str, ...]):
+    """Yield ``(name, array)`` of the simulation arrays ``names``, one at a time (from memory
+    when the checkpoint was loaded with its arrays, else from its file)."""
+    if ck.arrays:
+        for name in names:
+            yield name, ck.arrays[name]
+        return
+    try:
+        with np.load(ck.path, allow_pickle=False) as z:
+            for name in names:
+                yield name, z[SIM_PREFIX + name]
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+        raise CheckpointError(f"{ck.path}: not a readable checkpoint ({err})") from err
+
+
+def check_compatible(current: dict[str, np.ndarray],
+                     headers: dict[str, tuple[tuple[int, ...], np.dtype]]) -> None:
     """Refuse a checkpoint whose arrays do not fit the simulation: another set of arrays,
-    another dtype or number of dimensions, another grain count, or other values of the
-    ``fixed`` arrays (scene constants such as the parameter vector)."""
-    if set(current) != set(saved):
-        raise CheckpointError(f"the checkpoint holds the arrays {sorted(saved)}, this "
+    another dtype, number of dimensions or trailing dimensions (tables may have grown)."""
+    if set(current) != set(headers):
+        raise CheckpointError(f"the checkpoint holds the arrays {sorted(headers)}, this "
                               f"simulation {sorted(current)} (written by another kernel version)")
     for name, now in current.items():
-        old = saved[name]
-        if old.dtype != now.dtype or old.ndim != now.ndim or old.shape[1:] != now.shape[1:]:
-            raise CheckpointError(f"array {name}: checkpoint {old.dtype}{old.shape}, this "
+        shape, dtype = headers[name]
+        if dtype != now.dtype or len(shape) != now.ndim or shape[1:] != now.shape[1:]:
+            raise CheckpointError(f"array {name}: checkpoint {dtype}{shape}, this "
                                   f"simulation {now.dtype}{now.shape} (another contact-table "
                                   "layout or scene)")
-    for name in fixed:
-        if not np.array_equal(current[name], saved[name]):
-            raise CheckpointError(f"array {name} differs from the checkpoint's: the checkpoint "
-                                  "belongs to another scene (material, time step, grains)")

@@ -481,18 +481,20 @@ class Simulation:
         another kernel build (same layout) restores; its ``meta["kernel"]`` says which build
         wrote it, and the run is then not bit-identical to an uninterrupted one.
         """
-        ck = source if isinstance(source, _ckpt.Checkpoint) else _ckpt.load(source)
-        now = self._arrays()
-        _ckpt.check_compatible(now, ck.arrays, fixed=("_wall_table",))
-        if ck.arrays["_x"].shape != self._x.shape:
-            raise _ckpt.CheckpointError(f"the checkpoint has {ck.arrays['_x'].shape[0]} grains, "
+        ck = source if isinstance(source, _ckpt.Checkpoint) else _ckpt.load(source, False)
+        _ckpt.check_compatible(self._arrays(), ck.headers)
+        if ck.headers["_x"][0] != self._x.shape:
+            raise _ckpt.CheckpointError(f"the checkpoint has {ck.headers['_x'][0][0]} grains, "
                                         f"this simulation {self._x.shape[0]}")
-        mine, theirs = self._params.copy(), ck.arrays["_params"].copy()
+        small = dict(_ckpt.read_arrays(ck, ("_params", "_wall_table")))
+        mine, theirs = self._params.copy(), small["_params"].copy()
         mine[P.P_PAR] = theirs[P.P_PAR] = 0.0   # the thread count may differ between sittings
-        if not np.array_equal(mine, theirs) or ck.meta.get("layout") != dict(self.layout):
+        if (not np.array_equal(mine, theirs) or ck.meta.get("layout") != dict(self.layout)
+                or not np.array_equal(small["_wall_table"], self._wall_table)):
             raise _ckpt.CheckpointError("the checkpoint belongs to another scene (parameter "
-                                        "vector or contact-table layout differs)")
-        for name, arr in ck.arrays.items():
+                                        "vector, walls or contact-table layout differs)")
+        # one array at a time: each replaced array is freed before the next is read
+        for name, arr in _ckpt.read_arrays(ck, sorted(ck.headers)):
             setattr(self, name, np.ascontiguousarray(arr))
         self.step = int(ck.meta["step"])
         self.history = list(ck.meta["history"])

@@ -163,7 +163,7 @@ class CaseCheckpoint:
         """The case's checkpoint (a :class:`jkr_kernel.checkpoint.Checkpoint`) or None."""
         from jkr_kernel.checkpoint import load
 
-        return load(self.path) if self.path.exists() else None
+        return load(self.path, with_arrays=False) if self.path.exists() else None
 
     def start_at(self, step: int) -> None:
         """Count the next interval from ``step`` (the step the run starts or resumes at)."""
