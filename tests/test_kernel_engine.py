@@ -170,3 +170,21 @@ def test_crosscheck_pile_agrees_between_kernel_and_liggghts(tmp_path):
     assert set(runs) == {"liggghts", "jkr"}
     for d in runs.values():
         assert read_result(d)["status"] == "finished" and (d / "final.dump").exists()
+
+
+def test_dust_paper_preset_produces_its_outputs_small(tmp_path):
+    # the preset's own path at 2 x 40 grains (2 x 256,000 take hours): class, remnant sizes,
+    # origin split, the OVITO dump and the picture are all there when the run finishes
+    res = api.run("dust-paper", tmp_path, overrides=["aggregates.sizes=[40, 40]",
+                                                      "aggregates.duration_crossings=1.0"],
+                  checkpoint_every_steps=500)
+    m = res.metrics
+    assert res.ok and m["outcome"] in {o for o in (
+        "hit_and_stick", "sticking_with_restructuring", "bouncing",
+        "fragmentation_with_growth", "fragmentation_without_growth")}
+    assert sum(m["largest_remnant_origin"].values()) == m["largest_fragments_grains"][0]
+    assert res.info["checkpoints_written"] >= 1 and not (res.path / "checkpoint.npz").exists()
+    for name in ("remnant.dump", "remnant.png", "final.dump", "energy.csv", "remnant.csv",
+                 "progress.log"):
+        assert (res.path / name).stat().st_size > 0, name
+    assert load_scene("dust-paper").aggregates.sizes == [256000, 256000]
