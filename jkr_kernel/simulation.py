@@ -420,6 +420,10 @@ class Simulation:
         keys = self.history[0].keys()
         return {k: np.array([h[k] for h in self.history]) for k in keys}
 
+    def _contact_ids(self) -> np.ndarray:
+        """Grain ids (P, 2) of the live contacts (without the state columns' copies)."""
+        return self.ids[self._contact_pairs[:self.n_contacts, :2].astype(np.int64)]
+
     def contacts(self) -> dict[str, np.ndarray]:
         """Live contacts: grain ids (P, 2), indices (P, 2), and the contact-state columns."""
         npair = self.n_contacts
@@ -440,7 +444,7 @@ class Simulation:
         return {"positions": self._x.copy(), "velocities": self._v.copy(),
                 "omegas": self._w.copy(), "forces": self._f.copy(),
                 "torques": self._t.copy() if self._t.shape[0] == n else np.zeros((n, 3)),
-                "ids": self.ids.copy(), "contacts": self.contacts()["ids"],
+                "ids": self.ids.copy(), "contacts": self._contact_ids(),
                 "step": np.int64(self.step), "time": np.float64(self.time)}
 
     def coordination_number(self) -> float:
