@@ -156,3 +156,26 @@ def test_case_lock_names_its_holder_and_dies_with_it(tmp_path):
             proc.wait()
     with CaseLock(tmp_path):          # the killed holder's lock file is there, and free
         assert (tmp_path / ".lock").read_text() == str(os.getpid())
+
+
+def test_cli_checkpoint_flags(tmp_path):
+    from click.testing import CliRunner
+
+    from orchestrator.cli import cli
+
+    scene = tmp_path / "agg.toml"
+    scene.write_text('name = "agg-cli"\nkind = "aggregate"\n'
+                     'effects = ["adhesion", "sliding", "rolling", "twisting"]\n'
+                     '[aggregates]\nmaterial = "ice"\nradius = 1e-7\nsizes = [20, 20]\n'
+                     'speed = 10.0\nduration_crossings = 0.5\nmin_duration_jkr_times = 20.0\n'
+                     '[contact]\nmodel = "jkr"\n')
+    for every, written in (("0", 0), ("0.05", None)):
+        out = tmp_path / f"runs{every}"
+        res = CliRunner().invoke(cli, ["run", str(scene), "--out", str(out), "--json",
+                                       "--checkpoint-every", every, "--no-progress"])
+        assert res.exit_code == 0, res.output
+        info = json.loads(res.output)["info"]
+        if written is not None:
+            assert info["checkpoints_written"] == written
+        else:   # one at least 50 ms into the run, and the final one
+            assert info["checkpoints_written"] >= 2
