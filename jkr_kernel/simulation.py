@@ -497,8 +497,12 @@ class Simulation:
                 or not np.array_equal(small["_wall_table"], self._wall_table)):
             raise _ckpt.CheckpointError("the checkpoint belongs to another scene (parameter "
                                         "vector, walls or contact-table layout differs)")
-        # one array at a time: each replaced array is freed before the next is read
-        for name, arr in _ckpt.read_arrays(ck, sorted(ck.headers)):
+        # one array at a time, each freed before its replacement is read (the peak is the
+        # state plus nothing, not two states); a failure past this point leaves the
+        # simulation unusable, which the caller learns from the CheckpointError
+        for name in sorted(ck.headers):
+            setattr(self, name, None)
+            (_, arr), = _ckpt.read_arrays(ck, (name,))
             setattr(self, name, np.ascontiguousarray(arr))
         self.step = int(ck.meta["step"])
         self.history = list(ck.meta["history"])

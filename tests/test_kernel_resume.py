@@ -77,6 +77,8 @@ def test_killed_run_resumes_bit_identical(tmp_path):
     assert (case / ".lock").exists()                # left behind; its flock died with the process
     step = load(case / CHECKPOINT_FILE).step
     assert 0 < step < straight.steps
+    half = case / f".{CHECKPOINT_FILE}.x1y2.tmp"     # as a kill during a checkpoint write leaves
+    half.write_bytes(b"PK half a checkpoint")
 
     resumed = api.run(SCENE, tmp_path / "killed", checkpoint_every=None,
                       checkpoint_every_steps=EVERY)
@@ -94,6 +96,7 @@ def test_killed_run_resumes_bit_identical(tmp_path):
     for name in ("energy.csv", "remnant.csv", "trajectory.dump"):
         assert (case / name).read_bytes() == (straight.path / name).read_bytes(), name
     assert not (case / CHECKPOINT_FILE).exists()    # removed once the case finished
+    assert not half.exists()
     assert "sitting 2 starts" in (case / "progress.log").read_text()
 
 
