@@ -15,7 +15,10 @@ from golden.regen import GOLDEN, VARIANTS, preset_names, render_preset, stored_f
 from orchestrator.scene.loader import load_scene
 from orchestrator.scene.model import EFFECTS, KERNEL_EFFECTS
 
-NAMES = preset_names()
+#: Presets whose render takes tens of seconds (dust-paper generates and places 2 x 256,000
+#: grains and digests a 59 MB initial dump, ~30 s on the loaded 2-core machine).
+SLOW = {"dust-paper"}
+NAMES = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in preset_names()]
 
 #: The deck commands each LIGGGHTS effect renders (a regular expression on a command line);
 #: None for the effects only the JKR kernel implements (no LIGGGHTS deck has them: the
