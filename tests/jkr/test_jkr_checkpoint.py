@@ -119,3 +119,20 @@ def test_resume_with_another_thread_count_is_bit_identical(ice, tmp_path):
     finally:
         numba.set_num_threads(old)
     _assert_same(straight, resumed)
+
+
+#: The simulation's attributes that are not arrays: what the constructor derives from its
+#: inputs (rebuilt identically when the same case is set up again) and the Python-side state
+#: the checkpoint carries in its JSON (step, history, last check).
+CONSTRUCTED = {"model", "material", "effects", "hertz", "gravity", "walls", "spec", "v_ref", "dt",
+               "skin", "energy_check_every", "energy_tolerance", "max_overlap", "layout",
+               "kernel"}
+IN_META = {"step", "history", "_last"}
+
+
+def test_no_state_outside_the_saved_arrays(ice):
+    # a new piece of run state (a permutation kept in a list, a tuple of arrays) would not be
+    # in the checkpoint: it must be an ndarray attribute, or be added to the checkpoint's meta
+    sim = _sim(ice, _setup(ice, 20)).run(50)
+    other = {k for k, v in vars(sim).items() if not isinstance(v, np.ndarray)}
+    assert other == CONSTRUCTED | IN_META, sorted(other ^ (CONSTRUCTED | IN_META))
