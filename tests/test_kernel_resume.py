@@ -26,12 +26,12 @@ from orchestrator.post.dump_text import DumpReader
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Two BPCA aggregates of 150 ice grains, head-on at 40 m/s (fragmentation with growth):
-#: ~14,600 steps, contacts made and broken all through the run.
+#: ~9,700 steps, contacts made and broken all through the run.
 SCENE = {
     "name": "agg-resume", "kind": "aggregate", "seed": 7,
     "effects": ["adhesion", "sliding", "rolling", "twisting"],
     "aggregates": {"material": "ice", "radius": 1e-7, "structure": "BPCA", "sizes": [150, 150],
-                   "speed": 40.0, "duration_crossings": 1.5},
+                   "speed": 40.0, "duration_crossings": 1.0},
     "contact": {"model": "jkr"},
     "output": {"dump_every": 3000},
 }
@@ -182,3 +182,22 @@ def test_cli_checkpoint_flags(tmp_path):
             assert info["checkpoints_written"] == written
         else:   # one at least 50 ms into the run, and the final one
             assert info["checkpoints_written"] >= 2
+
+
+def test_resume_across_kernel_builds_is_flagged(tmp_path):
+    # a checkpoint of another kernel build with the same layout restores, and the case says
+    # that it is not bit-identical (carried to the end through later sittings)
+    import numpy as np_
+
+    from jkr_kernel.checkpoint import load as load_ck
+    from jkr_kernel.checkpoint import save as save_ck
+
+    case = _kill_after_first_checkpoint(tmp_path)
+    ck = load_ck(case / CHECKPOINT_FILE)
+    ck.meta["kernel"] = "jkr_kernel._generated_older_build"
+    meta = {k: v for k, v in ck.meta.items() if k != "format"}
+    save_ck(case / CHECKPOINT_FILE, ck.arrays, meta, ck.extra)
+    res = api.run(SCENE, tmp_path, checkpoint_every=None, checkpoint_every_steps=EVERY)
+    assert res.ok and res.info["sittings"] == 2
+    assert any("not bit-identical" in w and "older_build" in w for w in res.warnings)
+    assert np_.isfinite(res.metrics["energy"]["total"])

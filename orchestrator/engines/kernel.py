@@ -229,11 +229,12 @@ class _Session:
         meta = ck.extra_meta
         self.wall_before = float(meta.get("wall_time_s", 0.0))
         self.sittings = int(meta.get("sittings", 1)) + 1
+        self.warnings = list(meta.get("warnings", []))  # of earlier sittings
         if ck.meta.get("kernel") != self.sim.kernel.__name__:
             self.warnings.append(
-                f"resumed from a checkpoint written by kernel build {ck.meta.get('kernel')} "
-                f"with build {self.sim.kernel.__name__}: the run is not bit-identical to an "
-                "uninterrupted one")
+                f"sitting {self.sittings} resumed from a checkpoint written by kernel build "
+                f"{ck.meta.get('kernel')} with build {self.sim.kernel.__name__}: the run is "
+                "not bit-identical to an uninterrupted one")
 
     def run(self, progress: ProgressCallback | None, timeout: float | None, t0: float) -> None:
         """Run to the end, sampling, checkpointing and logging on the way."""
@@ -273,7 +274,8 @@ class _Session:
     def save(self, wall_now: float) -> None:
         """Write the checkpoint (the simulation and the recorder's samples)."""
         extra, meta = self.record.checkpoint_data()
-        meta.update(wall_time_s=self.wall_before + wall_now, sittings=self.sittings)
+        meta.update(wall_time_s=self.wall_before + wall_now, sittings=self.sittings,
+                    warnings=self.warnings)
         self.ckpt.save(self.sim, extra, meta)
 
     def finished(self) -> None:
