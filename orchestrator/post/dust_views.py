@@ -6,9 +6,8 @@ picture of the remnant and the fragments, coloured by the aggregate each grain c
 ``aggregates.sizes``), 1 for B; ``type`` = origin + 1 (what OVITO colours by default);
 ``fragment`` the rank of the grain's fragment by size (0 = the largest remnant, 1 the second,
 ...; ties in the order of the fragment labels). OVITO reads it with its LAMMPS dump reader
-(radius column -> particle radius). ``remnant.png`` projects the grains on the x-z and x-y
-planes (the collision runs along x): the largest remnant in full colour, the other fragments
-in light colours on top of it.
+(radius column -> particle radius). ``remnant.png`` shows the largest remnant and, beside it,
+the other fragments, coloured by origin (:func:`draw_remnant`).
 """
 from __future__ import annotations
 
@@ -18,7 +17,7 @@ import numpy as np
 
 DUMP_FILE = "remnant.dump"
 PICTURE_FILE = "remnant.png"
-#: Colours of aggregates A and B: (remnant, other fragments).
+#: Colours of aggregates A and B (full, light).
 COLOURS = {0: ("#1f4e9c", "#8fb4ea"), 1: ("#c8551b", "#f3b58f")}
 
 
@@ -49,36 +48,49 @@ def write_remnant_dump(path: Path, x: np.ndarray, r: float, labels: np.ndarray,
 
 def _marker_size(n: int) -> float:
     """Scatter marker area (points^2) that keeps 10^2 to 10^6 grains readable."""
-    return float(np.clip(4000.0 / max(n, 1), 0.05, 20.0))
+    return float(np.clip(20000.0 / max(n, 1), 0.1, 20.0))
+
+
+def _scatter_by_origin(ax, xy: np.ndarray, labels: np.ndarray, size: float, shade: int) -> None:
+    """One scatter of points coloured by origin, drawn in a shuffled (seeded) order so that
+    neither aggregate's colour covers the other's."""
+    order = np.random.default_rng(0).permutation(len(xy))
+    colours = np.where(labels[order] == 0, COLOURS[0][shade], COLOURS[1][shade])
+    ax.scatter(xy[order, 0], xy[order, 1], s=size, c=colours, lw=0, rasterized=True)
 
 
 def draw_remnant(path: Path, x: np.ndarray, labels: np.ndarray, frag: np.ndarray,
                  title: str = "") -> None:
-    """Draw ``remnant.png``: two projections (x-z, x-y) of the final state, the largest
-    remnant in the full colour of each grain's aggregate, other fragments in light colours."""
+    """Draw ``remnant.png``, two views of the final state projected on the x-z plane (the
+    collision runs along x): the largest remnant alone, each grain in the colour of its
+    aggregate (A blue, B orange); and the whole field, the remnant in grey and every other
+    fragment in the colour of its grains' aggregates."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
     labels = np.asarray(labels)
     big = fragment_rank(frag) == 0
-    um = x * 1e6
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.2))
-    size = _marker_size(len(x))
-    for ax, (k, name) in zip(axes, ((2, "z"), (1, "y"))):
-        for lab in (0, 1):
-            sel = big & (labels == lab)
-            ax.scatter(um[sel, 0], um[sel, k], s=size, c=COLOURS[lab][0], lw=0, rasterized=True,
-                       label=f"remnant, from {'AB'[lab]} ({int(sel.sum())} grains)")
-        for lab in (0, 1):
-            sel = ~big & (labels == lab)
-            ax.scatter(um[sel, 0], um[sel, k], s=2.0 * size, c=COLOURS[lab][1], lw=0,
-                       rasterized=True,
-                       label=f"other fragments, from {'AB'[lab]} ({int(sel.sum())} grains)")
+    xz = x[:, [0, 2]] * 1e6
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 5.2))
+    _scatter_by_origin(left, xz[big], labels[big], _marker_size(int(big.sum())), 0)
+    left.set_title(f"largest remnant: {int((big & (labels == 0)).sum())} grains from A, "
+                   f"{int((big & (labels == 1)).sum())} from B", fontsize=9)
+    right.scatter(xz[big, 0], xz[big, 1], s=_marker_size(len(x)), c="#b0b0b0", lw=0,
+                  rasterized=True)
+    rest = ~big
+    _scatter_by_origin(right, xz[rest], labels[rest], 4.0 * _marker_size(len(x)), 0)
+    right.set_title(f"other fragments: {int(len(np.unique(frag)) - 1)}, "
+                    f"{int((rest & (labels == 0)).sum())} grains from A, "
+                    f"{int((rest & (labels == 1)).sum())} from B (remnant grey)", fontsize=9)
+    for ax in (left, right):
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x (um, collision axis)")
-        ax.set_ylabel(f"{name} (um)")
-    axes[0].legend(fontsize=7, markerscale=max(1.0, 6.0 / np.sqrt(size)), loc="upper left")
+        ax.set_ylabel("z (um)")
+    handles = [Line2D([], [], ls="", marker="o", color=COLOURS[k][0], label=f"from {'AB'[k]}")
+               for k in (0, 1)]
+    left.legend(handles=handles, fontsize=8, loc="upper left")
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
