@@ -437,15 +437,18 @@ class Simulation:
             out["twist"] = self._contact_state[:npair, lay["PHI"]].copy()
         return out
 
-    def state(self) -> dict[str, np.ndarray]:
+    def state(self, forces: bool = True) -> dict[str, np.ndarray]:
         """Copies of positions [m], velocities [m/s], omegas [rad/s], forces [N], torques
-        [N m], ids and contacts (P, 2 ids)."""
+        [N m] (left out with ``forces=False``: samples of a large run need not copy them), ids
+        and contacts (P, 2 ids)."""
         n = self._x.shape[0]
-        return {"positions": self._x.copy(), "velocities": self._v.copy(),
-                "omegas": self._w.copy(), "forces": self._f.copy(),
-                "torques": self._t.copy() if self._t.shape[0] == n else np.zeros((n, 3)),
-                "ids": self.ids.copy(), "contacts": self._contact_ids(),
-                "step": np.int64(self.step), "time": np.float64(self.time)}
+        out = {"positions": self._x.copy(), "velocities": self._v.copy(),
+               "omegas": self._w.copy(), "ids": self.ids.copy(), "contacts": self._contact_ids(),
+               "step": np.int64(self.step), "time": np.float64(self.time)}
+        if forces:
+            out["forces"] = self._f.copy()
+            out["torques"] = self._t.copy() if self._t.shape[0] == n else np.zeros((n, 3))
+        return out
 
     def coordination_number(self) -> float:
         """Mean number of contacts per grain, 2 P / N."""

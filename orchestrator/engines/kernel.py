@@ -347,7 +347,7 @@ class _Recorder:
                                                               plan.timestep.dt)
 
     def sample(self, sim: Any) -> None:
-        state = sim.state()
+        state = sim.state(forces=False)
         step = int(state["step"])
         if self.remnants is not None:
             self.remnants.sample(state)
