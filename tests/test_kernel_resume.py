@@ -47,26 +47,63 @@ def _final(res: api.Result) -> dict[str, np.ndarray]:
     return frame.columns
 
 
-def _kill_after_first_checkpoint(root: Path) -> Path:
+def _start(root: Path, every: int) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT),
                                                                      os.environ.get("PYTHONPATH")])))
-    proc = subprocess.Popen([sys.executable, "-c", RUNNER, json.dumps(SCENE), str(root), str(EVERY)],
-                            cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    return subprocess.Popen([sys.executable, "-c", RUNNER, json.dumps(SCENE), str(root),
+                             str(every)], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+
+
+def _wait_for(proc: subprocess.Popen, root: Path, pattern: str) -> Path:
     deadline = time.monotonic() + 100
+    while True:
+        found = list(root.glob(pattern))
+        if found or proc.poll() is not None or time.monotonic() > deadline:
+            break
+        time.sleep(0.005)
+    assert found, f"no {pattern} appeared (exit {proc.poll()}): {proc.stderr.read()[-2000:]}"
+    return found[0]
+
+
+def _kill_after_first_checkpoint(root: Path) -> Path:
+    proc = _start(root, EVERY)
     try:
-        while True:
-            found = list(root.glob(f"agg-resume/*/{CHECKPOINT_FILE}"))
-            if found or proc.poll() is not None or time.monotonic() > deadline:
-                break
-            time.sleep(0.005)
-        assert found, f"no checkpoint appeared (exit {proc.poll()}): {proc.stderr.read()[-2000:]}"
+        found = _wait_for(proc, root, f"agg-resume/*/{CHECKPOINT_FILE}")
         os.kill(proc.pid, signal.SIGKILL)
         assert proc.wait(30) == -signal.SIGKILL      # killed, not finished
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    return found[0].parent
+    return found.parent
+
+
+def test_sigterm_writes_a_checkpoint_and_the_resumed_run_is_bit_identical(tmp_path):
+    # no periodic checkpoint (one per 10^6 steps): SIGTERM alone makes one, at the next
+    # consistent point of the run loop, and the process ends with 143 (interrupted)
+    straight = api.run(SCENE, tmp_path / "straight", checkpoint_every=None)
+    proc = _start(tmp_path / "term", 10**6)
+    try:
+        # progress.log appears as the run loop starts; the signal is acted on at its first
+        # callback (after the first chunk of steps)
+        log = _wait_for(proc, tmp_path / "term", "agg-resume/*/progress.log")
+        os.kill(proc.pid, signal.SIGTERM)
+        assert proc.wait(60) == 128 + signal.SIGTERM, proc.stderr.read()[-2000:]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    case = log.parent
+    assert json.loads((case / "result.json").read_text())["status"] == "interrupted"
+    step = load(case / CHECKPOINT_FILE).step
+    assert 0 < step < straight.steps and "SIGTERM" in log.read_text()
+    resumed = api.run(SCENE, tmp_path / "term", checkpoint_every=None)
+    assert resumed.info["resumed_from_step"] == step
+    a, b = _final(straight), _final(resumed)
+    for k in ("x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz"):
+        assert np.array_equal(a[k], b[k]), k
+    assert resumed.metrics["energy"] == straight.metrics["energy"]
 
 
 def test_killed_run_resumes_bit_identical(tmp_path):

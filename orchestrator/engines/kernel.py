@@ -243,9 +243,11 @@ class _Session:
         sample_every = int(self.st["callback_every"])
         tick = poll_interval(sample_every, self.st["n_grains"],
                              self.ckpt.policy.every_steps)
-        self.log.write(self.sim.step, f"sitting {self.sittings} starts", force=True)
+        stop = _TermSignal()
 
         def callback(sim_: Any) -> bool:
+            if stop.received:   # between two chunks: the state and the samples are consistent
+                self._stop_on_signal(time.perf_counter() - t0)
             if sim_.step % sample_every == 0 or sim_.step == self.total:
                 self.record.sample(sim_)
             if progress is not None:
@@ -261,7 +263,11 @@ class _Session:
             return True
 
         try:
-            self.sim.run(self.total - self.sim.step, callback_every=tick, callback=callback)
+            with stop:   # installed before the log says the run started
+                self.log.write(self.sim.step, f"sitting {self.sittings} starts", force=True)
+                self.sim.run(self.total - self.sim.step, callback_every=tick, callback=callback)
+            if stop.received:   # after the last callback
+                self._stop_on_signal(time.perf_counter() - t0)
             if self.ckpt.policy.enabled and self.ckpt.last_step != self.sim.step:
                 self.save(time.perf_counter() - t0)   # the analysis can fail; the run is kept
         except jkr_kernel.NumericalInstabilityError as err:
@@ -270,6 +276,17 @@ class _Session:
         finally:
             self.record.close()
         self.log.write(self.sim.step, "run done", force=True)
+
+    def _stop_on_signal(self, wall_now: float) -> None:
+        """SIGTERM arrived: write a checkpoint at this consistent point, then end the process
+        the way the command line does (SystemExit 143: the case is marked interrupted)."""
+        import signal
+
+        if self.ckpt.policy.enabled and self.ckpt.last_step != self.sim.step:
+            self.save(wall_now)
+        self.log.write(self.sim.step, f"SIGTERM: checkpoint at step {self.ckpt.last_step}, "
+                       "stopped", force=True)
+        raise SystemExit(128 + signal.SIGTERM)
 
     def save(self, wall_now: float) -> None:
         """Write the checkpoint (the simulation and the recorder's samples)."""
@@ -288,6 +305,34 @@ class _Session:
         return {"sittings": self.sittings, "resumed_from_step": self.start_step or None,
                 "checkpoints_written": self.ckpt.written, "wall_time_this_sitting_s": wall,
                 "peak_rss_bytes": rss, "peak_rss_bytes_per_grain": rss / self.st["n_grains"]}
+
+
+class _TermSignal:
+    """While the ``with`` block runs (in the main thread), SIGTERM only raises a flag that the
+    run loop checks between two chunks (a handler raising at once could stop the process
+    between a kernel call and the step count that goes with it, leaving a state no checkpoint
+    may hold); the previous handler is put back afterwards."""
+
+    def __init__(self) -> None:
+        self.received = False
+        self._previous: Any = None
+
+    def _handler(self, _signum: int, _frame: Any) -> None:
+        self.received = True
+
+    def __enter__(self) -> "_TermSignal":
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import signal
+
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
 
 
 def _box(x: np.ndarray, r: float) -> np.ndarray:

@@ -7,7 +7,9 @@ tests), atomically (temporary file + rename): the simulation's complete state
 its springs, the neighbour list, the energy books) and the recorder's samples (energy rows,
 remnant history, the length of ``trajectory.dump`` at that step). Running the same case again
 after the process was killed continues from the last checkpoint, and the continued run is
-bit-identical to an uninterrupted one. The checkpoint is removed when the case finishes.
+bit-identical to an uninterrupted one. SIGTERM during the run loop writes a checkpoint at the
+next consistent point and ends the process with 143 (the case is ``interrupted``). The
+checkpoint is removed when the case finishes.
 
 Progress goes to ``progress.log`` in the case directory (step, rate, ETA, memory), one line
 at every checkpoint and at least every :data:`LOG_EVERY_S` seconds; never into result files.
