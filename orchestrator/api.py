@@ -172,8 +172,8 @@ def run(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | Non
     progress
         Show a progress bar on stderr.
     checkpoint_every, checkpoint_every_steps
-        JKR-kernel aggregate and drop runs: wall time between checkpoints, s (None: never),
-        and/or steps between them. A case that did not finish (killed, timed out, failed)
+        JKR-kernel aggregate runs (pair and drop runs take seconds and write none): wall
+        time between checkpoints, s (None: never), and/or steps between them. A case that did not finish (killed, timed out, failed)
         and left a checkpoint continues from it when run again (``force`` starts it over);
         the continued run is bit-identical to an uninterrupted one.
 

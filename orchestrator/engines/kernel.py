@@ -82,7 +82,7 @@ class KernelEngine:
     def __init__(self, threads: int | None = None, checkpoint_every_s: float | None = 300.0,
                  checkpoint_every_steps: int | None = None):
         self.threads = threads
-        #: When aggregate and drop runs write checkpoints (wall seconds or steps).
+        #: When aggregate runs write checkpoints (wall seconds or steps).
         self.checkpoints = CheckpointPolicy(checkpoint_every_s, checkpoint_every_steps)
         self._state: dict[str, Any] | None = None
         self._files: tuple[int, str, str] | None = None  # (id(plan), case id, set-up JSON)
@@ -145,7 +145,7 @@ class KernelEngine:
                 progress: ProgressCallback | None = None) -> Execution:
         """Run the kernel; write trajectory, final state and energies; collect metrics.
 
-        Aggregate and drop runs write checkpoints (:mod:`.kernel_checkpoint`) and continue from
+        Aggregate runs write checkpoints (:mod:`.kernel_checkpoint`) and continue from
         the case's checkpoint when there is one (a re-run after the process was killed)."""
         import numba
 

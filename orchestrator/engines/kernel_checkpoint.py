@@ -1,4 +1,5 @@
-"""Checkpoints and progress of long kernel runs (aggregate and drop scenes).
+"""Checkpoints and progress of long kernel runs (aggregate scenes; pair and drop runs take
+seconds and sample their whole trajectory, and write none).
 
 A kernel run writes ``checkpoint.npz`` into its case directory every
 :attr:`CheckpointPolicy.every_s` seconds of wall time (or every ``every_steps`` steps, for
