@@ -14,6 +14,9 @@ over v), the state is cached under benchmarks/_data, and both codes start from i
 velocities, spins; pairs closer than 2 r bonded in the kernel, overlapping pairs in LAMMPS, so
 neither gets the other's contact history). Rates are given per wall-clock second and per
 CPU-second of the process (the per-core cost with the machine's load taken out).
+    python benchmarks/bench_jkr.py --n-agg 256000 --steps 100 --repeat 1 --lammps-steps 50
+                                  # the 2 x 256,000 point (dust-paper's size): set-up, steps/s,
+                                  # process peak RSS per grain, LAMMPS on the same grains
 
 Measured in one run: the kernel on 1 and 2 threads (numba.set_num_threads) and, when the
 ``lammps`` module imports (pip ``lammps`` + ``mpich``; libmpi.so.12 is preloaded from the venv's
@@ -179,17 +182,25 @@ def handover_state(c: A.CollisionSetup, n_agg: int, v: float, seed: int, m: Mate
     return st, info
 
 
-def run_kernel(x, v, w, m, dt, steps, threads, warm=20, reorder=None):
+def run_kernel(x, v, w, m, dt, steps, threads, warm=20, reorder=None, memory=None):
+    """Atom-steps per second of ``steps`` steps after ``warm`` untimed ones, the simulation,
+    the elapsed seconds and what happened in the window; ``memory`` (a dict) receives the
+    process peak RSS while the simulation is built and run (bytes) and the build time (s)."""
     numba.set_num_threads(threads)
-    sim = Simulation(x, v, w, m, Effects(), dt=dt, energy_check_every=max(steps, 1),
-                     max_initial_overlap=0.25 * m.radius, reorder=reorder)
-    sim.run(warm)
-    c0 = sim.counters
-    t0 = time.perf_counter()
-    p0 = time.process_time()
-    sim.run(steps)
-    el = time.perf_counter() - t0
-    cpu = time.process_time() - p0
+    with PeakRSS() as peak:
+        tb = time.perf_counter()
+        sim = Simulation(x, v, w, m, Effects(), dt=dt, energy_check_every=max(steps, 1),
+                         max_initial_overlap=0.25 * m.radius, reorder=reorder)
+        t_build = time.perf_counter() - tb
+        sim.run(warm)
+        c0 = sim.counters
+        t0 = time.perf_counter()
+        p0 = time.process_time()
+        sim.run(steps)
+        el = time.perf_counter() - t0
+        cpu = time.process_time() - p0
+    if memory is not None:
+        memory.update(peak_rss=peak.peak, build_s=t_build)
     c1 = sim.counters
     window = {"formed": c1["formed"] - c0["formed"], "broken": c1["broken"] - c0["broken"],
               "rebuilds": c1["rebuilds"] - c0["rebuilds"], "contacts": c1["contacts"]}
@@ -342,11 +353,12 @@ def main(argv: list[str] | None = None) -> int:
     dt = args.dt_frac * m.jkr_time
     threads = [int(t) for t in args.threads.split(",")]
     res: dict = {"load_start": load(), "cpus": os.cpu_count(),
-                 "numba_threads": numba.config.NUMBA_NUM_THREADS}
+                 "numba_threads": numba.config.NUMBA_NUM_THREADS, "rss_start": rss()}
     print(f"# jkr_kernel benchmark: 2 x {args.n_agg} BPCA ice grains (r = 0.1 um), v = {args.v} "
           f"m/s, dt = {args.dt_frac} t_c = {dt:.3e} s")
     print(f"# cpus {os.cpu_count()}, numba threads {numba.config.NUMBA_NUM_THREADS}, "
-          f"load average {res['load_start']}")
+          f"load average {res['load_start']}, RSS after the imports "
+          f"{res['rss_start'] / 2**20:.0f} MiB")
     print(f"\n# set-up: two BPCA aggregates of {args.n_agg} (generated fresh), placed with "
           "collision_setup")
     res["setup"], _ = setup_point(args.n_agg, args.v, args.seed, m)
@@ -386,21 +398,28 @@ def main(argv: list[str] | None = None) -> int:
             print("  LAMMPS: python module 'lammps' not importable (pip install lammps mpich)")
     layer = None
     rates: dict[str, list[float]] = {}
+    peaks: dict[str, int] = {}  # process peak RSS (bytes) per kernel row
+    peaks: dict[str, int] = {}
     # repetitions interleave the codes, so that a change of machine load hits all of them
     variants = [(th, None) for th in threads] + ([(1, False)] if args.unordered else [])
     for rep in range(args.repeat):
         for th, reorder in variants:
             pin(th)
-            rate, sim, el, window = run_kernel(x, v, w, m, dt, args.steps, th, reorder=reorder)
+            mem: dict = {}
+            rate, sim, el, window = run_kernel(x, v, w, m, dt, args.steps, th, reorder=reorder,
+                                               memory=mem)
             layer = numba.threading_layer()
             key = f"k{th}" if reorder is None else f"k{th}u"
+            peaks[key] = max(peaks.get(key, 0), mem["peak_rss"])
             rates.setdefault(key, []).append(rate)
             rates.setdefault(key + "_cpu", []).append(window.pop("cpu_rate"))
             if reorder is None:
                 res.setdefault("bytes_per_atom_step", bytes_per_atom_step(sim))
             tag = "" if reorder is None else ", caller's grain order"
             print(f"  [{rep}] kernel {th} thread(s){tag}: {rate / 1e6:.3f} M atom-steps/s "
-                  f"({el:.2f} s; in the window {window}; load {load()[0]:.2f})", flush=True)
+                  f"= {rate / n:.3g} steps/s ({el:.2f} s; Simulation built in "
+                  f"{mem['build_s']:.1f} s; process peak RSS {mem['peak_rss'] / n:.0f} B/grain; "
+                  f"in the window {window}; load {load()[0]:.2f})", flush=True)
         if use_lammps:
             pin(1)
             lam, el, lam_cpu = run_lammps(x, v, w, m, dt, args.lammps_steps or args.steps)
@@ -424,16 +443,19 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nmedians of {args.repeat} interleaved repetitions (wall clock; per CPU-second = "
           "atom-steps / process CPU time, the per-core cost with the machine's load taken out)")
     print("| code | threads | M atom-steps/s (wall) | vs 1 thread (wall) | M atom-steps per "
-          "CPU-s | per core vs LAMMPS (CPU time) | per core vs LAMMPS (wall) |")
-    print("|---|---|---|---|---|---|---|")
+          "CPU-s | per core vs LAMMPS (CPU time) | per core vs LAMMPS (wall) "
+          "| process peak RSS B/grain |")
+    print("|---|---|---|---|---|---|---|---|")
     for rrow in rows:
         th = rrow["threads"]
         is_lammps = rrow["key"] == "lammps"
         sp = "-" if is_lammps else f"{rrow['median'] / base['median']:.2f}x"
         vs_cpu = f"{rrow['cpu_median'] / lam['cpu_median']:.2f}x" if lam else "-"
         vs_wall = f"{rrow['median'] / th / lam['median']:.2f}x" if lam else "-"
+        mem = peaks.get(rrow["key"])
         print(f"| {rrow['code']} | {th} | {rrow['median'] / 1e6:.3f} | {sp} "
-              f"| {rrow['cpu_median'] / 1e6:.3f} | {vs_cpu} | {vs_wall} |")
+              f"| {rrow['cpu_median'] / 1e6:.3f} | {vs_cpu} | {vs_wall} "
+              f"| {'-' if mem is None else f'{mem / n:.0f}'} |")
     res["collision"] = {"n": n, "rows": rows}
     bpa = res.get("bytes_per_atom_step")
     if bpa:

@@ -15,6 +15,7 @@ from typing import Any, Callable
 import numba
 import numpy as np
 
+from . import checkpoint as _ckpt
 from . import params as P
 from .codegen import kernel_for
 from .effects import Effects, KernelSpec
@@ -30,6 +31,11 @@ from .timestep import recommended_dt as _recommended_dt
 from .walls import Walls
 
 Callback = Callable[["Simulation"], Any]
+
+
+#: The arrays of the spatial (Morton) order: a checkpoint without them was written by a build
+#: that kept the caller's grain order, and restores with the identity permutation.
+_SPATIAL_ORDER = frozenset({"order", "_rank", "_ids"})
 
 
 class Simulation:
@@ -456,6 +462,10 @@ class Simulation:
         keys = self.history[0].keys()
         return {k: np.array([h[k] for h in self.history]) for k in keys}
 
+    def _contact_ids(self) -> np.ndarray:
+        """Grain ids (P, 2) of the live contacts (without the state columns' copies)."""
+        return self._ids[self._contact_pairs[:self.n_contacts, :2].astype(np.int64)]
+
     def contacts(self) -> dict[str, np.ndarray]:
         """Live contacts: grain ids (P, 2), indices (P, 2) into the caller's grain arrays
         (the first grain is the pointer n1's), and the contact-state columns."""
@@ -470,20 +480,91 @@ class Simulation:
             out["twist"] = self._contact_state[:npair, lay["PHI"]].copy()
         return out
 
-    def state(self) -> dict[str, np.ndarray]:
+    def state(self, forces: bool = True) -> dict[str, np.ndarray]:
         """Copies of positions [m], velocities [m/s], omegas [rad/s], forces [N], torques
-        [N m], ids and contacts (P, 2 ids)."""
+        [N m] (left out with ``forces=False``: samples of a large run need not copy them), ids
+        and contacts (P, 2 ids)."""
         n = self._x.shape[0]
         back = self._caller_order
-        return {"positions": back(self._x), "velocities": back(self._v),
-                "omegas": back(self._w), "forces": back(self._f),
-                "torques": back(self._t) if self._t.shape[0] == n else np.zeros((n, 3)),
-                "ids": self.ids.copy(), "contacts": self.contacts()["ids"],
-                "step": np.int64(self.step), "time": np.float64(self.time)}
+        out = {"positions": back(self._x), "velocities": back(self._v),
+               "omegas": back(self._w), "ids": self.ids.copy(), "contacts": self._contact_ids(),
+               "step": np.int64(self.step), "time": np.float64(self.time)}
+        if forces:
+            out["forces"] = back(self._f)
+            out["torques"] = back(self._t) if self._t.shape[0] == n else np.zeros((n, 3))
+        return out
 
     def coordination_number(self) -> float:
         """Mean number of contacts per grain, 2 P / N."""
         return 2.0 * self.n_contacts / self._x.shape[0]
+
+    # ------------------------------------------------------------------ checkpoints
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """Every array this simulation holds, by attribute name (the kernel's whole state)."""
+        return {k: v for k, v in vars(self).items() if isinstance(v, np.ndarray)}
+
+    def _python_state(self) -> dict[str, Any]:
+        return {"step": int(self.step), "history": self.history, "last": self._last,
+                "kernel": self.kernel.__name__, "layout": dict(self.layout),
+                "dt": self.dt, "n": int(self._x.shape[0])}
+
+    def save_checkpoint(self, path: str | Any, extra: dict[str, np.ndarray] | None = None,
+                        extra_meta: dict[str, Any] | None = None) -> None:
+        """Write the complete state to ``path`` (``.npz``, atomically: temporary file + rename).
+
+        Every array attribute is saved (see :mod:`jkr_kernel.checkpoint`), so
+        :meth:`restore_checkpoint` continues bit for bit. ``extra`` arrays and the JSON-able
+        ``extra_meta`` of the caller travel with it. Call it between :meth:`run` calls or from
+        a run callback (the state is then synchronised).
+        """
+        meta = self._python_state()
+        meta["extra_meta"] = extra_meta or {}
+        _ckpt.save(path, self._arrays(), meta, extra)
+
+    def restore_checkpoint(self, source: str | Any) -> "_ckpt.Checkpoint":
+        """Replace this simulation's state by a checkpoint's (a path or a loaded
+        :class:`~jkr_kernel.checkpoint.Checkpoint`) and return the checkpoint (for its
+        ``extra`` arrays and ``extra_meta``).
+
+        The simulation must have been built for the same scene (material, effects, time step,
+        grains): its parameter vector, array set and layouts are checked, and a checkpoint that
+        does not fit raises :class:`~jkr_kernel.checkpoint.CheckpointError`. A checkpoint of
+        another kernel build (same layout) restores; its ``meta["kernel"]`` says which build
+        wrote it, and the run is then not bit-identical to an uninterrupted one.
+        """
+        ck = source if isinstance(source, _ckpt.Checkpoint) else _ckpt.load(source, False)
+        unordered = _SPATIAL_ORDER - set(ck.headers)
+        current = self._arrays()
+        if unordered == _SPATIAL_ORDER:
+            # written by a build without the spatial order: its rows are the caller's order
+            current = {k: a for k, a in current.items() if k not in _SPATIAL_ORDER}
+        _ckpt.check_compatible(current, ck.headers)
+        if ck.headers["_x"][0] != self._x.shape:
+            raise _ckpt.CheckpointError(f"the checkpoint has {ck.headers['_x'][0][0]} grains, "
+                                        f"this simulation {self._x.shape[0]}")
+        small = dict(_ckpt.read_arrays(ck, ("_params", "_wall_table")))
+        mine, theirs = self._params.copy(), small["_params"].copy()
+        mine[P.P_PAR] = theirs[P.P_PAR] = 0.0   # the thread count may differ between sittings
+        if (not np.array_equal(mine, theirs) or ck.meta.get("layout") != dict(self.layout)
+                or not np.array_equal(small["_wall_table"], self._wall_table)):
+            raise _ckpt.CheckpointError("the checkpoint belongs to another scene (parameter "
+                                        "vector, walls or contact-table layout differs)")
+        # one array at a time, each freed before its replacement is read (the peak is the
+        # state plus nothing, not two states); a failure past this point leaves the
+        # simulation unusable, which the caller learns from the CheckpointError
+        for name in sorted(ck.headers):
+            setattr(self, name, None)
+            (_, arr), = _ckpt.read_arrays(ck, (name,))
+            setattr(self, name, np.ascontiguousarray(arr))
+        if unordered == _SPATIAL_ORDER:
+            n = self._x.shape[0]
+            self.order = np.arange(n, dtype=np.int64)
+            self._rank = self.order
+            self._ids = self.ids.copy()
+        self.step = int(ck.meta["step"])
+        self.history = list(ck.meta["history"])
+        self._last = dict(ck.meta["last"])
+        return ck
 
     def evaluate_forces(self) -> None:
         """Recompute forces/torques of the current state without moving (for tests)."""
