@@ -49,9 +49,9 @@ def test_group_error_combines_scatter_and_k():
     sd = float(np.std([0.9, 1.0, 1.2], ddof=1))
     assert fit["drag_coefficient_scatter_err"] == pytest.approx(sd / math.sqrt(3), rel=1e-6, abs=0)
     assert fit["drag_coefficient_err"] == pytest.approx(
-        math.hypot(fit["drag_coefficient_scatter_err"], fit["drag_coefficient_k_err"]), rel=1e-12)
+        math.hypot(fit["drag_coefficient_scatter_err"], fit["drag_coefficient_k_err"]), rel=1e-12, abs=0)
     one = fixed_depth_group_fit(runs[:1], RHO_T, AREA, K, one_run_sd=0.7)
-    assert one["runs"] == 1 and one["drag_coefficient_err"] == pytest.approx(0.7, rel=1e-12)
+    assert one["runs"] == 1 and one["drag_coefficient_err"] == pytest.approx(0.7, rel=1e-12, abs=0)
     assert math.isnan(fixed_depth_group_fit(runs[:1], RHO_T, AREA, K)["drag_coefficient_err"])
     empty = fixed_depth_group_fit([(np.ones(3),) * 3], RHO_T, AREA, K)
     assert empty["runs"] == 0 and "no run" in empty["note"]
@@ -116,7 +116,7 @@ def test_penetration_observables_read_the_fit_window(tmp_path):
     v, z, f = samples
     near = np.abs(z - R) <= 0.1 * R
     assert get_observable("drag_at_one_radius").value(result) == pytest.approx(
-        float(f[near].mean()), rel=1e-12)
+        float(f[near].mean()), rel=1e-12, abs=0)
     assert drag_at_depth(samples, 10.0, 0.001) is None      # never that deep
     # b = 0, no depth term: the same fit as k = 0 above (C_D 0.84 instead of 1)
     assert get_observable("drag_coefficient_no_linear").value(result) == pytest.approx(

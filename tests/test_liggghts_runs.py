@@ -194,10 +194,11 @@ def test_timeout_leaves_failed_status_and_reruns(tmp_path, small_bed):
 
 
 def test_busy_case_is_refused(tmp_path, pair_scene):
-    from orchestrator.rundir import case_id
-    from orchestrator.scene import scene_to_dict
+    from orchestrator.api import case_id_of
+    from orchestrator.plan import make_plan
     sc = load_scene(pair_scene)
-    directory = case_dir(tmp_path, sc.name, case_id(scene_to_dict(sc), "liggghts"))
+    # the id api.run computes (canonical scene: fields added later are left out at default)
+    directory = case_dir(tmp_path, sc.name, case_id_of(sc, make_plan(sc)))
     with CaseLock(directory):
         with pytest.raises(CaseBusyError):
             api.run(pair_scene, tmp_path)

@@ -54,10 +54,10 @@ def test_growth_threshold_of_a_known_sweep(tmp_path):
     th = df.growth_thresholds(_growth_table(tmp_path), samples=200)
     assert len(th) == 1
     g = th.iloc[0]
-    assert g["u_crit_m_s"] == pytest.approx(60.0, rel=1e-9)
+    assert g["u_crit_m_s"] == pytest.approx(60.0, rel=1e-9, abs=0)
     assert g["impact_parameters"] == 4 and g["cases"] == 8
-    assert g["speed_scale_m_s"] == pytest.approx(3.82, rel=2e-3)  # docs/physics.md, section 3
-    assert g["u_crit_over_scale"] == pytest.approx(60.0 / g["speed_scale_m_s"], rel=1e-12)
+    assert g["speed_scale_m_s"] == pytest.approx(3.82, rel=2e-3, abs=0)  # docs/physics.md, section 3
+    assert g["u_crit_over_scale"] == pytest.approx(60.0 / g["speed_scale_m_s"], rel=1e-12, abs=0)
     assert g["u_crit_err_m_s"] > 0
     fig = df.dust_growth(_growth_table(tmp_path / "again"))
     assert fig is not None and len(fig.axes) == 2
@@ -102,7 +102,7 @@ def test_regime_figure_takes_whichever_campaign_tables_exist(tmp_path):
     # E_imp / E_roll = (1/2) (m N/2) u^2 / E_roll with ice m = 4.189e-18 kg, E_roll = 4.74e-16 J
     hit = cases[cases["outcome"] == "hit_and_stick"].iloc[0]
     assert hit["e_imp_over_e_roll"] == pytest.approx(0.5 * 4.189e-18 * 10 * 1.0 / 4.74e-16,
-                                                     rel=2e-3)
+                                                     rel=2e-3, abs=0)
     fig = df.dust_regime(own, campaigns=["review-dust-bounce", "review-fig6-compression"])
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert "bouncing (3)" in labels and "hit and stick (1)" in labels

@@ -15,16 +15,16 @@ def _cases():
 def test_exact_momentum_scaling_gives_exponent_one():
     mp, su = _cases()
     fit = fit_ejecta(mp, su, mp * su, samples=50)  # eq. 13 exactly
-    assert fit.alpha == pytest.approx(1.0, rel=1e-9)
-    assert fit.coefficient == pytest.approx(1.0, rel=1e-9)
-    assert fit.alpha_u == pytest.approx(1.0, rel=1e-9) and fit.beta == pytest.approx(1.0, rel=1e-9)
+    assert fit.alpha == pytest.approx(1.0, rel=1e-9, abs=0)
+    assert fit.coefficient == pytest.approx(1.0, rel=1e-9, abs=0)
+    assert fit.alpha_u == pytest.approx(1.0, rel=1e-9, abs=0) and fit.beta == pytest.approx(1.0, rel=1e-9, abs=0)
     assert fit.alpha_err == pytest.approx(0.0, abs=1e-9)
 
 
 def test_energy_scaling_is_told_apart_from_momentum():
     mp, su = _cases()
     fit = fit_ejecta(mp, su, 0.5 * mp * su**2, samples=50)
-    assert fit.alpha_u == pytest.approx(2.0, rel=1e-9) and fit.beta == pytest.approx(1.0, rel=1e-9)
+    assert fit.alpha_u == pytest.approx(2.0, rel=1e-9, abs=0) and fit.beta == pytest.approx(1.0, rel=1e-9, abs=0)
 
 
 def test_noisy_exponent_within_its_errors():

@@ -18,9 +18,9 @@ def test_two_touching_dimers():
     out = initial_structure(x0, np.array([0, 0, 1, 1]), r)
     # R_g = d/2 for a dimer: phi = 2 r^3 / (sqrt(5/3) d/2)^3, phi_rg = 2 r^3 / (d/2)^3
     assert out["initial_filling_factor"] == pytest.approx(2 * (2 * r / d) ** 3 / (5 / 3) ** 1.5,
-                                                          rel=1e-12)
-    assert out["initial_filling_factor_rg"] == pytest.approx(2 * (2 * r / d) ** 3, rel=1e-12)
-    assert out["initial_coordination_number"] == pytest.approx(1.0, rel=1e-12)
+                                                          rel=1e-12, abs=0)
+    assert out["initial_filling_factor_rg"] == pytest.approx(2 * (2 * r / d) ** 3, rel=1e-12, abs=0)
+    assert out["initial_coordination_number"] == pytest.approx(1.0, rel=1e-12, abs=0)
 
 
 def test_single_grain_aggregates_have_no_filling_factor():

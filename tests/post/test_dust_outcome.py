@@ -185,13 +185,16 @@ def test_bpca_500_at_100_m_s_fragments_without_growth(tmp_path):
     """The new user's case: both aggregates shattered.  Measured (bonds started at the JKR
     equilibrium, aggregates from seeds (1, 0) and (1, 1)): largest 0.064 of one aggregate, 755
     fragments, no grain shed before contact; 0.042 at two thirds of the run, so the debris is
-    still re-accreting and the time check flags it (0.20 after three crossings)."""
+    still re-accreting and the time check flags it (0.20 after three crossings).  The largest
+    fragment of a shattered pair is chaotic: fused multiply-adds in the contact loop (a change
+    at round-off) moved it from 0.064 to 0.132, so the bound is 0.25, far below the 0.94 of
+    80 m/s and the 1 of growth, which is what separates the classes."""
     from orchestrator import api
 
     res = api.run(_scene([500, 500], 100.0), tmp_path)
     m = res.metrics
     assert m["outcome"] == Outcome.FRAGMENTATION.value and not m["net_growth"]
-    assert m["largest_remnant_over_larger_aggregate"] < 0.1 and m["fragments"] > 500
+    assert m["largest_remnant_over_larger_aggregate"] < 0.25 and m["fragments"] > 500
     assert m["convergence"]["grains_detached_before_contact"] == 0
     assert not m["convergence"]["converged"]
     assert any("not converged in time" in w for w in res.warnings)

@@ -11,7 +11,7 @@ from orchestrator.post.growth import crossing_speed, growth_threshold, mean_grow
 
 def test_linear_crossing_is_exact():
     u, brk = crossing_speed(np.array([20.0, 40.0, 60.0, 80.0]), np.array([0.9, 0.5, 0.1, -0.3]))
-    assert u == pytest.approx(65.0, rel=1e-12)
+    assert u == pytest.approx(65.0, rel=1e-12, abs=0)
     assert brk == (60.0, 80.0)
 
 
@@ -34,7 +34,7 @@ def test_mean_over_impact_parameters_recovers_the_known_crossing():
     u, g, b = _sweep(70.0, offsets, np.array([30.0, 50.0, 80.0, 110.0]), 0.0,
                      np.random.default_rng(1))
     res = growth_threshold(u, g, b, samples=400)
-    assert res.u_crit == pytest.approx(70.0, rel=1e-9)
+    assert res.u_crit == pytest.approx(70.0, rel=1e-9, abs=0)
     assert res.bracket == (50.0, 80.0)
     assert res.impact_parameters == 4
     # the paired bootstrap sees the spread of the offsets: 50 * 0.6 / sqrt(4) ~ 13 m/s scale
@@ -58,7 +58,7 @@ def test_bootstrap_error_covers_the_truth_over_noisy_repeats():
 
 def test_single_impact_parameter_has_no_scatter():
     res = growth_threshold(np.array([40.0, 80.0]), np.array([0.5, -0.5]), samples=50)
-    assert res.u_crit == pytest.approx(60.0, rel=1e-12)
+    assert res.u_crit == pytest.approx(60.0, rel=1e-12, abs=0)
     assert res.error == 0.0
 
 
@@ -66,7 +66,7 @@ def test_missing_case_is_left_out_of_its_speed():
     speeds, mean, sem, count = mean_growth(np.array([10.0, 10.0, 20.0]), np.array([1.0, 0.0, -1.0]),
                                            np.array([0, 1, 0]))
     assert list(mean) == [0.5, -1.0] and count == 1
-    assert sem[0] == pytest.approx(0.5, rel=1e-12) and sem[1] == 0.0
+    assert sem[0] == pytest.approx(0.5, rel=1e-12, abs=0) and sem[1] == 0.0
 
 
 def test_unequal_inputs_are_refused():
