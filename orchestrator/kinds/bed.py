@@ -9,7 +9,7 @@ from typing import Any
 
 from ..engines.liggghts.deck import (FINAL_FILE, RESTART_FILE, Box, DeckContext,
                                      container_walls, distinct_primes, run_schedule)
-from ..scene.kind import Problem, SceneKind, body, fill_count, register
+from ..scene.kind import Problem, SceneKind, body, fill_count, named_materials, register
 from ..scene.support import bed_support_problems
 from ..scene.model import BedScene
 
@@ -95,10 +95,8 @@ class BedKind(SceneKind):
     splits_xy = True
 
     def material_refs(self, scene: BedScene) -> list[tuple[str, str]]:
-        refs = [("grains.material", scene.grains.material)]
-        if scene.container.wall_material is not None:
-            refs.append(("container.wall_material", scene.container.wall_material))
-        return refs
+        return named_materials(("grains.material", scene.grains.material),
+                               ("container.wall_material", scene.container.wall_material))
 
     def support_problems(self, scene: BedScene, deps: dict[str, Any]) -> list[Problem]:
         return bed_support_problems(scene)

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..engines.liggghts.deck import TRAJECTORY_FILE, Box, DeckContext, container_walls
 from ..physics.jkr import kernel_material
-from ..scene.kind import Problem, SceneKind, body, register
+from ..scene.kind import Problem, SceneKind, body, named_materials, register
 from ..scene.model import DropScene
 
 
@@ -77,10 +77,8 @@ class DropKind(SceneKind):
     kernel_samples_trajectory = True
 
     def material_refs(self, scene: DropScene) -> list[tuple[str, str]]:
-        refs = [("drop.material", scene.drop.material)]
-        if scene.drop.wall_material is not None:
-            refs.append(("drop.wall_material", scene.drop.wall_material))
-        return refs
+        return named_materials(("drop.material", scene.drop.material),
+                               ("drop.wall_material", scene.drop.wall_material))
 
     def checks(self, scene: DropScene, deps: dict[str, Any]) -> list[Problem]:
         if not scene.has("walls"):

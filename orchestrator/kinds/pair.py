@@ -11,7 +11,7 @@ import numpy as np
 from ..engines.kernel_setup import pair_state
 from ..engines.liggghts.deck import TRAJECTORY_FILE, Box, DeckContext
 from ..physics.contact_time import approach_time
-from ..scene.kind import Problem, SceneKind, body, register
+from ..scene.kind import Problem, SceneKind, body, named_materials, register
 from ..scene.model import PairScene
 
 
@@ -48,10 +48,8 @@ class PairKind(SceneKind):
     kernel_samples_trajectory = True
 
     def material_refs(self, scene: PairScene) -> list[tuple[str, str]]:
-        refs = [("pair.material", scene.pair.material)]
-        if scene.pair.other_material is not None:
-            refs.append(("pair.other_material", scene.pair.other_material))
-        return refs
+        return named_materials(("pair.material", scene.pair.material),
+                               ("pair.other_material", scene.pair.other_material))
 
     def checks(self, scene: PairScene, deps: dict[str, Any]) -> list[Problem]:
         probs: list[Problem] = []

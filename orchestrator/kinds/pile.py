@@ -19,7 +19,7 @@ import numpy as np
 
 from ..engines.liggghts.deck import FINAL_FILE, Box, DeckContext, container_walls, pair_matrix
 from ..physics.jkr import kernel_material
-from ..scene.kind import Problem, SceneKind, body, register
+from ..scene.kind import Problem, SceneKind, body, named_materials, register
 from ..scene.model import PileScene
 
 #: The LAMMPS data file with the initial grains (LIGGGHTS).
@@ -115,10 +115,8 @@ class PileKind(SceneKind):
     kernel = True
 
     def material_refs(self, scene: PileScene) -> list[tuple[str, str]]:
-        refs = [("pile.material", scene.pile.material)]
-        if scene.container.wall_material is not None:
-            refs.append(("container.wall_material", scene.container.wall_material))
-        return refs
+        return named_materials(("pile.material", scene.pile.material),
+                               ("container.wall_material", scene.container.wall_material))
 
     def checks(self, scene: PileScene, deps: dict[str, Any]) -> list[Problem]:
         probs: list[Problem] = []

@@ -29,6 +29,13 @@ if TYPE_CHECKING:
 Problem = tuple[str, object, str]
 
 
+def named_materials(*refs: tuple[str, str | None]) -> list[tuple[str, str]]:
+    """The ``(field, material name)`` pairs of :meth:`SceneKind.material_refs` whose material is
+    set: an optional material left at None (for example a wall made of the grains' material)
+    drops out."""
+    return [(f, m) for f, m in refs if m is not None]
+
+
 def body(t: "AtomType", radius: float) -> Body:
     """The time-step body of an atom type with a radius (m; ``math.inf`` for a wall)."""
     return Body(radius, t.material.density, t.youngs_modulus, t.material.poisson_ratio)
