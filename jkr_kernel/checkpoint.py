@@ -153,15 +153,30 @@ def read_arrays(ck: Checkpoint, names: list[str] | tuple[str, ...]):
 
 
 def check_compatible(current: dict[str, np.ndarray],
-                     headers: dict[str, tuple[tuple[int, ...], np.dtype]]) -> None:
+                     headers: dict[str, tuple[tuple[int, ...], np.dtype]],
+                     grows_along: dict[str, int] | None = None) -> None:
     """Refuse a checkpoint whose arrays do not fit the simulation: another set of arrays,
-    another dtype, number of dimensions or trailing dimensions (tables may have grown)."""
+    another dtype, number of dimensions or fixed dimensions.
+
+    Tables grow during a run, so one axis of each array may differ in length: axis 0 by
+    default (the contact tables gain rows), or the axis ``grows_along[name]`` names (per-grain
+    tables such as the slot and neighbour lists gain columns while their rows stay the
+    grains). Every other axis must match.
+    """
     if set(current) != set(headers):
         raise CheckpointError(f"the checkpoint holds the arrays {sorted(headers)}, this "
                               f"simulation {sorted(current)} (written by another kernel version)")
+    grows_along = grows_along or {}
     for name, now in current.items():
         shape, dtype = headers[name]
-        if dtype != now.dtype or len(shape) != now.ndim or shape[1:] != now.shape[1:]:
+        axis = grows_along.get(name, 0)
+        if (dtype != now.dtype or len(shape) != now.ndim
+                or _without(shape, axis) != _without(now.shape, axis)):
             raise CheckpointError(f"array {name}: checkpoint {dtype}{shape}, this "
                                   f"simulation {now.dtype}{now.shape} (another contact-table "
                                   "layout or scene)")
+
+
+def _without(shape: tuple[int, ...], axis: int) -> tuple[int, ...]:
+    """``shape`` with its ``axis`` left out (the axis a table may have grown along)."""
+    return tuple(shape[:axis]) + tuple(shape[axis + 1:])

@@ -36,6 +36,9 @@ Callback = Callable[["Simulation"], Any]
 #: The arrays of the spatial (Morton) order: a checkpoint without them was written by a build
 #: that kept the caller's grain order, and restores with the identity permutation.
 _SPATIAL_ORDER = frozenset({"order", "_rank", "_ids"})
+#: Per-grain tables that widen during a run (a grain's contact slots, its neighbours): in a
+#: checkpoint their rows are the grains and their width is whatever the run had grown to.
+_WIDENING_TABLES = {"_slots": 1, "_nbr": 1}
 
 
 class Simulation:
@@ -538,7 +541,7 @@ class Simulation:
         if unordered == _SPATIAL_ORDER:
             # written by a build without the spatial order: its rows are the caller's order
             current = {k: a for k, a in current.items() if k not in _SPATIAL_ORDER}
-        _ckpt.check_compatible(current, ck.headers)
+        _ckpt.check_compatible(current, ck.headers, _WIDENING_TABLES)
         if ck.headers["_x"][0] != self._x.shape:
             raise _ckpt.CheckpointError(f"the checkpoint has {ck.headers['_x'][0][0]} grains, "
                                         f"this simulation {self._x.shape[0]}")

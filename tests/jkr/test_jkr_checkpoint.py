@@ -159,3 +159,35 @@ def test_checkpoint_without_spatial_order_restores_in_the_callers_order(ice, tmp
     assert np.array_equal(resumed.order, np.arange(len(resumed.order)))
     resumed.run(500)
     _assert_same(straight, resumed)
+
+
+def test_checkpoint_with_widened_tables_restores(ice, tmp_path):
+    # a long run widens a grain's slot list when it gains a ninth contact and the neighbour
+    # table when a grain gains more neighbours (kernel: _grow_slots, build_half_list); a fresh
+    # simulation of the same scene starts narrower, and must still take the checkpoint
+    c = _setup(ice)
+    straight = _sim(ice, c).run(1500)
+    first = _sim(ice, c).run(650)
+    slots, nbr = first._slots.shape[1], first._nbr.shape[1]
+    # widen as the kernel does: the old columns copied, zeros appended
+    first._slots = np.pad(first._slots, ((0, 0), (0, 4)))
+    first._nbr = np.pad(first._nbr, ((0, 0), (0, 8)))
+    path = tmp_path / "ck.npz"
+    first.save_checkpoint(path)
+    resumed = _sim(ice, c)
+    assert resumed._slots.shape[1] == slots and resumed._nbr.shape[1] == nbr
+    resumed.restore_checkpoint(path)
+    assert resumed._slots.shape[1] == slots + 4 and resumed._nbr.shape[1] == nbr + 8
+    resumed.run(850)
+    _assert_same(straight, resumed)
+
+
+def test_checkpoint_with_other_grain_rows_is_refused(ice, tmp_path):
+    # the widening tables may change width, never their rows (one per grain)
+    c = _setup(ice, 20)
+    sim = _sim(ice, c).run(10)
+    sim._slots = sim._slots[:-1]
+    path = tmp_path / "ck.npz"
+    sim.save_checkpoint(path)
+    with pytest.raises(CheckpointError, match="_slots"):
+        _sim(ice, c).restore_checkpoint(path)
