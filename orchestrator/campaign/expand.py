@@ -282,6 +282,35 @@ def _keys(step: Step, upstream_sets: list[list[Case]], n: int) -> list[tuple[str
     return out
 
 
+def fields_set_differently(campaign: Campaign) -> list[str]:
+    """Fields that the ``set`` tables of steps on the same base scene give different values
+    (a step that leaves a field alone counts as one more value): they tell those steps' cases
+    apart, so the results table carries them as columns beside the varied fields (e.g. the
+    material of an ice step and a silicate step).  Steps on different scenes are told apart
+    by the ``scene`` column already; ``name`` and ``description`` are labels, not parameters."""
+    unset = object()
+    by_scene: dict[str, list[Step]] = {}
+    for step in campaign.steps:
+        by_scene.setdefault(str(step.scene.get("name")), []).append(step)
+    fields: dict[str, None] = {}
+    for steps in by_scene.values():
+        for path in dict.fromkeys(p for step in steps for p in step.set):
+            if path not in ("name", "description") and len({repr(step.set.get(path, unset)) for step in steps}) > 1:
+                fields[path] = None
+    return list(fields)
+
+
+def _with_step_fields(case: Case, fields: list[str]) -> None:
+    """Add the resolved values of ``fields`` to a resolved case's ``params`` (varied fields
+    first, as they were)."""
+    for name in fields:
+        if name not in case.params and case.scene is not None:
+            try:
+                case.params[name] = get_path(case.scene, name)
+            except KeyError:
+                continue
+
+
 def expand_nodes(campaign: Campaign, np: int = 1) -> list[Case]:
     """Every case of every step, structurally: independent steps resolved, duplicates kept.
 
@@ -294,6 +323,7 @@ def expand_nodes(campaign: Campaign, np: int = 1) -> list[Case]:
     by_step: dict[str, list[Case]] = {}
     nodes: list[Case] = []
     probs: list[tuple[str, object, str]] = []
+    step_fields = fields_set_differently(campaign)
     for step in campaign.steps:
         combos = variation_combos(step)
         ups = [collapse(by_step[name]) for name in step.depends_on]
@@ -307,6 +337,7 @@ def expand_nodes(campaign: Campaign, np: int = 1) -> list[Case]:
                         step, combos[i], np=np)
                     case.scene_name = case.scene["name"]
                     case.scene_dir = _dir_text(paths_dir(step, combos[i]))
+                    _with_step_fields(case, step_fields)
                 except SceneError as err:
                     probs += _scene_problems(step, combos[i], err)
             step_nodes.append(case)
@@ -354,6 +385,7 @@ def resolve_case(campaign: Campaign, case: Case, results: dict[str, dict[str, An
         step, combo, upstream_lookup(campaign, case, results), np=np)
     case.scene_name = case.scene["name"]
     case.scene_dir = _dir_text(paths_dir(step, combo))
+    _with_step_fields(case, fields_set_differently(campaign))
     return case
 
 

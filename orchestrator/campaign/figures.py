@@ -26,6 +26,7 @@ BUNDLED: dict[str, str] = {
     "drag_curves": "orchestrator.campaign.review_figures:drag_curves",
     "drag_ensemble": "orchestrator.campaign.review_figures:drag_ensemble",
     "drag_fig4_depth": "orchestrator.campaign.drag_fig4:drag_fig4_depth",
+    "drag_speed_ensemble": "orchestrator.campaign.drag_speeds:drag_speed_ensemble",
     "horn_recovery": "orchestrator.campaign.review_figures:horn_recovery",
     "dust_remnant": "orchestrator.campaign.review_figures:dust_remnant",
     "dust_growth": "orchestrator.campaign.dust_figures:dust_growth",

@@ -246,3 +246,25 @@ def test_figures_are_pluggable(tmp_path):
     assert seen == {"rows": 2, "scale": 2.0}
     assert [p.name for p in paths] == ["test_only_figure.png"] and paths[0].stat().st_size > 0
     load_campaign({**pair_campaign(), "report": {"figures": ["test_only_figure"]}})
+
+
+def test_fields_that_steps_set_differently_become_columns():
+    # two steps that differ only in what they `set` (the ice/silicate steps of a growth
+    # campaign): without the set field as a column their rows could not be told apart
+    camp = load_campaign({"name": "t", "steps": [
+        {"name": "slow", "scene": copy.deepcopy(PAIR),
+         "set": {"pair.speed": 0.5, "pair.radius": 2.0e-3},
+         "grid": {"contact.restitution": [0.5, 0.9]}},
+        {"name": "fast", "scene": copy.deepcopy(PAIR),
+         "set": {"pair.speed": 2.0, "pair.radius": 2.0e-3},
+         "grid": {"contact.restitution": [0.5, 0.9]}}]})
+    cases = camp.expand()
+    assert [(c.step, c.params) for c in cases] == [
+        ("slow", {"contact.restitution": 0.5, "pair.speed": 0.5}),
+        ("slow", {"contact.restitution": 0.9, "pair.speed": 0.5}),
+        ("fast", {"contact.restitution": 0.5, "pair.speed": 2.0}),
+        ("fast", {"contact.restitution": 0.9, "pair.speed": 2.0})]
+    # the same radius in every step is no column; the case ids are those of the scenes
+    assert len({c.case_id for c in cases}) == 4
+    table = build_table([{"step": c.step, **c.params} for c in cases])
+    assert "pair.radius" not in table.columns and list(table["pair.speed"]) == [0.5, 0.5, 2.0, 2.0]
