@@ -19,8 +19,13 @@ The LIGGGHTS knobs (this module):
 ``softening``
     ``contact.softening = s`` (E_sim = s E).  The time step follows the scene's rule at each
     softness, so the cost falls with s.  For scenes that start from a bed (impact,
-    penetration) the bed is re-run at the same softening (``bed.set``): the product refuses a
-    stiffness switch between bed and impact.  Most accurate: the largest ``s`` (1 = real).
+    penetration) the bed is re-run at the same softening (``bed.set``), so the map holds the
+    bed's cost too.  Most accurate: the largest ``s`` (1 = real).
+``impact_softening``
+    ``contact.softening = s`` of the impact alone: the bed stays as poured and is stiffened at
+    impact (a scene with ``bed.allow_stiffness_switch``; the switch's energy bound is checked
+    for every value, and a value it refuses is recorded as refused).  One bed for the whole
+    map.  Defaults: the stiffer values of the ``softening`` list; most accurate: the largest.
 ``skin``
     ``numerics.skin_fraction`` (neighbour skin / largest radius).  LIGGGHTS rebuilds the lists
     whenever a grain has moved half the skin, so the skin changes the cost, and the results
@@ -208,6 +213,11 @@ def _softening_overrides(scene: SceneModel, plan: Plan, s: float) -> list[str]:
     return _with_bed(scene, [f"contact.softening={s!r}"], [f"contact.softening={s!r}"])
 
 
+def _impact_softening_values(scene: SceneModel, plan: Plan) -> list[float]:
+    """Stiffer than the scene, up to real stiffness: the switch only ever stiffens a bed."""
+    return [s for s in SOFTENINGS if s > scene.contact.softening]
+
+
 def _seed_overrides(scene: SceneModel, plan: Plan, seed: float) -> list[str]:
     return _with_bed(scene, [f"seed={int(seed)}"], [f"seed={int(seed)}"])
 
@@ -239,6 +249,16 @@ register_knob(Knob(
     current=lambda scene, plan: scene.contact.softening,
     overrides=_softening_overrides,
     changes_dependencies=_starts_from_other_scenes,
+    check=_check_softening))
+register_knob(Knob(
+    name="impact_softening", engine="liggghts", field="contact.softening", label="impact softening",
+    description="E_sim / E_real of the impact only: the bed keeps the softening it was poured at "
+                "and is stiffened when the projectile arrives (bed.allow_stiffness_switch; the "
+                "switch's energy bound is checked per value), so one poured bed serves every value",
+    most_accurate="max",
+    default_values=_impact_softening_values,
+    current=lambda scene, plan: scene.contact.softening,
+    overrides=lambda scene, plan, s: [f"contact.softening={s!r}"],
     check=_check_softening))
 register_knob(Knob(
     name="skin", engine="liggghts", field="numerics.skin_fraction", label="skin/r",

@@ -222,3 +222,24 @@ def test_jkr_knobs_and_observables_are_registered():
     assert values == [float(i) for i, e in enumerate(OPTIONAL, 1) if e in scene.effects]
     assert "rolling" not in off.overrides(scene, plan, 2.0)[0]
     assert get_observable("largest_remnant").applies_to("aggregate", "jkr")
+
+
+def test_impact_softening_knob_keeps_the_poured_bed(tmp_path):
+    # the cheap stiffness map of a penetration: one poured bed, stiffened at impact
+    raw = _impact(tmp_path)
+    raw["bed"]["allow_stiffness_switch"] = True
+    sc = load_scene(raw)
+    plan = make_plan(sc)
+    knob = get_knob("impact_softening", "liggghts")
+    ovr = knob.overrides(sc, plan, 1e-2)
+    assert ovr == ["contact.softening=0.01"]       # no bed.set: the bed is not re-run
+    varied = load_scene(copy.deepcopy(raw), ovr)
+    assert varied.contact.softening == 1e-2
+    assert make_plan(varied).dependencies["bed"].model_dump() == plan.dependencies["bed"].model_dump()
+    assert not knob.changes_dependencies(sc)
+    # defaults: only stiffer than the scene (the switch never softens), most accurate first
+    values = [s.value for s in knob.settings(sc, plan)]
+    assert values == [1.0, 0.1, 0.01, 0.001, 1e-4]
+    # without the switch the stiffer impact is refused, naming the field
+    with pytest.raises(Exception, match="allow_stiffness_switch"):
+        make_plan(load_scene(_impact(tmp_path), ovr))
