@@ -910,23 +910,21 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, 
         ty = 0.0
         tz = 0.0
         for k in range(nslot[i]):
+            # the side is selected without a branch (i is the contact's first grain in about
+            # half of the slots, at random, so a branch is mispredicted half of the time):
+            # fx + (-1.0) * F is fx - F exactly, so the sums are bit-for-bit those of the
+            # if/else form
             p = slots[i, k]
-            if contact_pairs[p, 0] == i:
-                fx += contact_state[p, C_F]
-                fy += contact_state[p, C_F + 1]
-                fz += contact_state[p, C_F + 2]
-                if TORQUES:
-                    tx += contact_state[p, C_TI]
-                    ty += contact_state[p, C_TI + 1]
-                    tz += contact_state[p, C_TI + 2]
-            else:
-                fx -= contact_state[p, C_F]
-                fy -= contact_state[p, C_F + 1]
-                fz -= contact_state[p, C_F + 2]
-                if TORQUES:
-                    tx += contact_state[p, C_TJ]
-                    ty += contact_state[p, C_TJ + 1]
-                    tz += contact_state[p, C_TJ + 2]
+            first = contact_pairs[p, 0] == i
+            sign = 1.0 if first else -1.0
+            fx += sign * contact_state[p, C_F]
+            fy += sign * contact_state[p, C_F + 1]
+            fz += sign * contact_state[p, C_F + 2]
+            if TORQUES:
+                ct = C_TI if first else C_TJ
+                tx += contact_state[p, ct]
+                ty += contact_state[p, ct + 1]
+                tz += contact_state[p, ct + 2]
         if GRAVITY:
             fx += m * params[P_GX]
             fy += m * params[P_GY]
@@ -1020,33 +1018,63 @@ def mark_contacts(nbr, nnbr, contact_pairs, npair):
         _set_mark(contact_pairs[p, 0], contact_pairs[p, 1], nbr, nnbr, True)
 
 
+# Candidates for new contacts. Nearly every neighbour-list entry of a touching pair is a
+# contact (marked), so the detection scans a list of the unmarked entries only, each as (grain,
+# position in its list), in (grain, position) order, instead of the whole neighbour table: in a
+# collision of BPCA aggregates ~0.15 such entries per grain against ~1.1 entries (and a cache
+# line of the table) per grain. Entries marked since the list was made (contacts made) are
+# skipped by their sign; the list is made again after every neighbour-list build and after
+# contacts broke (which unmarks their entries), so it always holds every unmarked entry, and
+# the contacts made, and their order, are exactly those of a scan of the whole table.
 @njit(cache=True, nogil=True, error_model="numpy")
-def _count_block(b, x, nbr, nnbr, form2, counts):
-    n = x.shape[0]
-    lo = b * BLOCK
-    hi = min(n, lo + BLOCK)
-    c = 0
-    for i in range(lo, hi):
+def list_candidates(nbr, nnbr, cand):
+    """The unmarked entries of the neighbour list as rows (i, q) of ``cand`` (grown if too
+    short), in (i, q) order; returns (cand, their number)."""
+    k = 0
+    for i in range(nnbr.shape[0]):
         for q in range(nnbr[i]):
-            j = nbr[i, q]
-            if j < 0:
-                continue
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            dz = x[j, 2] - x[i, 2]
-            d2 = dx * dx + dy * dy + dz * dz
-            touching = d2 <= form2
-            if HERTZ:
-                touching = d2 < form2
-            if touching:
-                c += 1
+            if nbr[i, q] >= 0:
+                k += 1
+    if k > cand.shape[0]:
+        cand = np.empty((k + k // 2 + 1024, 2), np.int32)
+    k = 0
+    for i in range(nnbr.shape[0]):
+        for q in range(nnbr[i]):
+            if nbr[i, q] >= 0:
+                cand[k, 0] = i
+                cand[k, 1] = q
+                k += 1
+    return cand, k
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _touching(x, i, j, form2):
+    dx = x[j, 0] - x[i, 0]
+    dy = x[j, 1] - x[i, 1]
+    dz = x[j, 2] - x[i, 2]
+    d2 = dx * dx + dy * dy + dz * dz
+    if HERTZ:
+        return d2 < form2
+    return d2 <= form2
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _count_block(b, x, nbr, cand, ncand, form2, counts):
+    lo = b * BLOCK
+    hi = min(ncand, lo + BLOCK)
+    c = 0
+    for k in range(lo, hi):
+        i = cand[k, 0]
+        j = nbr[i, cand[k, 1]]
+        if j >= 0 and _touching(x, i, j, form2):
+            c += 1
     counts[b] = c
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _count_par(x, nbr, nnbr, form2, counts):
-    for b in prange(counts.shape[0]):
-        _count_block(np.int64(b), x, nbr, nnbr, form2, counts)
+def _count_par(nb, x, nbr, cand, ncand, form2, counts):
+    for b in prange(nb):
+        _count_block(np.int64(b), x, nbr, cand, ncand, form2, counts)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1125,39 +1153,33 @@ def add_contacts(pairs, x, contact_pairs, contact_state, slots, nslot, cnt, para
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def detect_new(x, nbr, nnbr, slots, nslot, contact_pairs, contact_state, cnt, dtot, params, counts):
+def detect_new(x, nbr, cand, ncand, slots, nslot, contact_pairs, contact_state, cnt, dtot, params,
+               counts):
     """Make contacts for touching pairs of the neighbour list that are not yet in contact
-    (unmarked entries, see :func:`mark_contacts`); marks them."""
+    (the candidates ``cand[:ncand]``, see :func:`list_candidates`); marks them. ``counts``
+    needs a row per block of candidates."""
     form = params[P_FORM]
     form2 = form * form
-    nb = counts.shape[0]
-    if _parallel(x.shape[0], params):
-        _count_par(x, nbr, nnbr, form2, counts)
+    nb = _nblocks(ncand)
+    if _parallel(ncand, params):
+        _count_par(nb, x, nbr, cand, ncand, form2, counts)
     else:
         for b in range(nb):
-            _count_block(b, x, nbr, nnbr, form2, counts)
+            _count_block(b, x, nbr, cand, ncand, form2, counts)
     for b in range(nb):
         if counts[b] == 0:
             continue
         lo = b * BLOCK
-        hi = min(x.shape[0], lo + BLOCK)
-        for i in range(lo, hi):
-            for q in range(nnbr[i]):
-                j = nbr[i, q]
-                if j < 0:
-                    continue
-                dx = x[j, 0] - x[i, 0]
-                dy = x[j, 1] - x[i, 1]
-                dz = x[j, 2] - x[i, 2]
-                d2 = dx * dx + dy * dy + dz * dz
-                touching = d2 <= form2
-                if HERTZ:
-                    touching = d2 < form2
-                if touching:
-                    contact_pairs, contact_state, slots = add_contact(i, j, x, contact_pairs,
-                                                                      contact_state, slots, nslot,
-                                                                      cnt, dtot, params)
-                    nbr[i, q] = ~j
+        hi = min(ncand, lo + BLOCK)
+        for k in range(lo, hi):
+            i = cand[k, 0]
+            q = cand[k, 1]
+            j = nbr[i, q]
+            if j >= 0 and _touching(x, i, j, form2):
+                contact_pairs, contact_state, slots = add_contact(i, j, x, contact_pairs,
+                                                                  contact_state, slots, nslot,
+                                                                  cnt, dtot, params)
+                nbr[i, q] = ~j
     return contact_pairs, contact_state, slots
 
 
@@ -1285,7 +1307,6 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
     blkmax = np.zeros(ngb)
     blkbad = np.zeros(ngb, np.int64)
     grain_status = np.zeros(ngb, np.int64)
-    counts = np.zeros(ngb, np.int64)
     pair_status = np.zeros((_nblocks(contact_pairs.shape[0]) + 1, 2), np.int64)
     half_skin2 = params[P_HALF_SKIN2]
     status[S_CODE] = ST_OK
@@ -1293,6 +1314,8 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
     status[S_INDEX2] = -1
     status[S_DONE] = 0
     mark_contacts(nbr, nnbr, contact_pairs, cnt[K_NPAIR])
+    cand, ncand = list_candidates(nbr, nnbr, np.empty((0, 2), np.int32))
+    counts = np.zeros(_nblocks(cand.shape[0]) + 1, np.int64)
     for s in range(nsteps):
         most, bad = kick_drift(x, v, w, f, t, xref, blkmax, blkbad, params)
         if bad >= 0:
@@ -1308,9 +1331,12 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
                     xref[i, d] = x[i, d]
             cnt[K_REBUILDS] += 1
             mark_contacts(nbr, nnbr, contact_pairs, cnt[K_NPAIR])
-        contact_pairs, contact_state, slots = detect_new(x, nbr, nnbr, slots, nslot, contact_pairs,
-                                                         contact_state, cnt, dtot, params,
-                                     counts)
+            cand, ncand = list_candidates(nbr, nnbr, cand)
+        if counts.shape[0] < _nblocks(cand.shape[0]) + 1:
+            counts = np.zeros(_nblocks(cand.shape[0]) + 1, np.int64)
+        contact_pairs, contact_state, slots = detect_new(x, nbr, cand, ncand, slots, nslot,
+                                                         contact_pairs, contact_state, cnt, dtot,
+                                                         params, counts)
         if pair_status.shape[0] < _nblocks(contact_pairs.shape[0]) + 1:
             pair_status = np.zeros((_nblocks(contact_pairs.shape[0]) + 1, 2), np.int64)
         npair = cnt[K_NPAIR]
@@ -1319,6 +1345,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
         if nbroken > 0:
             remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status, nbr,
                           nnbr)
+            cand, ncand = list_candidates(nbr, nnbr, cand)
         bad = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params,
                           moving, grain_status, wall_state, wall_table)
         cnt[K_STEP] += 1
