@@ -84,6 +84,9 @@ WC = 2
 # <</spec>>
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
+#: columns of the step's compact copy of each contact's force on i and torques on i and j
+#: (see :func:`pair_forces`)
+PF_COLS = 9 if TORQUES else 3
 
 
 # ============================================================================ small helpers
@@ -102,6 +105,12 @@ def _put(a, row, c, v):
 @njit(cache=True, nogil=True, error_model="numpy")
 def _nblocks(n):
     return (n + BLOCK - 1) // BLOCK
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _pf_rows(npair):
+    """Rows of the compact force table for npair contacts (room for 1/8 more to be made)."""
+    return npair + npair // 8 + 1024
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -573,7 +582,7 @@ def _history_spring(xi, vi, vj, wi, wj, nc, delta, sep, fn, advance_state, fj, t
 # fastmath "contract" only: lets LLVM fuse a * b + c into one FMA instruction (one rounding
 # instead of two; deterministic, and NaN/inf still propagate and are caught: no "nnan"/"ninf")
 @njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, stepping,
                 pair_status):
     """Evaluate the contacts of block b: forces, torques, state and energy bookkeeping.
 
@@ -673,9 +682,14 @@ def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, s
         contact_state[p, C_F] = -fj[0]
         contact_state[p, C_F + 1] = -fj[1]
         contact_state[p, C_F + 2] = -fj[2]
+        pf[p, 0] = -fj[0]
+        pf[p, 1] = -fj[1]
+        pf[p, 2] = -fj[2]
         if TORQUES:
             _put(contact_state, p, C_TI, ti)
             _put(contact_state, p, C_TJ, tj)
+            _put(pf, p, 3, ti)
+            _put(pf, p, 6, tj)
         if flag == FLAG_NEW and stepping:
             # discrete-time formation: the contact is first seen at delta >= 0, not at 0
             contact_state[p, C_DF] -= _normal_energy(delta, params)
@@ -687,26 +701,33 @@ def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, s
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _pair_par(nb, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+def _pair_par(nb, npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, stepping,
               pair_status):
     for b in prange(nb):
-        _pair_block(np.int64(b), npair, x, v, w, f, t, contact_pairs, contact_state, params,
+        _pair_block(np.int64(b), npair, x, v, w, f, t, contact_pairs, contact_state, pf, params,
                     stepping, pair_status)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping, pair_status):
+def pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, stepping,
+                pair_status):
     """Evaluate all contacts; return (number broken, first over-compressed contact or -1).
+
+    Besides the contact table, each contact's force on i and torques on i and j go to row p
+    of ``pf`` (PF_COLS columns), a compact copy that only lives through the step: the grain
+    sums read 72 contiguous bytes per contact there instead of the three column groups of
+    the table's wide row (two cache lines of 176 bytes), which cut their time by ~1/4 at
+    2 x 32,000 grains (benchmarks/profile_jkr.py). The values are the same, so are the sums.
 
     ``stepping`` is True inside a time step (pointers rotate, bookkeeping runs) and False for a
     static evaluation of the current state."""
     nb = _nblocks(npair)
     if _parallel(npair, params):
-        _pair_par(nb, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+        _pair_par(nb, npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, stepping,
                   pair_status)
     else:
         for b in range(nb):
-            _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+            _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, stepping,
                         pair_status)
     nbroken = 0
     ovl = -1
@@ -893,7 +914,7 @@ def _wall_pending_damping(i, v, w, f, t, params, wall_state, wall_table):
 
 # ============================================================================ grain sums
 @njit(cache=True, nogil=True, error_model="numpy")
-def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params, kick,
                   grain_status, wall_state, wall_table):
     n = x.shape[0]
     lo = b * BLOCK
@@ -917,14 +938,14 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, 
             p = slots[i, k]
             first = contact_pairs[p, 0] == i
             sign = 1.0 if first else -1.0
-            fx += sign * contact_state[p, C_F]
-            fy += sign * contact_state[p, C_F + 1]
-            fz += sign * contact_state[p, C_F + 2]
+            fx += sign * pf[p, 0]
+            fy += sign * pf[p, 1]
+            fz += sign * pf[p, 2]
             if TORQUES:
-                ct = C_TI if first else C_TJ
-                tx += contact_state[p, ct]
-                ty += contact_state[p, ct + 1]
-                tz += contact_state[p, ct + 2]
+                ct = 3 if first else 6
+                tx += pf[p, ct]
+                ty += pf[p, ct + 1]
+                tz += pf[p, ct + 2]
         if GRAVITY:
             fx += m * params[P_GX]
             fy += m * params[P_GY]
@@ -961,27 +982,27 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, 
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+def _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params, kick,
                 grain_status, wall_state, wall_table):
     for b in prange(grain_status.shape[0]):
-        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, contact_pairs, contact_state,
+        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf,
                       params, kick, grain_status, wall_state,
                       wall_table)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+def reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params, kick,
                 grain_status, wall_state, wall_table):
     """Sum each grain's contacts (and gravity) into F, T; optionally the closing half kick.
 
     Returns the first grain index with a non-finite state, or -1.
     """
     if _parallel(x.shape[0], params):
-        _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+        _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params, kick,
                     grain_status, wall_state, wall_table)
     else:
         for b in range(grain_status.shape[0]):
-            _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params,
+            _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params,
                           kick, grain_status, wall_state, wall_table)
     for b in range(grain_status.shape[0]):
         if grain_status[b] >= 0:
@@ -1216,7 +1237,8 @@ def _fold_dissipation(p, contact_state, dtot):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status, nbr, nnbr):
+def remove_broken(contact_pairs, contact_state, pf, slots, nslot, cnt, dtot, pair_status, nbr,
+                  nnbr):
     """Remove contacts flagged broken (highest index first, swap with last); fold their
     dissipation accumulators into the global totals; unmark their neighbour-list entries."""
     npair = cnt[K_NPAIR]
@@ -1243,6 +1265,8 @@ def remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_st
                     contact_pairs[p, c] = contact_pairs[last, c]
                 for c in range(contact_state.shape[1]):
                     contact_state[p, c] = contact_state[last, c]
+                for c in range(pf.shape[1]):
+                    pf[p, c] = pf[last, c]
                 _rename_slot(li, last, p, slots, nslot)
                 _rename_slot(lj, last, p, slots, nslot)
             cnt[K_NPAIR] = last
@@ -1265,10 +1289,12 @@ def compute_forces(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, cn
     # ``moving`` is False here; it is passed in (not written as a literal) so that numba
     # compiles one version of the contact and grain loops for both the static and the
     # time-stepping call sites
-    pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params, moving, pair_status)
+    pf = np.empty((npair, PF_COLS))
+    pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, moving,
+                pair_status)
     grain_status = np.zeros(_nblocks(x.shape[0]), np.int64)
     grain_status_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state,
-                                      params, moving, grain_status, wall_state,
+                                      pf, params, moving, grain_status, wall_state,
                                wall_table)
     if WALL and DAMPING and init:
         # as for the pairs below: the first wall damping forces act in one half kick only
@@ -1315,6 +1341,7 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
     status[S_DONE] = 0
     mark_contacts(nbr, nnbr, contact_pairs, cnt[K_NPAIR])
     cand, ncand = list_candidates(nbr, nnbr, np.empty((0, 2), np.int32))
+    pf = np.empty((_pf_rows(cnt[K_NPAIR]), PF_COLS))
     counts = np.zeros(_nblocks(cand.shape[0]) + 1, np.int64)
     for s in range(nsteps):
         most, bad = kick_drift(x, v, w, f, t, xref, blkmax, blkbad, params)
@@ -1339,14 +1366,16 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
                                                          params, counts)
         if pair_status.shape[0] < _nblocks(contact_pairs.shape[0]) + 1:
             pair_status = np.zeros((_nblocks(contact_pairs.shape[0]) + 1, 2), np.int64)
+        if pf.shape[0] < cnt[K_NPAIR]:
+            pf = np.empty((_pf_rows(cnt[K_NPAIR]), PF_COLS))
         npair = cnt[K_NPAIR]
-        nbroken, ovl = pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params,
+        nbroken, ovl = pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, pf, params,
                                    moving, pair_status)
         if nbroken > 0:
-            remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status, nbr,
-                          nnbr)
+            remove_broken(contact_pairs, contact_state, pf, slots, nslot, cnt, dtot, pair_status,
+                          nbr, nnbr)
             cand, ncand = list_candidates(nbr, nnbr, cand)
-        bad = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params,
+        bad = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params,
                           moving, grain_status, wall_state, wall_table)
         cnt[K_STEP] += 1
         status[S_DONE] = s + 1
