@@ -275,22 +275,24 @@ def kernel_bytes(sim: Simulation) -> int:
 
 def bytes_per_atom_step(sim: Simulation) -> float:
     """Bytes one time step reads and writes per grain, counted from the arrays each pass of
-    the step streams through (a model, not a hardware counter): the grain pass reads and
-    writes x, v, omega, writes F, T and reads x_ref, the slot lists and, per slot, the force
-    and torque columns of the contact row; the contact pass reads both grains' x, v, omega
-    and the pair indices, reads and writes the contact row (all its columns); the detection
-    reads the neighbour list and, for each entry not marked as a contact, both positions."""
+    the step streams through (a model, not a hardware counter): the grain passes read and
+    write x, v, omega, write F, T and read x_ref, the slot lists and, per slot, the contact's
+    first grain and its row of the step's compact force table (force and two torques); the
+    contact pass reads both grains' x, v, omega and the pair indices, reads and writes the
+    contact row (all its columns) and writes the compact row; the detection reads, for each
+    candidate (an unmarked neighbour-list entry), its (grain, position), the entry and both
+    positions."""
     n = sim._x.shape[0]
     npair = sim.n_contacts
     row = sim._contact_state.shape[1] * sim._contact_state.itemsize
     f8 = 8
+    i4 = sim._contact_pairs.itemsize
+    compact = 9 * f8
     grain = (3 * 2 * 3 + 3 + 3 + 3) * f8 + sim._nslot.itemsize
-    grain += float(np.sum(sim._nslot)) / n * (sim._slots.itemsize + 9 * f8)
-    pair = npair / n * (2 * 9 * f8 + 3 * sim._contact_pairs.itemsize + 2 * row)
-    nn = sim._nnbr[:n]
-    unmarked = float(np.sum(nn)) - npair
-    detect = sim._nnbr.itemsize + (float(np.sum(nn)) * sim._nbr.itemsize
-                                   + max(unmarked, 0.0) * 2 * 3 * f8) / n
+    grain += float(np.sum(sim._nslot)) / n * (sim._slots.itemsize + i4 + compact)
+    pair = npair / n * (2 * 9 * f8 + 3 * i4 + 2 * row + compact)
+    unmarked = max(float(np.sum(sim._nnbr[:n])) - npair, 0.0)
+    detect = unmarked * (2 * i4 + sim._nbr.itemsize + 2 * 3 * f8) / n
     return grain + pair + detect
 
 

@@ -62,7 +62,8 @@ def test_disabled_code_is_never_compiled(tmp_path):
             prm[P.P_DELTAC] = 8e-10; prm[P.P_FC] = 1e-8; prm[P.P_MASS] = 1e-18
             prm[P.P_INERTIA] = 1e-32; prm[P.P_RED_R] = 5e-8; prm[P.P_MAX_OVERLAP] = 1e-8
             prm[P.P_XIR2] = 1.0; prm[P.P_XIS2] = 1.0
-            k._pair_block(0, 1, x, z, z, z, z, pint, pf, prm, False, np.zeros((1, 2), np.int64))
+            k._pair_block(0, 1, x, z, z, z, z, pint, pf, np.zeros((1, k.PF_COLS)), prm, False,
+                          np.zeros((1, 2), np.int64))
             out[name] = {"rolling": len(tg.rolling_torques.signatures),
                          "sliding": len(tg.sliding_force_torques.signatures),
                          "jkr": len(cj.jkr_force_y.signatures)}
