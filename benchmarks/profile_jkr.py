@@ -11,6 +11,13 @@ grain sums + closing kick. For each phase the wall-clock seconds and the process
 are summed over the window; the share of the serial passes in the one-thread time bounds the
 two-thread speed-up (Amdahl: S <= 1 / (s + (1 - s) / 2)). Python's call overhead (a few us
 per call) is part of each phase. The machine load is printed before and after.
+
+With ``--templates A,B`` the kernels generated from two template files are profiled in turn
+(interleaved repetitions) and the final states compared bit for bit. Run it twice and trust
+the comparison of the second run: a kernel compiled in a process that had already loaded
+another kernel variant gave results that differed in the last bits from the same kernel
+loaded from the disk cache (seen this session; both loaded from the cache, the comparison
+was exact). The process may hang at exit after printing (TBB's finalize, numba issue 10556).
 """
 from __future__ import annotations
 
@@ -193,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
             reference.setdefault(th, final)
             same = all(np.array_equal(final[q], reference[th][q]) for q in final)
             if not same:
-                print("differ:", [q for q in final if not np.array_equal(final[q], reference[th][q])])
+                print("differ:", [q for q in final
+                                  if not np.array_equal(final[q], reference[th][q])])
             tw, tc = sum(clock.wall.values()), sum(clock.cpu.values())
             ser = sum(clock.cpu[q] for q in SERIAL) / tc
             print(f"\n[{rep}] {tpl or 'package template'}; final state bit-identical to the "
