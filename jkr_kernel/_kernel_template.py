@@ -84,6 +84,9 @@ WC = 2
 # <</spec>>
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
+#: columns of the step's compact copy of each contact's force on i and torques on i and j
+#: (see :func:`pair_forces`)
+PF_COLS = 9 if TORQUES else 3
 
 
 # ============================================================================ small helpers
@@ -102,6 +105,12 @@ def _put(a, row, c, v):
 @njit(cache=True, nogil=True, error_model="numpy")
 def _nblocks(n):
     return (n + BLOCK - 1) // BLOCK
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _pf_rows(npair):
+    """Rows of the compact force table for npair contacts (room for 1/8 more to be made)."""
+    return npair + npair // 8 + 1024
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -573,7 +582,7 @@ def _history_spring(xi, vi, vj, wi, wj, nc, delta, sep, fn, advance_state, fj, t
 # fastmath "contract" only: lets LLVM fuse a * b + c into one FMA instruction (one rounding
 # instead of two; deterministic, and NaN/inf still propagate and are caught: no "nnan"/"ninf")
 @njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract"})
-def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, stepping,
                 pair_status):
     """Evaluate the contacts of block b: forces, torques, state and energy bookkeeping.
 
@@ -673,9 +682,14 @@ def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, s
         contact_state[p, C_F] = -fj[0]
         contact_state[p, C_F + 1] = -fj[1]
         contact_state[p, C_F + 2] = -fj[2]
+        pf[p, 0] = -fj[0]
+        pf[p, 1] = -fj[1]
+        pf[p, 2] = -fj[2]
         if TORQUES:
             _put(contact_state, p, C_TI, ti)
             _put(contact_state, p, C_TJ, tj)
+            _put(pf, p, 3, ti)
+            _put(pf, p, 6, tj)
         if flag == FLAG_NEW and stepping:
             # discrete-time formation: the contact is first seen at delta >= 0, not at 0
             contact_state[p, C_DF] -= _normal_energy(delta, params)
@@ -687,26 +701,33 @@ def _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, s
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _pair_par(nb, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+def _pair_par(nb, npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, stepping,
               pair_status):
     for b in prange(nb):
-        _pair_block(np.int64(b), npair, x, v, w, f, t, contact_pairs, contact_state, params,
+        _pair_block(np.int64(b), npair, x, v, w, f, t, contact_pairs, contact_state, pf, params,
                     stepping, pair_status)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping, pair_status):
+def pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, stepping,
+                pair_status):
     """Evaluate all contacts; return (number broken, first over-compressed contact or -1).
+
+    Besides the contact table, each contact's force on i and torques on i and j go to row p
+    of ``pf`` (PF_COLS columns), a compact copy that only lives through the step: the grain
+    sums read 72 contiguous bytes per contact there instead of the three column groups of
+    the table's wide row (two cache lines of 176 bytes), which cut their time by ~1/4 at
+    2 x 32,000 grains (benchmarks/profile_jkr.py). The values are the same, so are the sums.
 
     ``stepping`` is True inside a time step (pointers rotate, bookkeeping runs) and False for a
     static evaluation of the current state."""
     nb = _nblocks(npair)
     if _parallel(npair, params):
-        _pair_par(nb, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+        _pair_par(nb, npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, stepping,
                   pair_status)
     else:
         for b in range(nb):
-            _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, params, stepping,
+            _pair_block(b, npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, stepping,
                         pair_status)
     nbroken = 0
     ovl = -1
@@ -893,7 +914,7 @@ def _wall_pending_damping(i, v, w, f, t, params, wall_state, wall_table):
 
 # ============================================================================ grain sums
 @njit(cache=True, nogil=True, error_model="numpy")
-def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params, kick,
                   grain_status, wall_state, wall_table):
     n = x.shape[0]
     lo = b * BLOCK
@@ -910,23 +931,21 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, 
         ty = 0.0
         tz = 0.0
         for k in range(nslot[i]):
+            # the side is selected without a branch (i is the contact's first grain in about
+            # half of the slots, at random, so a branch is mispredicted half of the time):
+            # fx + (-1.0) * F is fx - F exactly, so the sums are bit-for-bit those of the
+            # if/else form
             p = slots[i, k]
-            if contact_pairs[p, 0] == i:
-                fx += contact_state[p, C_F]
-                fy += contact_state[p, C_F + 1]
-                fz += contact_state[p, C_F + 2]
-                if TORQUES:
-                    tx += contact_state[p, C_TI]
-                    ty += contact_state[p, C_TI + 1]
-                    tz += contact_state[p, C_TI + 2]
-            else:
-                fx -= contact_state[p, C_F]
-                fy -= contact_state[p, C_F + 1]
-                fz -= contact_state[p, C_F + 2]
-                if TORQUES:
-                    tx += contact_state[p, C_TJ]
-                    ty += contact_state[p, C_TJ + 1]
-                    tz += contact_state[p, C_TJ + 2]
+            first = contact_pairs[p, 0] == i
+            sign = 1.0 if first else -1.0
+            fx += sign * pf[p, 0]
+            fy += sign * pf[p, 1]
+            fz += sign * pf[p, 2]
+            if TORQUES:
+                ct = 3 if first else 6
+                tx += pf[p, ct]
+                ty += pf[p, ct + 1]
+                tz += pf[p, ct + 2]
         if GRAVITY:
             fx += m * params[P_GX]
             fy += m * params[P_GY]
@@ -963,27 +982,27 @@ def _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, 
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+def _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params, kick,
                 grain_status, wall_state, wall_table):
     for b in prange(grain_status.shape[0]):
-        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, contact_pairs, contact_state,
+        _reduce_block(np.int64(b), x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf,
                       params, kick, grain_status, wall_state,
                       wall_table)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+def reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params, kick,
                 grain_status, wall_state, wall_table):
     """Sum each grain's contacts (and gravity) into F, T; optionally the closing half kick.
 
     Returns the first grain index with a non-finite state, or -1.
     """
     if _parallel(x.shape[0], params):
-        _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params, kick,
+        _reduce_par(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params, kick,
                     grain_status, wall_state, wall_table)
     else:
         for b in range(grain_status.shape[0]):
-            _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params,
+            _reduce_block(b, x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params,
                           kick, grain_status, wall_state, wall_table)
     for b in range(grain_status.shape[0]):
         if grain_status[b] >= 0:
@@ -1020,33 +1039,63 @@ def mark_contacts(nbr, nnbr, contact_pairs, npair):
         _set_mark(contact_pairs[p, 0], contact_pairs[p, 1], nbr, nnbr, True)
 
 
+# Candidates for new contacts. Nearly every neighbour-list entry of a touching pair is a
+# contact (marked), so the detection scans a list of the unmarked entries only, each as (grain,
+# position in its list), in (grain, position) order, instead of the whole neighbour table: in a
+# collision of BPCA aggregates ~0.15 such entries per grain against ~1.1 entries (and a cache
+# line of the table) per grain. Entries marked since the list was made (contacts made) are
+# skipped by their sign; the list is made again after every neighbour-list build and after
+# contacts broke (which unmarks their entries), so it always holds every unmarked entry, and
+# the contacts made, and their order, are exactly those of a scan of the whole table.
 @njit(cache=True, nogil=True, error_model="numpy")
-def _count_block(b, x, nbr, nnbr, form2, counts):
-    n = x.shape[0]
-    lo = b * BLOCK
-    hi = min(n, lo + BLOCK)
-    c = 0
-    for i in range(lo, hi):
+def list_candidates(nbr, nnbr, cand):
+    """The unmarked entries of the neighbour list as rows (i, q) of ``cand`` (grown if too
+    short), in (i, q) order; returns (cand, their number)."""
+    k = 0
+    for i in range(nnbr.shape[0]):
         for q in range(nnbr[i]):
-            j = nbr[i, q]
-            if j < 0:
-                continue
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            dz = x[j, 2] - x[i, 2]
-            d2 = dx * dx + dy * dy + dz * dz
-            touching = d2 <= form2
-            if HERTZ:
-                touching = d2 < form2
-            if touching:
-                c += 1
+            if nbr[i, q] >= 0:
+                k += 1
+    if k > cand.shape[0]:
+        cand = np.empty((k + k // 2 + 1024, 2), np.int32)
+    k = 0
+    for i in range(nnbr.shape[0]):
+        for q in range(nnbr[i]):
+            if nbr[i, q] >= 0:
+                cand[k, 0] = i
+                cand[k, 1] = q
+                k += 1
+    return cand, k
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _touching(x, i, j, form2):
+    dx = x[j, 0] - x[i, 0]
+    dy = x[j, 1] - x[i, 1]
+    dz = x[j, 2] - x[i, 2]
+    d2 = dx * dx + dy * dy + dz * dz
+    if HERTZ:
+        return d2 < form2
+    return d2 <= form2
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _count_block(b, x, nbr, cand, ncand, form2, counts):
+    lo = b * BLOCK
+    hi = min(ncand, lo + BLOCK)
+    c = 0
+    for k in range(lo, hi):
+        i = cand[k, 0]
+        j = nbr[i, cand[k, 1]]
+        if j >= 0 and _touching(x, i, j, form2):
+            c += 1
     counts[b] = c
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _count_par(x, nbr, nnbr, form2, counts):
-    for b in prange(counts.shape[0]):
-        _count_block(np.int64(b), x, nbr, nnbr, form2, counts)
+def _count_par(nb, x, nbr, cand, ncand, form2, counts):
+    for b in prange(nb):
+        _count_block(np.int64(b), x, nbr, cand, ncand, form2, counts)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -1125,39 +1174,33 @@ def add_contacts(pairs, x, contact_pairs, contact_state, slots, nslot, cnt, para
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def detect_new(x, nbr, nnbr, slots, nslot, contact_pairs, contact_state, cnt, dtot, params, counts):
+def detect_new(x, nbr, cand, ncand, slots, nslot, contact_pairs, contact_state, cnt, dtot, params,
+               counts):
     """Make contacts for touching pairs of the neighbour list that are not yet in contact
-    (unmarked entries, see :func:`mark_contacts`); marks them."""
+    (the candidates ``cand[:ncand]``, see :func:`list_candidates`); marks them. ``counts``
+    needs a row per block of candidates."""
     form = params[P_FORM]
     form2 = form * form
-    nb = counts.shape[0]
-    if _parallel(x.shape[0], params):
-        _count_par(x, nbr, nnbr, form2, counts)
+    nb = _nblocks(ncand)
+    if _parallel(ncand, params):
+        _count_par(nb, x, nbr, cand, ncand, form2, counts)
     else:
         for b in range(nb):
-            _count_block(b, x, nbr, nnbr, form2, counts)
+            _count_block(b, x, nbr, cand, ncand, form2, counts)
     for b in range(nb):
         if counts[b] == 0:
             continue
         lo = b * BLOCK
-        hi = min(x.shape[0], lo + BLOCK)
-        for i in range(lo, hi):
-            for q in range(nnbr[i]):
-                j = nbr[i, q]
-                if j < 0:
-                    continue
-                dx = x[j, 0] - x[i, 0]
-                dy = x[j, 1] - x[i, 1]
-                dz = x[j, 2] - x[i, 2]
-                d2 = dx * dx + dy * dy + dz * dz
-                touching = d2 <= form2
-                if HERTZ:
-                    touching = d2 < form2
-                if touching:
-                    contact_pairs, contact_state, slots = add_contact(i, j, x, contact_pairs,
-                                                                      contact_state, slots, nslot,
-                                                                      cnt, dtot, params)
-                    nbr[i, q] = ~j
+        hi = min(ncand, lo + BLOCK)
+        for k in range(lo, hi):
+            i = cand[k, 0]
+            q = cand[k, 1]
+            j = nbr[i, q]
+            if j >= 0 and _touching(x, i, j, form2):
+                contact_pairs, contact_state, slots = add_contact(i, j, x, contact_pairs,
+                                                                  contact_state, slots, nslot,
+                                                                  cnt, dtot, params)
+                nbr[i, q] = ~j
     return contact_pairs, contact_state, slots
 
 
@@ -1194,7 +1237,8 @@ def _fold_dissipation(p, contact_state, dtot):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status, nbr, nnbr):
+def remove_broken(contact_pairs, contact_state, pf, slots, nslot, cnt, dtot, pair_status, nbr,
+                  nnbr):
     """Remove contacts flagged broken (highest index first, swap with last); fold their
     dissipation accumulators into the global totals; unmark their neighbour-list entries."""
     npair = cnt[K_NPAIR]
@@ -1221,6 +1265,8 @@ def remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_st
                     contact_pairs[p, c] = contact_pairs[last, c]
                 for c in range(contact_state.shape[1]):
                     contact_state[p, c] = contact_state[last, c]
+                for c in range(pf.shape[1]):
+                    pf[p, c] = pf[last, c]
                 _rename_slot(li, last, p, slots, nslot)
                 _rename_slot(lj, last, p, slots, nslot)
             cnt[K_NPAIR] = last
@@ -1243,10 +1289,12 @@ def compute_forces(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, cn
     # ``moving`` is False here; it is passed in (not written as a literal) so that numba
     # compiles one version of the contact and grain loops for both the static and the
     # time-stepping call sites
-    pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params, moving, pair_status)
+    pf = np.empty((npair, PF_COLS))
+    pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, pf, params, moving,
+                pair_status)
     grain_status = np.zeros(_nblocks(x.shape[0]), np.int64)
     grain_status_out[0] = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state,
-                                      params, moving, grain_status, wall_state,
+                                      pf, params, moving, grain_status, wall_state,
                                wall_table)
     if WALL and DAMPING and init:
         # as for the pairs below: the first wall damping forces act in one half kick only
@@ -1285,7 +1333,6 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
     blkmax = np.zeros(ngb)
     blkbad = np.zeros(ngb, np.int64)
     grain_status = np.zeros(ngb, np.int64)
-    counts = np.zeros(ngb, np.int64)
     pair_status = np.zeros((_nblocks(contact_pairs.shape[0]) + 1, 2), np.int64)
     half_skin2 = params[P_HALF_SKIN2]
     status[S_CODE] = ST_OK
@@ -1293,6 +1340,9 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
     status[S_INDEX2] = -1
     status[S_DONE] = 0
     mark_contacts(nbr, nnbr, contact_pairs, cnt[K_NPAIR])
+    cand, ncand = list_candidates(nbr, nnbr, np.empty((0, 2), np.int32))
+    pf = np.empty((_pf_rows(cnt[K_NPAIR]), PF_COLS))
+    counts = np.zeros(_nblocks(cand.shape[0]) + 1, np.int64)
     for s in range(nsteps):
         most, bad = kick_drift(x, v, w, f, t, xref, blkmax, blkbad, params)
         if bad >= 0:
@@ -1308,18 +1358,24 @@ def advance(x, v, w, f, t, xref, slots, nslot, nbr, nnbr, contact_pairs, contact
                     xref[i, d] = x[i, d]
             cnt[K_REBUILDS] += 1
             mark_contacts(nbr, nnbr, contact_pairs, cnt[K_NPAIR])
-        contact_pairs, contact_state, slots = detect_new(x, nbr, nnbr, slots, nslot, contact_pairs,
-                                                         contact_state, cnt, dtot, params,
-                                     counts)
+            cand, ncand = list_candidates(nbr, nnbr, cand)
+        if counts.shape[0] < _nblocks(cand.shape[0]) + 1:
+            counts = np.zeros(_nblocks(cand.shape[0]) + 1, np.int64)
+        contact_pairs, contact_state, slots = detect_new(x, nbr, cand, ncand, slots, nslot,
+                                                         contact_pairs, contact_state, cnt, dtot,
+                                                         params, counts)
         if pair_status.shape[0] < _nblocks(contact_pairs.shape[0]) + 1:
             pair_status = np.zeros((_nblocks(contact_pairs.shape[0]) + 1, 2), np.int64)
+        if pf.shape[0] < cnt[K_NPAIR]:
+            pf = np.empty((_pf_rows(cnt[K_NPAIR]), PF_COLS))
         npair = cnt[K_NPAIR]
-        nbroken, ovl = pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, params,
+        nbroken, ovl = pair_forces(npair, x, v, w, f, t, contact_pairs, contact_state, pf, params,
                                    moving, pair_status)
         if nbroken > 0:
-            remove_broken(contact_pairs, contact_state, slots, nslot, cnt, dtot, pair_status, nbr,
-                          nnbr)
-        bad = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, params,
+            remove_broken(contact_pairs, contact_state, pf, slots, nslot, cnt, dtot, pair_status,
+                          nbr, nnbr)
+            cand, ncand = list_candidates(nbr, nnbr, cand)
+        bad = reduce_kick(x, v, w, f, t, slots, nslot, contact_pairs, contact_state, pf, params,
                           moving, grain_status, wall_state, wall_table)
         cnt[K_STEP] += 1
         status[S_DONE] = s + 1
