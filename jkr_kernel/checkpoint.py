@@ -137,17 +137,54 @@ def load(path: str | os.PathLike[str], with_arrays: bool = True) -> Checkpoint:
     return Checkpoint(arrays, extra, meta, headers, Path(path))
 
 
+#: Bytes read at a time by :func:`_read_sparse` (a multiple of the 4 KiB page).
+READ_CHUNK = 1 << 20
+
+
+def _read_sparse(fh: Any) -> np.ndarray:
+    """The array of an open ``.npy`` stream, read into fresh zeroed memory chunk by chunk;
+    chunks that are all zero bytes are not copied, so their pages are never touched and stay
+    out of the resident set (a contact table's spare capacity: ~40 % of its rows). The result
+    equals ``np.lib.format.read_array`` bit for bit."""
+    version = np.lib.format.read_magic(fh)
+    read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+            else np.lib.format.read_array_header_2_0)
+    shape, fortran, dtype = read(fh)
+    if fortran or dtype.hasobject:
+        raise ValueError(f"array of dtype {dtype} (fortran order {fortran}): not a "
+                         "checkpoint array")
+    out = np.zeros(shape, dtype)
+    flat = out.reshape(-1).view(np.uint8)
+    scratch = np.empty(min(READ_CHUNK, flat.size), np.uint8)
+    pos = 0
+    while pos < flat.size:
+        k = min(READ_CHUNK, flat.size - pos)
+        view, got = memoryview(scratch[:k]), 0
+        while got < k:
+            more = fh.readinto(view[got:])
+            if not more:
+                raise EOFError(f"array data ends after {pos + got} of {flat.size} bytes")
+            got += more
+        if scratch[:k].any():
+            flat[pos:pos + k] = scratch[:k]
+        pos += k
+    return out
+
+
 def read_arrays(ck: Checkpoint, names: list[str] | tuple[str, ...]):
     """Yield ``(name, array)`` of the simulation arrays ``names``, one at a time (from memory
-    when the checkpoint was loaded with its arrays, else from its file)."""
+    when the checkpoint was loaded with its arrays, else from its file, the all-zero stretches
+    of an array left untouched: see :func:`_read_sparse`)."""
     if ck.arrays:
         for name in names:
             yield name, ck.arrays[name]
         return
     try:
-        with np.load(ck.path, allow_pickle=False) as z:
+        with zipfile.ZipFile(ck.path) as zf:
             for name in names:
-                yield name, z[SIM_PREFIX + name]
+                with zf.open(SIM_PREFIX + name + ".npy") as fh:
+                    arr = _read_sparse(fh)
+                yield name, arr
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
         raise CheckpointError(f"{ck.path}: not a readable checkpoint ({err})") from err
 

@@ -384,6 +384,7 @@ class Simulation:
     _NO_PAIRS = np.zeros((0, 2), np.int64)
 
     def _call(self, mode: int, nsteps: int = 0, pairs: np.ndarray | None = None) -> None:
+        self._require_state()
         self._sync_threads()
         self._slots, self._nbr, self._contact_pairs, self._contact_state = self.kernel.call(
             mode, nsteps, self._x, self._v, self._w, self._f, self._t, self._xref, self._slots,
@@ -465,9 +466,10 @@ class Simulation:
         keys = self.history[0].keys()
         return {k: np.array([h[k] for h in self.history]) for k in keys}
 
-    def _contact_ids(self) -> np.ndarray:
-        """Grain ids (P, 2) of the live contacts (without the state columns' copies)."""
-        return self._ids[self._contact_pairs[:self.n_contacts, :2].astype(np.int64)]
+    def contact_ids(self) -> np.ndarray:
+        """Grain ids (P, 2) of the live contacts (``state()["contacts"]`` without copying the
+        grains)."""
+        return self._ids[self._contact_pairs[:self.n_contacts, :2]]
 
     def contacts(self) -> dict[str, np.ndarray]:
         """Live contacts: grain ids (P, 2), indices (P, 2) into the caller's grain arrays
@@ -487,15 +489,32 @@ class Simulation:
         """Copies of positions [m], velocities [m/s], omegas [rad/s], forces [N], torques
         [N m] (left out with ``forces=False``: samples of a large run need not copy them), ids
         and contacts (P, 2 ids)."""
+        self._require_state()
         n = self._x.shape[0]
         back = self._caller_order
         out = {"positions": back(self._x), "velocities": back(self._v),
-               "omegas": back(self._w), "ids": self.ids.copy(), "contacts": self._contact_ids(),
+               "omegas": back(self._w), "ids": self.ids.copy(), "contacts": self.contact_ids(),
                "step": np.int64(self.step), "time": np.float64(self.time)}
         if forces:
             out["forces"] = back(self._f)
             out["torques"] = back(self._t) if self._t.shape[0] == n else np.zeros((n, 3))
         return out
+
+    def release(self) -> None:
+        """Free the per-grain and contact arrays at the end of a run, before its analysis
+        (which then needs only the :meth:`state` copied out): each is replaced by an empty
+        array of its dtype. ``step``, :attr:`counters`, :attr:`history` stay; running,
+        :meth:`energies`, :meth:`state` and checkpoints raise RuntimeError afterwards."""
+        n = self._x.shape[0]
+        for name, arr in self._arrays().items():
+            if (arr.ndim and arr.shape[0] == n) or name.startswith("_contact"):
+                setattr(self, name, np.empty((0,) + arr.shape[1:], arr.dtype))
+        self._released = True
+
+    def _require_state(self) -> None:
+        if getattr(self, "_released", False):
+            raise RuntimeError("this simulation's arrays were freed (release()); it can no "
+                               "longer run, report its state or write a checkpoint")
 
     def coordination_number(self) -> float:
         """Mean number of contacts per grain, 2 P / N."""
@@ -520,6 +539,7 @@ class Simulation:
         ``extra_meta`` of the caller travel with it. Call it between :meth:`run` calls or from
         a run callback (the state is then synchronised).
         """
+        self._require_state()
         meta = self._python_state()
         meta["extra_meta"] = extra_meta or {}
         _ckpt.save(path, self._arrays(), meta, extra)

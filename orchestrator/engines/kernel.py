@@ -394,8 +394,16 @@ class _Recorder:
             if kind.kernel_tracks_remnants else None
 
     def sample(self, sim: Any) -> None:
-        state = sim.state(forces=False)
-        step = int(state["step"])
+        """One sample: the remnant history, a dump frame when due, the energies. The grains'
+        positions, velocities and spins are copied out only where a sample keeps or writes
+        them (a 512,000-grain copy is 37 MB)."""
+        step = int(sim.step)
+        dump = self.writer is not None and step % self.dump_every == 0
+        if self.pair or dump or (self.remnants is not None
+                                 and self.remnants.wants_positions(step)):
+            state = sim.state(forces=False)
+        else:
+            state = {"step": np.int64(step), "contacts": sim.contact_ids()}
         if self.remnants is not None:
             self.remnants.sample(state)
         if self.pair:
@@ -403,7 +411,7 @@ class _Recorder:
             self.pos.append(state["positions"])
             self.vel.append(state["velocities"])
             self.omega.append(state["omegas"])
-        if self.writer is not None and step % self.dump_every == 0:
+        if dump:
             self.writer.write_frame(step, _box(state["positions"], self.r),
                                     _columns(state["positions"], state["velocities"],
                                              state["omegas"], self.st["labels"], self.r))
@@ -453,11 +461,15 @@ class _Recorder:
             history_from_checkpoint(self.remnants, arrays, meta["remnants"])
 
     def metrics(self, sim: Any) -> dict[str, Any]:
-        state = sim.state()
+        """The final dump and energies, then the kind's metrics (their own copy of the state:
+        this one is freed first, and the kind may free the simulation's arrays)."""
+        state = sim.state(forces=False)
         _write_dump(self.dir / FINAL_FILE, int(state["step"]), state["positions"],
                     state["velocities"], state["omegas"], self.st["labels"], self.r)
+        del state
+        out = kind_of(self.plan.scene).kernel_metrics(self.plan, self, sim)
         self._write_energies()
-        return kind_of(self.plan.scene).kernel_metrics(self.plan, self, sim)
+        return out
 
     def _write_energies(self) -> None:
         import pandas as pd

@@ -42,8 +42,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+from numba import njit
 
 #: Merged: the largest remnant may miss at most this fraction of each aggregate's grains.
 MERGED_LOSS = 0.01
@@ -117,13 +116,49 @@ class Classification:
     touched: bool
 
 
+@njit(cache=True, nogil=True)
+def _component_labels(n: int, idx: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """Union-find over the pairs ``idx`` (P, 2); every root is its component's smallest
+    grain, so numbering the roots in grain order labels the components in the order of
+    their first grain (scipy's ``connected_components`` order)."""
+    parent = np.arange(n).astype(np.int32)
+    for q in range(idx.shape[0]):
+        a, b = idx[q, 0], idx[q, 1]
+        while parent[a] != a:                 # find with path halving
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a < b:
+            parent[b] = a
+        elif b < a:
+            parent[a] = b
+    label = np.empty(n, np.int32)
+    count = 0
+    for i in range(n):
+        root = i
+        while parent[root] != root:
+            root = parent[root]
+        if root == i:
+            label[i] = count
+            count += 1
+        else:
+            label[i] = label[root]
+    return label
+
+
 def fragments(n: int, contact_index: np.ndarray) -> np.ndarray:
-    """Fragment label of each of ``n`` grains from the contact pairs (P, 2), 0-based indices."""
-    idx = np.asarray(contact_index, dtype=np.int64).reshape(-1, 2)
+    """Fragment label (int32) of each of ``n`` grains from the contact pairs (P, 2), 0-based
+    indices: the connected components of the contact graph, numbered in the order of their
+    first grain (what ``scipy.sparse.csgraph.connected_components`` gives), found by
+    union-find in O(N) memory (the sparse-graph route builds ~50 bytes per contact)."""
+    idx = np.asarray(contact_index).reshape(-1, 2)
     if len(idx) == 0:
-        return np.arange(n)
-    g = coo_matrix((np.ones(len(idx)), (idx[:, 0], idx[:, 1])), shape=(n, n))
-    return connected_components(g, directed=False)[1]
+        return np.arange(n, dtype=np.int32)
+    if idx.min() < 0 or idx.max() >= n:
+        raise ValueError(f"contact indices outside 0..{n - 1}")
+    return _component_labels(int(n), idx)
 
 
 def _order(frag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -259,18 +294,23 @@ class RemnantHistory:
         #: Most grains found outside their own aggregate's largest fragment before that sample.
         self.detached_before_contact = 0
 
+    def wants_positions(self, step: int) -> bool:
+        """Whether the sample at ``step`` keeps positions and velocities (the start state, the
+        check state); the other samples need the contacts and the step only."""
+        return self.start is None or (self.check is None and step >= CHECK_AT * self.total_steps)
+
     def sample(self, state: dict[str, Any]) -> None:
-        """Record one state (``positions``, ``velocities``, ``contacts`` as ids, ``step``)."""
+        """Record one state (``contacts`` as ids, ``step``; ``positions`` and ``velocities``
+        where :meth:`wants_positions` says so)."""
         step = int(state["step"])
-        frag = fragments(len(self.labels), contact_indices(state))
+        idx = contact_indices(state)
+        frag = fragments(len(self.labels), idx)
         rem = remnants(frag, self.labels)
         self.rows.append({"step": step, "time_s": step * self.dt, "largest": rem.largest,
                           "second": rem.second, "fragments": rem.fragments})
         if self.start is None:
-            self.start = {"positions": state["positions"], "velocities": state["velocities"],
-                          "contacts": contact_indices(state)}
+            self.start = {"positions": state["positions"], "velocities": state["velocities"]}
         if self.first_contact_step is None:
-            idx = contact_indices(state)
             if (self.labels[idx[:, 0]] != self.labels[idx[:, 1]]).any():
                 self.first_contact_step = step
             else:
