@@ -274,6 +274,7 @@ def main() -> None:
     with contextlib.ExitStack() as stack:
         if args.root is None:
             args.root = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="dustmem")))
+        args.root.mkdir(parents=True, exist_ok=True)
         n = _grains(args.set)
         print(f"# dust-paper memory: {n} grains, {args.steps} steps, overrides {args.set}, "
               f"env {RUN_ENV}, fractal dimensions "

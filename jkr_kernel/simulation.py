@@ -562,6 +562,7 @@ class Simulation:
             # written by a build without the spatial order: its rows are the caller's order
             current = {k: a for k, a in current.items() if k not in _SPATIAL_ORDER}
         _ckpt.check_compatible(current, ck.headers, _WIDENING_TABLES)
+        del current   # it holds every old array: none could be freed below while it lives
         if ck.headers["_x"][0] != self._x.shape:
             raise _ckpt.CheckpointError(f"the checkpoint has {ck.headers['_x'][0][0]} grains, "
                                         f"this simulation {self._x.shape[0]}")

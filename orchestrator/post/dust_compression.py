@@ -38,6 +38,10 @@ def impact_energy(n_a: int, n_b: int, grain_mass: float, speed: float) -> float:
     return 0.5 * mu * speed**2
 
 
+#: Grains of aggregate a whose shadow pairs :func:`first_contact_shift` holds at a time.
+_SHADOW_BLOCK = 4096
+
+
 def _perpendicular_frame(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     a = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     e1 = np.cross(u, a)
@@ -65,19 +69,23 @@ def first_contact_shift(a: np.ndarray, b: np.ndarray, u: np.ndarray,
     u = u / np.linalg.norm(u)
     e1, e2 = _perpendicular_frame(u)
     pa = np.column_stack([a @ e1, a @ e2])
-    pb = np.column_stack([b @ e1, b @ e2])
-    pairs = cKDTree(pa).query_ball_tree(cKDTree(pb), contact)
+    tree_b = cKDTree(np.column_stack([b @ e1, b @ e2]))
     best = math.inf
-    for i, js in enumerate(pairs):
-        if not js:
-            continue
-        d = b[js] - a[i]
-        along = d @ u
-        disc = contact**2 - ((d**2).sum(axis=1) - along**2)
-        s = -along - np.sqrt(np.maximum(disc, 0.0))
-        ok = (disc >= 0) & (s >= -1e-12 * contact)
-        if ok.any():
-            best = min(best, float(s[ok].min()))
+    # the pairs overlapping in projection, a block of a's grains at a time: head-on, each
+    # grain of a has hundreds of b's in its shadow, and the lists of all of them at once
+    # take ~1.7 KB per grain (2 x 256,000 grains: 0.9 GB)
+    for lo in range(0, len(pa), _SHADOW_BLOCK):
+        for i, js in enumerate(tree_b.query_ball_point(pa[lo:lo + _SHADOW_BLOCK], contact),
+                               start=lo):
+            if not js:
+                continue
+            d = b[js] - a[i]
+            along = d @ u
+            disc = contact**2 - ((d**2).sum(axis=1) - along**2)
+            s = -along - np.sqrt(np.maximum(disc, 0.0))
+            ok = (disc >= 0) & (s >= -1e-12 * contact)
+            if ok.any():
+                best = min(best, float(s[ok].min()))
     return None if best == math.inf else max(best, 0.0)
 
 

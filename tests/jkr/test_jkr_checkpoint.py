@@ -191,3 +191,41 @@ def test_checkpoint_with_other_grain_rows_is_refused(ice, tmp_path):
     sim.save_checkpoint(path)
     with pytest.raises(CheckpointError, match="_slots"):
         _sim(ice, c).restore_checkpoint(path)
+
+
+def test_sparse_read_is_the_array_bit_for_bit(tmp_path, monkeypatch):
+    # the restore reads arrays chunk by chunk and skips all-zero chunks (their pages stay
+    # untouched); every byte must still come back, -0.0 and a partial last chunk included
+    import zipfile
+
+    from jkr_kernel import checkpoint as ck
+
+    monkeypatch.setattr(ck, "READ_CHUNK", 4096)
+    rng = np.random.default_rng(4)
+    table = np.zeros((3000, 7))
+    table[:800] = rng.normal(size=(800, 7))
+    table[2500, 3] = -0.0
+    table[2999, 6] = 1.5
+    arrays = {"table": table, "ints": rng.integers(-5, 5, size=(1001, 3)).astype(np.int32),
+              "empty": np.zeros((0, 2)), "zeros": np.zeros(10_000, np.int64)}
+    path = tmp_path / "a.npz"
+    ck.write_npz(path, {f"{ck.SIM_PREFIX}{k}": v for k, v in arrays.items()})
+    with zipfile.ZipFile(path) as zf:
+        for name, ref in arrays.items():
+            with zf.open(f"{ck.SIM_PREFIX}{name}.npy") as fh:
+                got = ck._read_sparse(fh)
+            assert got.dtype == ref.dtype and got.shape == ref.shape, name
+            assert got.tobytes() == ref.tobytes(), name
+
+
+def test_released_simulation_keeps_its_counters_and_refuses_to_run(ice, tmp_path):
+    c = _setup(ice, 20)
+    sim = _sim(ice, c).run(50)
+    counters, step = sim.counters, sim.step
+    sim.release()
+    assert sim.counters == counters and sim.step == step
+    assert sim._x.shape == (0, 3) and sim._contact_state.shape[0] == 0
+    for call in (lambda: sim.run(1), sim.energies, sim.state,
+                 lambda: sim.save_checkpoint(tmp_path / "ck.npz")):
+        with pytest.raises(RuntimeError, match="freed"):
+            call()

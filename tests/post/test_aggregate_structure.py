@@ -130,3 +130,45 @@ def test_hit_and_stick_of_two_chains_is_one_chain():
     assert radius_of_gyration(hs) == pytest.approx(radius_of_gyration(chain(100)), rel=1e-9,
                                                    abs=0)
     assert hit_and_stick(x0, np.zeros_like(x0), labels, R) is None
+
+
+def test_correlation_dimension_is_the_per_centre_count_bit_for_bit():
+    # the two-tree count must give the very number of the per-centre ball queries it
+    # replaced (sum of the counts, minus the centres themselves, over the centres)
+    from scipy.spatial import cKDTree
+
+    from orchestrator.post.aggregate_structure import radius_of_gyration
+
+    x = agg.bpca(1500, R, seed=5)
+    rg = radius_of_gyration(x)
+    s = np.geomspace(3 * R, rg, 12)
+    centres = x[np.linalg.norm(x - x.mean(axis=0), axis=1) <= rg]
+    tree = cKDTree(x)
+    c = np.array([(tree.query_ball_point(centres, si, return_length=True) - 1).mean()
+                  for si in s])
+    assert correlation_dimension(x, R) == float(np.polyfit(np.log(s), np.log(c), 1)[0])
+
+
+def test_first_contact_shift_in_blocks_is_the_all_pairs_one(monkeypatch):
+    # a's grains are taken a block at a time (bounded memory); the smallest shift over the
+    # blocks must be the one over all shadow pairs at once, bit for bit
+    import orchestrator.post.dust_compression as dc
+    from scipy.spatial import cKDTree
+
+    a = agg.bpca(300, R, seed=8)
+    b = agg.bpca(300, R, seed=9) + np.array([40 * R, 1.5 * R, 0.0])
+    u = np.array([-1.0, 0.0, 0.0])
+    e1, e2 = dc._perpendicular_frame(u)
+    pa, pb = np.column_stack([a @ e1, a @ e2]), np.column_stack([b @ e1, b @ e2])
+    best = math.inf
+    for i, js in enumerate(cKDTree(pa).query_ball_tree(cKDTree(pb), 2 * R)):
+        if js:
+            d = b[js] - a[i]
+            along = d @ u
+            disc = (2 * R)**2 - ((d**2).sum(axis=1) - along**2)
+            s = -along - np.sqrt(np.maximum(disc, 0.0))
+            ok = (disc >= 0) & (s >= -1e-12 * 2 * R)
+            if ok.any():
+                best = min(best, float(s[ok].min()))
+    monkeypatch.setattr(dc, "_SHADOW_BLOCK", 7)
+    assert math.isfinite(best) and first_contact_shift(a, b, u, 2 * R) == max(best, 0.0)

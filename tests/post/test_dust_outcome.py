@@ -232,3 +232,29 @@ def test_history_counts_grains_shed_before_contact_and_keeps_the_check_state():
     assert hist.check is not None and hist.check["step"] == 200  # first sample >= 2/3 of 300
     assert [r["fragments"] for r in hist.rows] == [2, 3, 2, 7]
     assert "1 grains" in detachment_warning(hist)[0]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fragments_are_scipys_connected_components(seed):
+    # the union-find labels must be scipy's, label for label (fragment ranks break ties by
+    # label, so a renumbering would change remnant.dump): random graphs with isolated
+    # grains, repeated pairs and pairs in either order
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    rng = np.random.default_rng(seed)
+    n = 3000
+    idx = rng.integers(0, n, size=(1400, 2))
+    idx = idx[idx[:, 0] != idx[:, 1]]
+    idx = np.vstack([idx, idx[:50, ::-1]])
+    ref = connected_components(coo_matrix((np.ones(len(idx)), (idx[:, 0], idx[:, 1])),
+                                          shape=(n, n)), directed=False)[1]
+    got = fragments(n, idx)
+    assert got.dtype == np.int32 and np.array_equal(got, ref)
+    assert np.array_equal(fragments(n, idx.astype(np.int32)), ref)
+    assert np.array_equal(fragments(4, np.zeros((0, 2), np.int64)), np.arange(4))
+
+
+def test_fragments_refuse_indices_outside_the_grains():
+    with pytest.raises(ValueError, match="outside"):
+        fragments(3, np.array([[0, 3]]))
