@@ -108,9 +108,39 @@ class Simulation:
                  energy_tolerance: float = 1e-2, max_initial_overlap: float | None = None,
                  contact_tolerance: float = 1e-9, v_ref: float | None = None,
                  max_overlap: float | None = None, reorder: bool | None = None) -> None:
+        self._build([GrainState.from_arrays(positions, velocities, omegas, ids)], material,
+                    effects, dt, gravity=gravity, walls=walls, allow_large_dt=allow_large_dt,
+                    skin=skin, energy_check_every=energy_check_every,
+                    energy_tolerance=energy_tolerance, max_initial_overlap=max_initial_overlap,
+                    contact_tolerance=contact_tolerance, v_ref=v_ref, max_overlap=max_overlap,
+                    reorder=reorder)
+
+    @classmethod
+    def taking_grains(cls, grains: dict[str, Any], material: Material | None = None,
+                      effects: Effects | None = None, dt: float | None = None,
+                      **options: Any) -> "Simulation":
+        """The constructor for a caller that hands its grains over: ``positions``,
+        ``velocities`` and ``omegas`` are popped from the dict ``grains``, so that, unless the
+        caller holds them elsewhere, they are freed as soon as their validated copies exist
+        (a 512,000-grain set-up is then never held twice beside the kernel's arrays).
+        ``options`` are the constructor's keywords."""
+        self = cls.__new__(cls)
+        box = [GrainState.from_arrays(grains.pop("positions"), grains.pop("velocities", None),
+                                      grains.pop("omegas", None), options.pop("ids", None))]
+        self._build(box, material, effects, dt, **options)
+        return self
+
+    def _build(self, box: list[GrainState], material: Material | None,
+               effects: Effects | None, dt: float | None, *, gravity: Any = None,
+               walls: Walls | None = None, allow_large_dt: bool = False,
+               skin: float | None = None, energy_check_every: int = 1000,
+               energy_tolerance: float = 1e-2, max_initial_overlap: float | None = None,
+               contact_tolerance: float = 1e-9, v_ref: float | None = None,
+               max_overlap: float | None = None, reorder: bool | None = None) -> None:
+        """The constructor's work; the grains come in a one-item list that is emptied, so
+        that the validated copies die once the Morton-ordered ones exist."""
         model = ContactModel.build(material, effects, gravity)
-        grains = self._spatially_ordered(GrainState.from_arrays(positions, velocities, omegas,
-                                                                ids), model, reorder)
+        grains = self._spatially_ordered(box.pop(), model, reorder)
         self.model = model
         self.material = model.material
         self.effects = model.effects

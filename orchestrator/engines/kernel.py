@@ -158,11 +158,11 @@ class KernelEngine:
             return execute_sticking(plan, directory, timeout=timeout, progress=progress)
         st = self._state or initial_state(plan)
         t0 = time.perf_counter()
-        sim = make_simulation(plan, st)
-        # the simulation holds the grains now: keep no second copy (72 bytes per grain)
-        st = {**{k: v for k, v in st.items() if k not in ("positions", "velocities", "omegas")},
-              "n_grains": len(st["positions"])}
+        n_grains = len(st["positions"])
         self._state = None
+        # the simulation takes the grains over: no second copy (72 bytes per grain) beside it
+        sim = make_simulation(plan, st, take=True)
+        st = {**st, "n_grains": n_grains}
         session = _Session(plan, st, directory, sim, self.checkpoints)
         session.run(progress, timeout, t0)
         wall = time.perf_counter() - t0

@@ -42,21 +42,26 @@ def kernel_effects(plan: Any):
                                     sliding=s.has("friction"))
 
 
-def make_simulation(plan: Any, st: dict[str, Any]):
+def make_simulation(plan: Any, st: dict[str, Any], take: bool = False):
     """A :class:`jkr_kernel.Simulation` of the plan from the state ``st`` (the kind's
-    ``kernel_state``); a set-up the kernel refuses raises :class:`RunFailedError`."""
+    ``kernel_state``); a set-up the kernel refuses raises :class:`RunFailedError`.
+
+    ``take=True`` moves the grains (positions, velocities, omegas) out of ``st`` into the
+    simulation, which frees them once it holds its own (Morton-ordered) copies: a
+    512,000-grain set-up is then not held twice while the kernel's arrays are built."""
     import jkr_kernel
 
     s = plan.scene
     kind = kind_of(s)
     gravity = gravity_vector(s) if s.has("gravity") else None
+    n = len(st["positions"])
+    keys = ("positions", "velocities", "omegas")
+    grains = {k: st.pop(k) for k in keys} if take else {k: st[k] for k in keys}
     try:
-        return jkr_kernel.Simulation(st["positions"], st["velocities"], st["omegas"],
-                                     grain_material(plan), kernel_effects(plan),
-                                     dt=plan.timestep.dt, gravity=gravity,
-                                     allow_large_dt=s.time.allow_large_dt,
-                                     ids=np.arange(1, len(st["positions"]) + 1),
-                                     **kind.kernel_walls(plan), **kind.kernel_options(plan))
+        return jkr_kernel.Simulation.taking_grains(
+            grains, grain_material(plan), kernel_effects(plan), dt=plan.timestep.dt,
+            gravity=gravity, allow_large_dt=s.time.allow_large_dt, ids=np.arange(1, n + 1),
+            **kind.kernel_walls(plan), **kind.kernel_options(plan))
     except (ValueError, jkr_kernel.JKRKernelError) as err:
         raise RunFailedError(f"the JKR kernel refused the set-up: {err}") from err
 
