@@ -461,13 +461,22 @@ class _Recorder:
             history_from_checkpoint(self.remnants, arrays, meta["remnants"])
 
     def metrics(self, sim: Any) -> dict[str, Any]:
-        """The final dump and energies, then the kind's metrics (their own copy of the state:
-        this one is freed first, and the kind may free the simulation's arrays)."""
+        """The final dump and energies, then the kind's metrics.
+
+        Kinds that track remnants (aggregate collisions) analyse a copy of the final state:
+        it is kept as :attr:`final_state` (with :attr:`final_energies`) and the simulation's
+        arrays are freed (:meth:`jkr_kernel.Simulation.release`) before anything is written,
+        so the dumps, figures and analysis of 512,000 grains do not sit beside the kernel's
+        ~300 MB. The other kinds take their own state from ``sim``."""
+        kind = kind_of(self.plan.scene)
         state = sim.state(forces=False)
+        if kind.kernel_tracks_remnants:
+            self.final_state, self.final_energies = state, sim.energies()
+            sim.release()
         _write_dump(self.dir / FINAL_FILE, int(state["step"]), state["positions"],
                     state["velocities"], state["omegas"], self.st["labels"], self.r)
         del state
-        out = kind_of(self.plan.scene).kernel_metrics(self.plan, self, sim)
+        out = kind.kernel_metrics(self.plan, self, sim)
         self._write_energies()
         return out
 

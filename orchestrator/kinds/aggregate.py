@@ -102,9 +102,8 @@ class AggregateKind(SceneKind):
     def kernel_metrics(self, plan: Any, record: Any, sim: Any) -> dict[str, Any]:
         from ..post.dust import aggregate_metrics
 
-        state = sim.state(forces=False)
-        energies = sim.energies()
-        sim.release()   # the analysis needs only these copies: free the kernel's arrays
+        # the recorder copied the final state out and freed the simulation's arrays
+        state, energies = record.final_state, record.final_energies
         out = aggregate_metrics(state, record.st["labels"], record.r, plan, energies,
                                 record.dir, record.energy_rows, record.remnants)
         out.update(_compression(plan, record, state, out))
