@@ -515,16 +515,18 @@ class Simulation:
             out["twist"] = self._contact_state[:npair, lay["PHI"]].copy()
         return out
 
-    def state(self, forces: bool = True) -> dict[str, np.ndarray]:
-        """Copies of positions [m], velocities [m/s], omegas [rad/s], forces [N], torques
-        [N m] (left out with ``forces=False``: samples of a large run need not copy them), ids
-        and contacts (P, 2 ids)."""
+    def state(self, forces: bool = True, spins: bool = True) -> dict[str, np.ndarray]:
+        """Copies of positions [m], velocities [m/s], omegas [rad/s] (left out with
+        ``spins=False``), forces [N], torques [N m] (left out with ``forces=False``: samples
+        of a large run need not copy them), ids and contacts (P, 2 ids)."""
         self._require_state()
         n = self._x.shape[0]
         back = self._caller_order
         out = {"positions": back(self._x), "velocities": back(self._v),
-               "omegas": back(self._w), "ids": self.ids.copy(), "contacts": self.contact_ids(),
+               "ids": self.ids.copy(), "contacts": self.contact_ids(),
                "step": np.int64(self.step), "time": np.float64(self.time)}
+        if spins:
+            out["omegas"] = back(self._w)
         if forces:
             out["forces"] = back(self._f)
             out["torques"] = back(self._t) if self._t.shape[0] == n else np.zeros((n, 3))
@@ -540,6 +542,22 @@ class Simulation:
             if (arr.ndim and arr.shape[0] == n) or name.startswith("_contact"):
                 setattr(self, name, np.empty((0,) + arr.shape[1:], arr.dtype))
         self._released = True
+
+    def release_state(self) -> dict[str, np.ndarray]:
+        """:meth:`state` without forces and :meth:`release` in one, freeing as it copies: the
+        contact tables go once the contacts' ids are out, so the grains' copies never sit
+        beside the whole kernel state (512,000 grains: ~40 MB less at the end of a run)."""
+        self._require_state()
+        out = {"contacts": self.contact_ids(), "step": np.int64(self.step),
+               "time": np.float64(self.time)}
+        for name in ("_contact_state", "_contact_pairs"):
+            shape, dtype = getattr(self, name).shape, getattr(self, name).dtype
+            setattr(self, name, np.empty((0,) + shape[1:], dtype))
+        back = self._caller_order
+        out.update(positions=back(self._x), velocities=back(self._v), omegas=back(self._w),
+                   ids=self.ids.copy())
+        self.release()
+        return out
 
     def _require_state(self) -> None:
         if getattr(self, "_released", False):

@@ -399,9 +399,10 @@ class _Recorder:
         them (a 512,000-grain copy is 37 MB)."""
         step = int(sim.step)
         dump = self.writer is not None and step % self.dump_every == 0
-        if self.pair or dump or (self.remnants is not None
-                                 and self.remnants.wants_positions(step)):
+        if self.pair or dump:
             state = sim.state(forces=False)
+        elif self.remnants is not None and self.remnants.wants_positions(step):
+            state = sim.state(forces=False, spins=False)
         else:
             state = {"step": np.int64(step), "contacts": sim.contact_ids()}
         if self.remnants is not None:
@@ -469,10 +470,11 @@ class _Recorder:
         so the dumps, figures and analysis of 512,000 grains do not sit beside the kernel's
         ~300 MB. The other kinds take their own state from ``sim``."""
         kind = kind_of(self.plan.scene)
-        state = sim.state(forces=False)
         if kind.kernel_tracks_remnants:
-            self.final_state, self.final_energies = state, sim.energies()
-            sim.release()
+            self.final_energies = sim.energies()
+            state = self.final_state = sim.release_state()
+        else:
+            state = sim.state(forces=False)
         _write_dump(self.dir / FINAL_FILE, int(state["step"]), state["positions"],
                     state["velocities"], state["omegas"], self.st["labels"], self.r)
         del state

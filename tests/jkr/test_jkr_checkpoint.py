@@ -221,11 +221,27 @@ def test_sparse_read_is_the_array_bit_for_bit(tmp_path, monkeypatch):
 def test_released_simulation_keeps_its_counters_and_refuses_to_run(ice, tmp_path):
     c = _setup(ice, 20)
     sim = _sim(ice, c).run(50)
-    counters, step = sim.counters, sim.step
-    sim.release()
+    counters, step, ref = sim.counters, sim.step, sim.state(forces=False)
+    got = sim.release_state()
+    assert set(got) == set(ref)
+    for k in ref:
+        assert np.array_equal(got[k], ref[k]), k
     assert sim.counters == counters and sim.step == step
     assert sim._x.shape == (0, 3) and sim._contact_state.shape[0] == 0
     for call in (lambda: sim.run(1), sim.energies, sim.state,
                  lambda: sim.save_checkpoint(tmp_path / "ck.npz")):
         with pytest.raises(RuntimeError, match="freed"):
             call()
+
+
+def test_taking_grains_is_the_constructor_and_empties_the_dict(ice):
+    # the engine hands its grains over (so they can be freed); the simulation must be the
+    # one the constructor builds from the same arrays, bit for bit
+    c = _setup(ice, 30)
+    ref = _sim(ice, c).run(200)
+    grains = {"positions": c.positions.copy(), "velocities": c.velocities.copy(),
+              "omegas": c.omegas.copy(), "labels": c.labels}
+    took = Simulation.taking_grains(grains, ice, Effects(), dt=0.02 * ice.jkr_time,
+                                    energy_check_every=100).run(200)
+    assert set(grains) == {"labels"}
+    _assert_same(ref, took)
