@@ -535,8 +535,9 @@ class Simulation:
     def release(self) -> None:
         """Free the per-grain and contact arrays at the end of a run, before its analysis
         (which then needs only the :meth:`state` copied out): each is replaced by an empty
-        array of its dtype. ``step``, :attr:`counters`, :attr:`history` stay; running,
-        :meth:`energies`, :meth:`state` and checkpoints raise RuntimeError afterwards."""
+        array of its dtype (:meth:`release_state` copies the state out on the way). ``step``,
+        :attr:`counters`, :attr:`history` stay; running, :meth:`energies`, :meth:`state` and
+        checkpoints raise RuntimeError afterwards."""
         n = self._x.shape[0]
         for name, arr in self._arrays().items():
             if (arr.ndim and arr.shape[0] == n) or name.startswith("_contact"):

@@ -97,9 +97,10 @@ def correlation_dimension(x: np.ndarray, radius: float, s_max: float | None = No
         return None
     s = np.geomspace(s_lo, s_hi, int(points))
     centres = x[np.linalg.norm(x - x.mean(axis=0), axis=1) <= rg]
-    # pairs (centre, grain) at most s apart, counted by the two trees at once (the sum over
-    # the centres of query_ball_point's lengths, without visiting each pair: 512,000 grains
-    # in seconds instead of hours); minus the centre itself, over the centres
+    # pairs (centre, grain) at most s apart, counted by the two trees at once: the sum over
+    # the centres of query_ball_point's lengths, the same integers, without a query per
+    # centre and radius (2.6x faster at 8000 grains; still ~N^1.6: 94 s at 128,000 grains
+    # on a loaded core); minus the centre itself, over the centres
     pairs = cKDTree(centres).count_neighbors(cKDTree(x), s)
     c = (np.asarray(pairs, dtype=np.int64) - len(centres)) / len(centres)
     if (c <= 0).any():

@@ -72,8 +72,8 @@ def first_contact_shift(a: np.ndarray, b: np.ndarray, u: np.ndarray,
     tree_b = cKDTree(np.column_stack([b @ e1, b @ e2]))
     best = math.inf
     # the pairs overlapping in projection, a block of a's grains at a time: head-on, each
-    # grain of a has hundreds of b's in its shadow, and the lists of all of them at once
-    # take ~1.7 KB per grain (2 x 256,000 grains: 0.9 GB)
+    # grain of a has many of b's in its shadow, and the Python lists of all of them at once
+    # took 0.9 GB at 2 x 256,000 grains (measured, benchmarks/bench_dust_memory.py)
     for lo in range(0, len(pa), _SHADOW_BLOCK):
         for i, js in enumerate(tree_b.query_ball_point(pa[lo:lo + _SHADOW_BLOCK], contact),
                                start=lo):
