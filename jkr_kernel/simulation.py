@@ -108,9 +108,39 @@ class Simulation:
                  energy_tolerance: float = 1e-2, max_initial_overlap: float | None = None,
                  contact_tolerance: float = 1e-9, v_ref: float | None = None,
                  max_overlap: float | None = None, reorder: bool | None = None) -> None:
+        self._build([GrainState.from_arrays(positions, velocities, omegas, ids)], material,
+                    effects, dt, gravity=gravity, walls=walls, allow_large_dt=allow_large_dt,
+                    skin=skin, energy_check_every=energy_check_every,
+                    energy_tolerance=energy_tolerance, max_initial_overlap=max_initial_overlap,
+                    contact_tolerance=contact_tolerance, v_ref=v_ref, max_overlap=max_overlap,
+                    reorder=reorder)
+
+    @classmethod
+    def taking_grains(cls, grains: dict[str, Any], material: Material | None = None,
+                      effects: Effects | None = None, dt: float | None = None,
+                      **options: Any) -> "Simulation":
+        """The constructor for a caller that hands its grains over: ``positions``,
+        ``velocities`` and ``omegas`` are popped from the dict ``grains``, so that, unless the
+        caller holds them elsewhere, they are freed as soon as their validated copies exist
+        (a 512,000-grain set-up is then never held twice beside the kernel's arrays).
+        ``options`` are the constructor's keywords."""
+        self = cls.__new__(cls)
+        box = [GrainState.from_arrays(grains.pop("positions"), grains.pop("velocities", None),
+                                      grains.pop("omegas", None), options.pop("ids", None))]
+        self._build(box, material, effects, dt, **options)
+        return self
+
+    def _build(self, box: list[GrainState], material: Material | None,
+               effects: Effects | None, dt: float | None, *, gravity: Any = None,
+               walls: Walls | None = None, allow_large_dt: bool = False,
+               skin: float | None = None, energy_check_every: int = 1000,
+               energy_tolerance: float = 1e-2, max_initial_overlap: float | None = None,
+               contact_tolerance: float = 1e-9, v_ref: float | None = None,
+               max_overlap: float | None = None, reorder: bool | None = None) -> None:
+        """The constructor's work; the grains come in a one-item list that is emptied, so
+        that the validated copies die once the Morton-ordered ones exist."""
         model = ContactModel.build(material, effects, gravity)
-        grains = self._spatially_ordered(GrainState.from_arrays(positions, velocities, omegas,
-                                                                ids), model, reorder)
+        grains = self._spatially_ordered(box.pop(), model, reorder)
         self.model = model
         self.material = model.material
         self.effects = model.effects
@@ -384,6 +414,7 @@ class Simulation:
     _NO_PAIRS = np.zeros((0, 2), np.int64)
 
     def _call(self, mode: int, nsteps: int = 0, pairs: np.ndarray | None = None) -> None:
+        self._require_state()
         self._sync_threads()
         self._slots, self._nbr, self._contact_pairs, self._contact_state = self.kernel.call(
             mode, nsteps, self._x, self._v, self._w, self._f, self._t, self._xref, self._slots,
@@ -465,9 +496,10 @@ class Simulation:
         keys = self.history[0].keys()
         return {k: np.array([h[k] for h in self.history]) for k in keys}
 
-    def _contact_ids(self) -> np.ndarray:
-        """Grain ids (P, 2) of the live contacts (without the state columns' copies)."""
-        return self._ids[self._contact_pairs[:self.n_contacts, :2].astype(np.int64)]
+    def contact_ids(self) -> np.ndarray:
+        """Grain ids (P, 2) of the live contacts (``state()["contacts"]`` without copying the
+        grains)."""
+        return self._ids[self._contact_pairs[:self.n_contacts, :2]]
 
     def contacts(self) -> dict[str, np.ndarray]:
         """Live contacts: grain ids (P, 2), indices (P, 2) into the caller's grain arrays
@@ -483,19 +515,55 @@ class Simulation:
             out["twist"] = self._contact_state[:npair, lay["PHI"]].copy()
         return out
 
-    def state(self, forces: bool = True) -> dict[str, np.ndarray]:
-        """Copies of positions [m], velocities [m/s], omegas [rad/s], forces [N], torques
-        [N m] (left out with ``forces=False``: samples of a large run need not copy them), ids
-        and contacts (P, 2 ids)."""
+    def state(self, forces: bool = True, spins: bool = True) -> dict[str, np.ndarray]:
+        """Copies of positions [m], velocities [m/s], omegas [rad/s] (left out with
+        ``spins=False``), forces [N], torques [N m] (left out with ``forces=False``: samples
+        of a large run need not copy them), ids and contacts (P, 2 ids)."""
+        self._require_state()
         n = self._x.shape[0]
         back = self._caller_order
         out = {"positions": back(self._x), "velocities": back(self._v),
-               "omegas": back(self._w), "ids": self.ids.copy(), "contacts": self._contact_ids(),
+               "ids": self.ids.copy(), "contacts": self.contact_ids(),
                "step": np.int64(self.step), "time": np.float64(self.time)}
+        if spins:
+            out["omegas"] = back(self._w)
         if forces:
             out["forces"] = back(self._f)
             out["torques"] = back(self._t) if self._t.shape[0] == n else np.zeros((n, 3))
         return out
+
+    def release(self) -> None:
+        """Free the per-grain and contact arrays at the end of a run, before its analysis
+        (which then needs only the :meth:`state` copied out): each is replaced by an empty
+        array of its dtype (:meth:`release_state` copies the state out on the way). ``step``,
+        :attr:`counters`, :attr:`history` stay; running, :meth:`energies`, :meth:`state` and
+        checkpoints raise RuntimeError afterwards."""
+        n = self._x.shape[0]
+        for name, arr in self._arrays().items():
+            if (arr.ndim and arr.shape[0] == n) or name.startswith("_contact"):
+                setattr(self, name, np.empty((0,) + arr.shape[1:], arr.dtype))
+        self._released = True
+
+    def release_state(self) -> dict[str, np.ndarray]:
+        """:meth:`state` without forces and :meth:`release` in one, freeing as it copies: the
+        contact tables go once the contacts' ids are out, so the grains' copies never sit
+        beside the whole kernel state (512,000 grains: ~40 MB less at the end of a run)."""
+        self._require_state()
+        out = {"contacts": self.contact_ids(), "step": np.int64(self.step),
+               "time": np.float64(self.time)}
+        for name in ("_contact_state", "_contact_pairs"):
+            shape, dtype = getattr(self, name).shape, getattr(self, name).dtype
+            setattr(self, name, np.empty((0,) + shape[1:], dtype))
+        back = self._caller_order
+        out.update(positions=back(self._x), velocities=back(self._v), omegas=back(self._w),
+                   ids=self.ids.copy())
+        self.release()
+        return out
+
+    def _require_state(self) -> None:
+        if getattr(self, "_released", False):
+            raise RuntimeError("this simulation's arrays were freed (release()); it can no "
+                               "longer run, report its state or write a checkpoint")
 
     def coordination_number(self) -> float:
         """Mean number of contacts per grain, 2 P / N."""
@@ -520,6 +588,7 @@ class Simulation:
         ``extra_meta`` of the caller travel with it. Call it between :meth:`run` calls or from
         a run callback (the state is then synchronised).
         """
+        self._require_state()
         meta = self._python_state()
         meta["extra_meta"] = extra_meta or {}
         _ckpt.save(path, self._arrays(), meta, extra)
@@ -542,6 +611,7 @@ class Simulation:
             # written by a build without the spatial order: its rows are the caller's order
             current = {k: a for k, a in current.items() if k not in _SPATIAL_ORDER}
         _ckpt.check_compatible(current, ck.headers, _WIDENING_TABLES)
+        del current   # it holds every old array: none could be freed below while it lives
         if ck.headers["_x"][0] != self._x.shape:
             raise _ckpt.CheckpointError(f"the checkpoint has {ck.headers['_x'][0][0]} grains, "
                                         f"this simulation {self._x.shape[0]}")

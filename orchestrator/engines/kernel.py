@@ -158,11 +158,11 @@ class KernelEngine:
             return execute_sticking(plan, directory, timeout=timeout, progress=progress)
         st = self._state or initial_state(plan)
         t0 = time.perf_counter()
-        sim = make_simulation(plan, st)
-        # the simulation holds the grains now: keep no second copy (72 bytes per grain)
-        st = {**{k: v for k, v in st.items() if k not in ("positions", "velocities", "omegas")},
-              "n_grains": len(st["positions"])}
+        n_grains = len(st["positions"])
         self._state = None
+        # the simulation takes the grains over: no second copy (72 bytes per grain) beside it
+        sim = make_simulation(plan, st, take=True)
+        st = {**st, "n_grains": n_grains}
         session = _Session(plan, st, directory, sim, self.checkpoints)
         session.run(progress, timeout, t0)
         wall = time.perf_counter() - t0
@@ -394,8 +394,17 @@ class _Recorder:
             if kind.kernel_tracks_remnants else None
 
     def sample(self, sim: Any) -> None:
-        state = sim.state(forces=False)
-        step = int(state["step"])
+        """One sample: the remnant history, a dump frame when due, the energies. The grains'
+        positions, velocities and spins are copied out only where a sample keeps or writes
+        them (a 512,000-grain copy is 37 MB)."""
+        step = int(sim.step)
+        dump = self.writer is not None and step % self.dump_every == 0
+        if self.pair or dump:
+            state = sim.state(forces=False)
+        elif self.remnants is not None and self.remnants.wants_positions(step):
+            state = sim.state(forces=False, spins=False)
+        else:
+            state = {"step": np.int64(step), "contacts": sim.contact_ids()}
         if self.remnants is not None:
             self.remnants.sample(state)
         if self.pair:
@@ -403,7 +412,7 @@ class _Recorder:
             self.pos.append(state["positions"])
             self.vel.append(state["velocities"])
             self.omega.append(state["omegas"])
-        if self.writer is not None and step % self.dump_every == 0:
+        if dump:
             self.writer.write_frame(step, _box(state["positions"], self.r),
                                     _columns(state["positions"], state["velocities"],
                                              state["omegas"], self.st["labels"], self.r))
@@ -453,11 +462,25 @@ class _Recorder:
             history_from_checkpoint(self.remnants, arrays, meta["remnants"])
 
     def metrics(self, sim: Any) -> dict[str, Any]:
-        state = sim.state()
+        """The final dump and energies, then the kind's metrics.
+
+        Kinds that track remnants (aggregate collisions) analyse a copy of the final state:
+        it is kept as :attr:`final_state` (with :attr:`final_energies`) and the simulation's
+        arrays are freed (:meth:`jkr_kernel.Simulation.release`) before anything is written,
+        so the dumps, figures and analysis of 512,000 grains do not sit beside the kernel's
+        ~300 MB. The other kinds take their own state from ``sim``."""
+        kind = kind_of(self.plan.scene)
+        if kind.kernel_tracks_remnants:
+            self.final_energies = sim.energies()
+            state = self.final_state = sim.release_state()
+        else:
+            state = sim.state(forces=False)
         _write_dump(self.dir / FINAL_FILE, int(state["step"]), state["positions"],
                     state["velocities"], state["omegas"], self.st["labels"], self.r)
+        del state
+        out = kind.kernel_metrics(self.plan, self, sim)
         self._write_energies()
-        return kind_of(self.plan.scene).kernel_metrics(self.plan, self, sim)
+        return out
 
     def _write_energies(self) -> None:
         import pandas as pd
