@@ -189,3 +189,20 @@ def test_dust_paper_preset_produces_its_outputs_small(tmp_path):
                  "progress.log"):
         assert (res.path / name).stat().st_size > 0, name
     assert load_scene("dust-paper").aggregates.sizes == [256000, 256000]
+
+
+def test_progress_line_gives_the_current_and_the_peak_memory(tmp_path):
+    from orchestrator.engines.kernel_checkpoint import ProgressLog, current_rss_bytes
+    log = ProgressLog(tmp_path / "progress.log", total=1000, start_step=200, n_grains=1000)
+    # the sitting's first line: no rate yet (not "nan steps/s")
+    first = log.line(200, "sitting 2 starts")
+    assert "rate not yet known this sitting" in first and "nan" not in first
+    assert "ETA ?" in first and first.endswith("sitting 2 starts")
+    import re
+    now = int(re.search(r"RSS (\d+) MiB", first).group(1))
+    peak = int(re.search(r"peak of the sitting (\d+) MiB", first).group(1))
+    assert 0 < now <= peak   # resident now never exceeds the process's peak
+    assert abs(now - current_rss_bytes() / 2**20) < 50
+    log.t0 -= 10.0           # ten seconds later, 100 steps on
+    later = log.line(300)
+    assert "10 steps/s" in later and "ETA 0:01:10" in later

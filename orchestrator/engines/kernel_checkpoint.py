@@ -92,6 +92,19 @@ def peak_rss_bytes() -> int:
     return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024
 
 
+def current_rss_bytes() -> int:
+    """Resident memory of this process now, bytes (``VmRSS`` of ``/proc/self/status``; 0
+    where that file does not exist)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 0
+
+
 def _hms(seconds: float) -> str:
     if not math.isfinite(seconds):
         return "?"
@@ -128,11 +141,13 @@ class ProgressLog:
         rate = done / elapsed if elapsed > 0 and done > 0 else float("nan")
         eta = (self.total - step) / rate if rate > 0 else float("nan")
         now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-        rss = peak_rss_bytes()
+        rss, now_rss = peak_rss_bytes(), current_rss_bytes()
+        speed = (f"{rate:.3g} steps/s ({rate * self.n / 1e6:.3g} M grain-steps/s) this sitting"
+                 if math.isfinite(rate) else "rate not yet known this sitting")
         return (f"{now} step {step}/{self.total} ({100.0 * step / max(1, self.total):.2f} %) "
-                f"{rate:.3g} steps/s ({rate * self.n / 1e6:.3g} M grain-steps/s) this sitting, "
-                f"ETA {_hms(eta)}, peak RSS {rss / 2**20:.0f} MiB ({rss / self.n:.0f} B/grain)"
-                + (f", {note}" if note else ""))
+                f"{speed}, ETA {_hms(eta)}, RSS {now_rss / 2**20:.0f} MiB "
+                f"({now_rss / self.n:.0f} B/grain), peak of the sitting {rss / 2**20:.0f} MiB "
+                f"({rss / self.n:.0f} B/grain)" + (f", {note}" if note else ""))
 
     def write(self, step: int, note: str = "", force: bool = False) -> None:
         """Append a line when ``force`` or :data:`LOG_EVERY_S` passed since the last one."""
