@@ -159,9 +159,15 @@ def test_crosscheck_pile_agrees_between_kernel_and_liggghts(tmp_path):
     """The smallest pile (300 grains, floor + 4 frictional steel walls, 0.4 s of settling):
     both engines from the same initial grains; porosity, coordination and the kinetic-energy
     decay agree within the stated tolerances (~2x the seed-to-seed spread, see
-    orchestrator/crosscheck/__init__.py and the README's cross-check section)."""
+    orchestrator/crosscheck/__init__.py and the README's cross-check section).
+
+    Means over three seeds: the settling is chaotic, so one seed per engine compares two
+    independent realisations, and for the late decay (t_ke_1e-4, seed-to-seed spread ~21 %)
+    their difference has a standard deviation of ~30 %, against the tolerance of 40 %: a change
+    of round-off alone failed it (0.43 with seed 1 after a bit-different kernel build, 0.25 for
+    the three-seed means). Three seeds cut that standard deviation to ~17 %."""
     from orchestrator.crosscheck import format_rows, run_crosscheck
-    rows = run_crosscheck(tmp_path, ["pile-300"])
+    rows = run_crosscheck(tmp_path, ["pile-300"], seeds=[1, 2, 3])
     print(format_rows(rows))
     assert {r.observable for r in rows} >= {"porosity", "mean_coordination", "t_ke_1e-3_s"}
     assert all(r.ok for r in rows), format_rows(rows)

@@ -209,7 +209,9 @@ def test_cli_checkpoint_flags(tmp_path):
                      '[aggregates]\nmaterial = "ice"\nradius = 1e-7\nsizes = [20, 20]\n'
                      'speed = 10.0\nduration_crossings = 0.5\nmin_duration_jkr_times = 20.0\n'
                      '[contact]\nmodel = "jkr"\n')
-    for every, written in (("0", 0), ("0.05", None)):
+    # 1 ms: the whole run takes ~0.1 s, and faster kernels have brought it under the 50 ms
+    # this test used to wait for (then only the final checkpoint was written)
+    for every, written in (("0", 0), ("0.001", None)):
         out = tmp_path / f"runs{every}"
         res = CliRunner().invoke(cli, ["run", str(scene), "--out", str(out), "--json",
                                        "--checkpoint-every", every, "--no-progress"])
@@ -217,7 +219,7 @@ def test_cli_checkpoint_flags(tmp_path):
         info = json.loads(res.output)["info"]
         if written is not None:
             assert info["checkpoints_written"] == written
-        else:   # one at least 50 ms into the run, and the final one
+        else:   # one at least 1 ms into the run, and the final one
             assert info["checkpoints_written"] >= 2
 
 
