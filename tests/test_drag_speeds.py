@@ -72,3 +72,18 @@ def test_no_finished_case_draws_nothing(tmp_path):
     table = _table(tmp_path).assign(status="failed")
     assert speed_ensemble_fit(table) == ({}, [])
     assert drag_speed_ensemble(table) is None
+
+
+def test_impacts_are_grouped_by_the_scenes_speed_not_the_fit_start(tmp_path):
+    # the fit window starts 0.5 R down, where impacts at one nominal speed have slowed by
+    # different amounts: the group is the scene's projectile.speed
+    table = _table(tmp_path)
+    for i, speed in enumerate([10.0, 10.0, 20.0, 20.0, 40.0, 40.0, 70.0, 70.0]):
+        (tmp_path / f"c{i}" / "scene.toml").write_text(f"[projectile]\nspeed = {speed}\n")
+    path = tmp_path / "c1" / "penetration.json"
+    data = json.loads(path.read_text())
+    data["in_fit"] = [i > 40 for i in range(len(data["in_fit"]))]   # starts slower
+    path.write_text(json.dumps(data))
+    _, cases = speed_ensemble_fit(table)
+    assert [c["speed"] for c in cases] == [10.0, 10.0, 20.0, 20.0, 40.0, 40.0, 70.0, 70.0]
+    assert cases[1]["samples"][0][0] < 9.5

@@ -10,6 +10,8 @@ errors over impacts.  The k it finds is what ``drag_fig4_depth`` holds fixed at 
 """
 from __future__ import annotations
 
+import tomllib
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,15 +32,17 @@ def speed_ensemble_fit(table: pd.DataFrame) -> tuple[dict[str, Any], list[dict[s
         c in N, their jackknife errors and 95 % half-widths, runs, samples, the v^2-z
         correlation), plus ``bulk_density_kg_m3`` and ``cross_section_m2``; empty without cases.
     cases : list of dict
-        Per case: ``speed`` (the impact speed, m/s: the first sample's), ``samples``
-        (speed m/s, depth m, drag N in the fit window).
+        Per case: ``speed`` (the impact speed, m/s: the scene's ``projectile.speed``, or the
+        first fitted sample's where the case folder has no scene), ``samples`` (speed m/s,
+        depth m, drag N in the fit window).
     """
     rows = _finished(table, "metric.cross_section_m2")
     cases = []
     for _, row in rows.iterrows():
         samples = fit_samples(row["run_dir"])
         if samples is not None and len(samples[0]):
-            cases.append({"samples": samples, "rho_t": float(row["metric.bulk_density_kg_m3"]),
+            cases.append({"samples": samples, "run_dir": row["run_dir"],
+                          "rho_t": float(row["metric.bulk_density_kg_m3"]),
                           "area": float(row["metric.cross_section_m2"])})
     if not cases:
         return {}, []
@@ -47,14 +51,25 @@ def speed_ensemble_fit(table: pd.DataFrame) -> tuple[dict[str, Any], list[dict[s
     fit = pooled_depth_drag_fit([c["samples"] for c in cases], rho_t, area)
     fit.update(bulk_density_kg_m3=rho_t, cross_section_m2=area)
     for c in cases:
-        c["speed"] = float(c["samples"][0][0])
+        c["speed"] = _impact_speed(c)
     return fit, cases
 
 
-def _speed_groups(cases: list[dict[str, Any]], tolerance: float = 0.3) -> list[list[dict[str, Any]]]:
-    """Cases grouped by impact speed: a case joins a group whose first speed at the fit's start
-    is within ``tolerance`` (relative) of its own (the fit starts 0.5 R down, where impacts at
-    one nominal speed have slowed by different amounts)."""
+def _impact_speed(case: dict[str, Any]) -> float:
+    """The case's nominal impact speed (m/s) from its ``scene.toml``; the fit window's first
+    speed where there is none (the window starts 0.5 R down, where impacts at one nominal
+    speed have slowed by different amounts)."""
+    path = Path(case["run_dir"]) / "scene.toml"
+    if path.exists():
+        speed = tomllib.loads(path.read_text()).get("projectile", {}).get("speed")
+        if speed is not None:
+            return float(speed)
+    return float(case["samples"][0][0])
+
+
+def _speed_groups(cases: list[dict[str, Any]], tolerance: float = 0.05) -> list[list[dict[str, Any]]]:
+    """Cases grouped by impact speed: a case joins the group whose first speed is within
+    ``tolerance`` (relative) of its own."""
     groups: list[list[dict[str, Any]]] = []
     for c in sorted(cases, key=lambda c: c["speed"]):
         if groups and c["speed"] <= (1.0 + tolerance) * groups[-1][0]["speed"]:
