@@ -9,7 +9,7 @@ set-up) run through ``orchestrator.api.run`` under a temporary run root, with th
 ``--steps`` steps (the case would take ~9 CPU-hours). Three fresh processes, started the way
 the real run is (``MALLOC_MMAP_THRESHOLD_=1048576 NUMBA_NUM_THREADS=1``):
 
-1. **baseline**: the interpreter with numpy, numba, scipy.spatial, the orchestrator and the
+1. **baseline**: the interpreter with numpy, numba, the orchestrator and the
    compiled kernel loaded, nothing else (the fixed cost every sitting pays; the final
    analysis adds pandas and matplotlib, ~50 MiB);
 2. **fresh**: generation (or the aggregate cache) and ``collision_setup``, ``initial.dump``,
@@ -189,7 +189,6 @@ def child(mode: str, root: Path, steps: int, overrides: list[str], out: Path,
     with tracker.phase("imports + compiled kernel"):
         import numba  # noqa: F401
         import numpy  # noqa: F401
-        import scipy.spatial  # noqa: F401  (the set-up's and the Simulation's k-d trees)
 
         import orchestrator.api as api
         from jkr_kernel.codegen import kernel_for
@@ -285,7 +284,7 @@ def main() -> None:
         res = {m: _run_child(m, args, args.root / f"_{m}.json")
                for m in ("baseline", "fresh", "resume")}
     base = res["baseline"]["life_peak_kib"]
-    lines = [f"interpreter baseline (numpy, numba, scipy.spatial, orchestrator, compiled kernel): "
+    lines = [f"interpreter baseline (numpy, numba, orchestrator, compiled kernel): "
              f"{base / 1024:.0f} MiB = {base * 1024 / n:.0f} B/grain"]
     for mode in ("fresh", "resume"):
         lines += _table(mode, res[mode], n, base)

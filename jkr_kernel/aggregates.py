@@ -28,6 +28,7 @@ from typing import Sequence
 import numpy as np
 
 from . import ballistic as _bal
+from .neighbors import pairs_within
 
 
 def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:
@@ -269,10 +270,15 @@ def filling_factor(x: np.ndarray, radius: float, definition: str = "Rc") -> floa
 
 
 def contact_pairs(x: np.ndarray, radius: float, tol: float = 1e-9) -> np.ndarray:
-    """Pairs (i < j) with d <= 2 r (1 + tol)."""
-    from scipy.spatial import cKDTree
+    """Pairs (i < j) with d <= 2 r (1 + tol), sorted (the kernel's cell grid:
+    :func:`~jkr_kernel.neighbors.pairs_within`)."""
+    return pairs_within(np.asarray(x, dtype=float), 2.0 * radius * (1.0 + tol))
 
-    return cKDTree(np.asarray(x)).query_pairs(2.0 * radius * (1.0 + tol), output_type="ndarray")
+
+def _any_pair_across(a: np.ndarray, b: np.ndarray, reach: float) -> bool:
+    """Whether a point of ``b`` lies within ``reach`` (<=, m) of a point of ``a``."""
+    pairs = pairs_within(np.vstack([a, b]), reach)
+    return bool(((pairs[:, 0] < len(a)) & (pairs[:, 1] >= len(a))).any())
 
 
 def coordination_number(x: np.ndarray, radius: float, tol: float = 1e-9) -> float:
@@ -375,13 +381,10 @@ def collision_setup(agg_a: np.ndarray, agg_b: np.ndarray, radius: float, v_rel: 
         raise ValueError(f"gap = {gap!r}: must be a finite distance >= 0 m")
     b = b + np.array([0.0, float(impact_parameter), 0.0])
     # smallest x shift of b such that no pair is closer than 2 r + gap
-    from scipy.spatial import cKDTree
-
     shift = (a[:, 0].max() - b[:, 0].min()) + 2.0 * r + gap
-    tree = cKDTree(a)
     while True:
         bb = b + np.array([shift, 0.0, 0.0])
-        if not tree.query_ball_point(bb, 2.0 * r + gap, return_length=True).any():
+        if not _any_pair_across(a, bb, 2.0 * r + gap):
             break
         shift += r
     # move b back along -x to its first contact with a at distance 2 r + gap: the ballistic

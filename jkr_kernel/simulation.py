@@ -23,7 +23,7 @@ from .energy import energy_dict
 from .errors import NumericalInstabilityError, OverlapError, TimeStepError
 from .material import Material
 from .model import ContactModel
-from .neighbors import build_half_list
+from .neighbors import build_half_list, pairs_within
 from .ordering import morton_order
 from .state import GrainState
 from .timestep import max_dt as _max_dt
@@ -295,15 +295,13 @@ class Simulation:
         self._record(self._last)
 
     def _check_overlaps(self, x: np.ndarray, tol: float) -> None:
-        from scipy.spatial import cKDTree
-
         if x.shape[0] < 2:
             return
         two_r = 2.0 * self.material.radius
         reach = two_r - tol
         if reach <= 0:
             return
-        pairs = cKDTree(x).query_pairs(reach, output_type="ndarray")
+        pairs = pairs_within(x, reach)
         if len(pairs) == 0:
             return
         d = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
@@ -320,13 +318,11 @@ class Simulation:
                            f"largest {worst[0][2]:.3e} m{unit}; pairs (ids): {listing}", worst)
 
     def _initial_pairs(self, x: np.ndarray, tol: float) -> np.ndarray:
-        from scipy.spatial import cKDTree
-
         if x.shape[0] < 2:
             return np.zeros((0, 2), np.int64)
         two_r = 2.0 * self.material.radius
         reach = two_r * (1.0 + tol) if not self.hertz else two_r
-        pairs = cKDTree(x).query_pairs(reach, output_type="ndarray").astype(np.int64)
+        pairs = pairs_within(x, reach)
         if len(pairs) == 0:
             return np.zeros((0, 2), np.int64)
         d = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
@@ -501,6 +497,11 @@ class Simulation:
         grains)."""
         return self._ids[self._contact_pairs[:self.n_contacts, :2]]
 
+    def contact_index(self) -> np.ndarray:
+        """Indices (P, 2) int64 into the caller's grain arrays of the live contacts (the first
+        grain is the pointer n1's): ``contacts()["index"]`` without the contact state."""
+        return self.order[self._contact_pairs[:self.n_contacts, :2]]
+
     def contacts(self) -> dict[str, np.ndarray]:
         """Live contacts: grain ids (P, 2), indices (P, 2) into the caller's grain arrays
         (the first grain is the pointer n1's), and the contact-state columns."""
@@ -515,16 +516,21 @@ class Simulation:
             out["twist"] = self._contact_state[:npair, lay["PHI"]].copy()
         return out
 
-    def state(self, forces: bool = True, spins: bool = True) -> dict[str, np.ndarray]:
+    def state(self, forces: bool = True, spins: bool = True, ids: bool = True,
+              contacts: bool = True) -> dict[str, np.ndarray]:
         """Copies of positions [m], velocities [m/s], omegas [rad/s] (left out with
         ``spins=False``), forces [N], torques [N m] (left out with ``forces=False``: samples
-        of a large run need not copy them), ids and contacts (P, 2 ids)."""
+        of a large run need not copy them), ids and contacts (P, 2 ids; each left out with
+        ``False``: 8 and 16 B per grain of a bonded aggregate)."""
         self._require_state()
         n = self._x.shape[0]
         back = self._caller_order
         out = {"positions": back(self._x), "velocities": back(self._v),
-               "ids": self.ids.copy(), "contacts": self.contact_ids(),
                "step": np.int64(self.step), "time": np.float64(self.time)}
+        if ids:
+            out["ids"] = self.ids.copy()
+        if contacts:
+            out["contacts"] = self.contact_ids()
         if spins:
             out["omegas"] = back(self._w)
         if forces:

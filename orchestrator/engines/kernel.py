@@ -402,10 +402,11 @@ class _Recorder:
         if self.pair or dump:
             state = sim.state(forces=False)
         elif self.remnants is not None and self.remnants.wants_positions(step):
-            state = sim.state(forces=False, spins=False)
+            state = sim.state(forces=False, spins=False, ids=False, contacts=False)
         else:
-            state = {"step": np.int64(step), "contacts": sim.contact_ids()}
+            state = {"step": np.int64(step)}
         if self.remnants is not None:
+            state["contact_index"] = sim.contact_index()
             self.remnants.sample(state)
         if self.pair:
             self.steps.append(step)

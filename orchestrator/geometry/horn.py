@@ -9,9 +9,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
+
+if TYPE_CHECKING:   # trimesh (and meshio under it) costs ~26 MiB: imported when a mesh is built
+    import trimesh
 
 
 @dataclass(frozen=True)
@@ -43,12 +46,14 @@ def horn_profile(g: HornGeometry) -> np.ndarray:
                      [g.top_radius, g.length]])
 
 
-def horn_mesh(g: HornGeometry) -> trimesh.Trimesh:
+def horn_mesh(g: HornGeometry) -> "trimesh.Trimesh":
     """The horn wall as a triangle mesh (open at both ends)."""
+    import trimesh
+
     return trimesh.creation.revolve(horn_profile(g), sections=g.sections)
 
 
-def write_stl(mesh: trimesh.Trimesh, path: Path) -> None:
+def write_stl(mesh: "trimesh.Trimesh", path: Path) -> None:
     """Write an ASCII STL (the form LIGGGHTS' ``fix mesh/surface`` reads)."""
     data = mesh.export(file_type="stl_ascii")
     Path(path).write_bytes(data.encode() if isinstance(data, str) else data)

@@ -133,7 +133,7 @@ def _compression(plan: Any, record: Any, state: dict[str, Any],
     start = record.remnants.start
     grain = grain_material(plan)
     merged = out.get("outcome") in _MERGED
-    extra = compression_metrics(np.asarray(start["positions"]), np.asarray(start["velocities"]),
+    extra = compression_metrics(np.asarray(start["positions"]), start["velocity_sums"],
                                 labels, x, largest, merged, record.r, grain.mass, grain.e_roll)
     extra["largest_fractal_dimension"] = correlation_dimension(x[largest], record.r)
     extra.update(_settling(record.remnants, largest, extra, out))

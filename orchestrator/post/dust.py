@@ -49,11 +49,7 @@ REMNANT_FILE = "remnant.csv"
 
 def _history_metrics(history: RemnantHistory, final: Classification,
                      directory: Path) -> tuple[dict[str, Any], list[str]]:
-    check = None
-    if history.check is not None:
-        c = history.check
-        check = classify_state(history.labels, history.start, c["positions"], c["velocities"],
-                               c["frag"])
+    check = None if history.check is None else history.check["classification"]
     report, warnings = convergence(final, check, None if check is None else history.check["step"],
                                    history.total_steps)
     report["first_contact_step"] = history.first_contact_step

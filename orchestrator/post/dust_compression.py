@@ -26,6 +26,7 @@ import numpy as np
 
 from .aggregate_structure import (correlation_dimension, filling_factor, radius_of_gyration,
                                   rg_n_dimension, structure_summary)
+from .dust_outcome import velocity_sums
 
 __all__ = ["impact_energy", "first_contact_shift", "hit_and_stick", "initial_structure",
            "compression_metrics"]
@@ -93,8 +94,21 @@ def hit_and_stick(x0: np.ndarray, v0: np.ndarray, labels: np.ndarray,
                   radius: float) -> np.ndarray | None:
     """The hit-and-stick configuration (module docstring) of the start state: positions x0
     (m), velocities v0 (m/s), aggregate labels 0/1; None when the two would miss."""
+    labels = np.asarray(labels)
+    return _hit_and_stick_along(x0, _mean_velocities(velocity_sums(labels, v0), labels),
+                                labels, radius)
+
+
+def _mean_velocities(sums: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """Mean velocity (2, 3) of aggregates 0 and 1 from their :func:`velocity_sums` (m/s;
+    what ``v[labels == k].mean(axis=0)`` gives, bit for bit)."""
+    return sums / np.array([[(labels == 0).sum()], [(labels == 1).sum()]], dtype=float)
+
+
+def _hit_and_stick_along(x0: np.ndarray, means: np.ndarray, labels: np.ndarray,
+                         radius: float) -> np.ndarray | None:
     a, b = x0[labels == 0], x0[labels == 1]
-    rel = v0[labels == 1].mean(axis=0) - v0[labels == 0].mean(axis=0)  # b's motion seen from a
+    rel = means[1] - means[0]  # b's motion seen from a
     if not np.linalg.norm(rel) > 0:
         return None
     shift = first_contact_shift(a, b, rel, 2.0 * radius)
@@ -124,15 +138,18 @@ def initial_structure(x0: np.ndarray, labels: np.ndarray, radius: float) -> dict
     return out
 
 
-def compression_metrics(x0: np.ndarray, v0: np.ndarray, labels: np.ndarray, x: np.ndarray,
-                        largest: np.ndarray, merged: bool, radius: float, grain_mass: float,
-                        e_roll: float) -> dict[str, Any]:
+def compression_metrics(x0: np.ndarray, v0_sums: np.ndarray, labels: np.ndarray,
+                        x: np.ndarray, largest: np.ndarray, merged: bool, radius: float,
+                        grain_mass: float, e_roll: float) -> dict[str, Any]:
     """Impact energy, hit-and-stick reference and compression of a collision.
 
     Parameters
     ----------
-    x0, v0 : (N, 3) arrays
-        Start positions (m) and velocities (m/s).
+    x0 : (N, 3) array
+        Start positions, m.
+    v0_sums : (2, 3) array
+        The start velocities summed over aggregate 0 and over aggregate 1, m/s
+        (:func:`~orchestrator.post.dust_outcome.velocity_sums`).
     labels : (N,) int array
         Original aggregate (0/1) of each grain.
     x : (N, 3) array
@@ -154,11 +171,11 @@ def compression_metrics(x0: np.ndarray, v0: np.ndarray, labels: np.ndarray, x: n
     """
     labels = np.asarray(labels)
     n_a, n_b = int((labels == 0).sum()), int((labels == 1).sum())
-    rel = v0[labels == 0].mean(axis=0) - v0[labels == 1].mean(axis=0)
-    e_imp = impact_energy(n_a, n_b, grain_mass, float(np.linalg.norm(rel)))
+    means = _mean_velocities(np.asarray(v0_sums, dtype=float), labels)
+    e_imp = impact_energy(n_a, n_b, grain_mass, float(np.linalg.norm(means[0] - means[1])))
     out: dict[str, Any] = {"impact_energy_J": e_imp, "impact_energy_over_e_roll": e_imp / e_roll,
                            **initial_structure(x0, labels, radius)}
-    hs = hit_and_stick(x0, v0, labels, radius)
+    hs = _hit_and_stick_along(x0, means, labels, radius)
     rg_hs = radius_of_gyration(hs) if hs is not None else None
     out["hit_and_stick_radius_of_gyration_m"] = rg_hs
     out["hit_and_stick_filling_factor"] = (filling_factor(len(hs), radius, rg_hs)

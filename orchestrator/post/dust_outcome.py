@@ -38,7 +38,7 @@ al. (2010, A&A 513, A56); the thresholds and their reasons are in docs/physics.m
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -115,6 +115,17 @@ class Classification:
     restructuring: float | None
     touched: bool
 
+    def to_json(self) -> dict[str, Any]:
+        """JSON-able form (floats round-trip exactly): for a run's checkpoint."""
+        return {"outcome": self.outcome.value, "remnants": asdict(self.remnants),
+                "restructuring": self.restructuring, "touched": self.touched}
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> "Classification":
+        """The inverse of :meth:`to_json`."""
+        return cls(Outcome(data["outcome"]), Remnants(**data["remnants"]),
+                   data["restructuring"], bool(data["touched"]))
+
 
 @njit(cache=True, nogil=True)
 def _component_labels(n: int, idx: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
@@ -183,14 +194,25 @@ def remnants(frag: np.ndarray, labels: np.ndarray) -> Remnants:
     return Remnants(first / n_big, second / n_big, int(len(sizes)), first, second)
 
 
+def velocity_sums(labels: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The summed velocity of aggregate 0 (row 0) and of aggregate 1 (row 1), shape (2, 3),
+    m/s: all that the outcome and the compression analysis need of a start state's
+    velocities (its means are these over the grain counts, bit for bit as ``mean``)."""
+    a = np.asarray(labels) == 0
+    v = np.asarray(v)
+    return np.stack([v[a].sum(axis=0), v[~a].sum(axis=0)])
+
+
 def touched(labels: np.ndarray, v0: np.ndarray, v: np.ndarray) -> bool:
     """Whether aggregate 0 exchanged momentum with aggregate 1 (equal-mass grains), i.e.
     whether its summed velocity changed by more than :data:`TOUCH_MOMENTUM` of its start
     value (or of the relative one, when it starts at rest)."""
-    a = labels == 0
-    p0, p = v0[a].sum(axis=0), v[a].sum(axis=0)
-    scale = max(float(np.linalg.norm(p0)),
-                float(np.linalg.norm(v0[~a].sum(axis=0))), 1e-300)
+    return _touched(velocity_sums(labels, v0), velocity_sums(labels, v))
+
+
+def _touched(sums0: np.ndarray, sums: np.ndarray) -> bool:
+    p0, p = sums0[0], sums[0]
+    scale = max(float(np.linalg.norm(p0)), float(np.linalg.norm(sums0[1])), 1e-300)
     return bool(np.linalg.norm(p - p0) > TOUCH_MOMENTUM * scale)
 
 
@@ -243,12 +265,24 @@ def classify(labels: np.ndarray, frag: np.ndarray, x0: np.ndarray, x: np.ndarray
     v0, v : ndarray, shape (N, 3)
         Velocities at the start and at the end, m/s (identical grains).
     """
+    labels = _checked_labels(labels, frag)
+    return _classify(labels, frag, x0, x, velocity_sums(labels, v0), v)
+
+
+def _checked_labels(labels: np.ndarray, frag: np.ndarray) -> np.ndarray:
     labels = np.asarray(labels)
     if set(np.unique(labels).tolist()) - {0, 1} or len(labels) != len(frag):
         raise ValueError(f"labels = {np.unique(labels).tolist()} for {len(labels)} grains and "
                          f"{len(frag)} fragment labels: need 0/1 labels, one per grain")
+    return labels
+
+
+def _classify(labels: np.ndarray, frag: np.ndarray, x0: np.ndarray, x: np.ndarray,
+              sums0: np.ndarray, v: np.ndarray) -> Classification:
+    """:func:`classify` with checked labels and the start velocities as
+    :func:`velocity_sums`."""
     rem = remnants(frag, labels)
-    contact = touched(labels, v0, v)
+    contact = _touched(sums0, velocity_sums(labels, v))
     sizes, order = _order(frag)
     big = frag == order[0]
     if not contact:
@@ -269,8 +303,11 @@ def contact_indices(state: dict[str, Any]) -> np.ndarray:
 
 
 class RemnantHistory:
-    """Samples the largest remnant during a run; keeps the start state and the state at
-    :data:`CHECK_AT` of the run for the convergence check.
+    """Samples the largest remnant during a run; keeps the start state (``start``: positions
+    and :func:`velocity_sums`) and, from the first
+    sample at :data:`CHECK_AT` of the run, that sample's positions and class for the
+    convergence check (``check``: ``positions``, ``step``, ``classification``; classified when
+    taken, so that its velocities and fragment labels, 28 B per grain, need not be kept).
 
     Parameters
     ----------
@@ -300,16 +337,18 @@ class RemnantHistory:
         return self.start is None or (self.check is None and step >= CHECK_AT * self.total_steps)
 
     def sample(self, state: dict[str, Any]) -> None:
-        """Record one state (``contacts`` as ids, ``step``; ``positions`` and ``velocities``
-        where :meth:`wants_positions` says so)."""
+        """Record one state (``contact_index``, (P, 2) 0-based grain indices, or ``contacts``
+        as ids 1..N; ``step``; ``positions`` and ``velocities`` where :meth:`wants_positions`
+        says so)."""
         step = int(state["step"])
-        idx = contact_indices(state)
+        idx = state["contact_index"] if "contact_index" in state else contact_indices(state)
         frag = fragments(len(self.labels), idx)
         rem = remnants(frag, self.labels)
         self.rows.append({"step": step, "time_s": step * self.dt, "largest": rem.largest,
                           "second": rem.second, "fragments": rem.fragments})
         if self.start is None:
-            self.start = {"positions": state["positions"], "velocities": state["velocities"]}
+            self.start = {"positions": state["positions"],
+                          "velocity_sums": velocity_sums(self.labels, state["velocities"])}
         if self.first_contact_step is None:
             if (self.labels[idx[:, 0]] != self.labels[idx[:, 1]]).any():
                 self.first_contact_step = step
@@ -317,8 +356,10 @@ class RemnantHistory:
                 self.detached_before_contact = max(self.detached_before_contact,
                                                    _detached(frag, self.labels))
         if self.check is None and step >= CHECK_AT * self.total_steps:
-            self.check = {"positions": state["positions"], "velocities": state["velocities"],
-                          "frag": frag, "step": step}
+            self.check = {"positions": state["positions"], "step": step,
+                          "classification": classify_state(self.labels, self.start,
+                                                           state["positions"],
+                                                           state["velocities"], frag)}
 
 
 def _detached(frag: np.ndarray, labels: np.ndarray) -> int:
@@ -343,8 +384,10 @@ def detachment_warning(history: RemnantHistory) -> list[str]:
 
 def classify_state(labels: np.ndarray, start: dict[str, np.ndarray], x: np.ndarray,
                    v: np.ndarray, frag: np.ndarray) -> Classification:
-    """:func:`classify` with the start state as a dict (``positions``, ``velocities``)."""
-    return classify(labels, frag, start["positions"], x, start["velocities"], v)
+    """:func:`classify` with the start state as a dict (``positions``, ``velocity_sums``: the
+    :func:`velocity_sums` of the start velocities)."""
+    labels = _checked_labels(labels, frag)
+    return _classify(labels, frag, start["positions"], x, start["velocity_sums"], v)
 
 
 def convergence(final: Classification, check: Classification | None, check_step: int | None,
@@ -385,11 +428,11 @@ def history_to_checkpoint(history: RemnantHistory) -> tuple[dict[str, np.ndarray
                             "check_step": None}
     if history.start is not None:
         arrays["start_positions"] = history.start["positions"]
-        arrays["start_velocities"] = history.start["velocities"]
+        arrays["start_velocity_sums"] = history.start["velocity_sums"]
     if history.check is not None:
-        for key in ("positions", "velocities", "frag"):
-            arrays[f"check_{key}"] = history.check[key]
+        arrays["check_positions"] = history.check["positions"]
         meta["check_step"] = int(history.check["step"])
+        meta["check_classification"] = history.check["classification"].to_json()
     return arrays, meta
 
 
@@ -400,8 +443,15 @@ def history_from_checkpoint(history: RemnantHistory, arrays: dict[str, np.ndarra
     history.first_contact_step = meta["first_contact_step"]
     history.detached_before_contact = int(meta["detached_before_contact"])
     if "start_positions" in arrays:
-        history.start = {"positions": arrays["start_positions"],
-                         "velocities": arrays["start_velocities"]}
+        sums = (arrays["start_velocity_sums"] if "start_velocity_sums" in arrays
+                else velocity_sums(history.labels, arrays["start_velocities"]))  # older layout
+        history.start = {"positions": arrays["start_positions"], "velocity_sums": sums}
     if meta["check_step"] is not None:
-        history.check = {key: arrays[f"check_{key}"] for key in ("positions", "velocities", "frag")}
-        history.check["step"] = int(meta["check_step"])
+        x = arrays["check_positions"]
+        if "check_classification" in meta:
+            cls = Classification.from_json(meta["check_classification"])
+        else:   # a checkpoint written before the check was classified when taken
+            cls = classify_state(history.labels, history.start, x, arrays["check_velocities"],
+                                 arrays["check_frag"])
+        history.check = {"positions": x, "step": int(meta["check_step"]),
+                         "classification": cls}

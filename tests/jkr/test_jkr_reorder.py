@@ -55,6 +55,10 @@ def test_outputs_are_in_the_callers_order(ice):
     assert as_set(cp["ids"]) == as_set(cm["ids"])
     # "index" addresses the caller's arrays: the ids it points at are the contact's ids
     assert np.array_equal(ids[cm["index"]], cm["ids"])
+    assert np.array_equal(moved.contact_index(), cm["index"])
+    lean = moved.state(forces=False, spins=False, ids=False, contacts=False)
+    assert set(lean) == {"positions", "velocities", "step", "time"}
+    assert np.array_equal(lean["positions"], sm["positions"])
     ep, em = plain.energies(), moved.energies()
     assert abs(ep["total"] - em["total"]) <= 1e-12 * ep["scale"]
 

@@ -3,6 +3,8 @@ convergence check, and kernel runs (two grains that stick or bounce, aggregates 
 touch, a shattered pair, and the measured BPCA cases)."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -232,6 +234,44 @@ def test_history_counts_grains_shed_before_contact_and_keeps_the_check_state():
     assert hist.check is not None and hist.check["step"] == 200  # first sample >= 2/3 of 300
     assert [r["fragments"] for r in hist.rows] == [2, 3, 2, 7]
     assert "1 grains" in detachment_warning(hist)[0]
+    # the check state is classified when taken: its velocities and fragments are not kept
+    assert set(hist.check) == {"positions", "step", "classification"}
+    frag = fragments(8, np.array(_bonds(0, 3) + _bonds(4, 4) + [(2, 4)]))
+    assert hist.check["classification"] == classify(labels, frag, x, x, v, v)
+
+
+def test_history_checkpoint_round_trip_and_old_checkpoints():
+    from orchestrator.post.dust_outcome import history_from_checkpoint, history_to_checkpoint
+
+    labels = np.repeat([0, 1], [4, 4])
+    rng = np.random.default_rng(7)
+    x0, v0 = rng.random((8, 3)), rng.random((8, 3))
+    x1, v1 = x0 + 0.1, v0 * 0.5
+    hist = RemnantHistory(labels, 30, 1e-12)
+    pairs = np.array(_bonds(0, 4) + _bonds(4, 4) + [(3, 4)], dtype=np.int64) + 1
+    hist.sample({"step": 0, "positions": x0, "velocities": v0, "contacts": pairs})
+    hist.sample({"step": 25, "positions": x1, "velocities": v1, "contacts": pairs})
+    arrays, meta = history_to_checkpoint(hist)
+    assert sorted(arrays) == ["check_positions", "start_positions", "start_velocity_sums"]
+    assert arrays["start_velocity_sums"].shape == (2, 3)
+    meta = json.loads(json.dumps(meta))     # the checkpoint's meta is JSON
+    back = RemnantHistory(labels, 30, 1e-12)
+    history_from_checkpoint(back, arrays, meta)
+    assert back.check["classification"] == hist.check["classification"]
+    assert back.check["step"] == 25 and np.array_equal(back.check["positions"], x1)
+    # a checkpoint of the earlier layout (the start velocities, the check's velocities and
+    # fragments as arrays)
+    del meta["check_classification"]
+    frag = fragments(8, pairs - 1)
+    old = RemnantHistory(labels, 30, 1e-12)
+    earlier = {"start_positions": x0, "start_velocities": v0, "check_positions": x1,
+               "check_velocities": v1, "check_frag": frag}
+    history_from_checkpoint(old, earlier, meta)
+    assert old.check["classification"] == hist.check["classification"]
+    assert np.array_equal(old.start["velocity_sums"], hist.start["velocity_sums"])
+    # the sums give classify's class and the start means bit for bit
+    assert classify(labels, frag, x0, x1, v0, v1) == hist.check["classification"]
+    assert np.array_equal(hist.start["velocity_sums"][0] / 4, v0[:4].mean(axis=0))
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
