@@ -1,12 +1,14 @@
 """Peak resident memory of the preset ``dust-paper``'s whole path, phase by phase.
 
-    python benchmarks/bench_dust_memory.py                       # 2 x 256,000 grains, 12 steps
-    python benchmarks/bench_dust_memory.py --steps 24 --root /tmp/dust-mem
+    python benchmarks/bench_dust_memory.py                       # 2 x 256,000 grains, 80 steps
+    python benchmarks/bench_dust_memory.py --steps 160 --root /tmp/dust-mem
     python benchmarks/bench_dust_memory.py --set aggregates.sizes=[4000,4000]   # a quick look
 
 The scene is ``dust-paper`` itself (two BPCA aggregates of 256,000 ice grains, same seed, same
 set-up) run through ``orchestrator.api.run`` under a temporary run root, with the run cut to
-``--steps`` steps (the case would take ~9 CPU-hours). Three fresh processes, started the way
+``--steps`` steps (the case would take ~9 CPU-hours; 80 steps include a neighbour-list rebuild,
+whose grid is a transient of every long run, and the two-thirds check of the resumed half;
+12 steps missed the rebuild). Three fresh processes, started the way
 the real run is (``MALLOC_MMAP_THRESHOLD_=1048576 NUMBA_NUM_THREADS=1``):
 
 1. **baseline**: the interpreter with numpy, numba, the orchestrator and the
@@ -257,7 +259,8 @@ def _table(mode: str, res: dict[str, Any], n: int, base_kib: int) -> list[str]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--steps", type=int, default=12, help="steps of the cut run (>= 2)")
+    ap.add_argument("--steps", type=int, default=80,
+                    help="steps of the cut run (>= 2; 80 include a list rebuild)")
     ap.add_argument("--root", type=Path, default=None,
                     help="run root (default: a temporary folder, removed afterwards)")
     ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
