@@ -100,3 +100,18 @@ def test_campaigns_resolve_from_the_file_that_names_the_path(folders, tmp_path):
     assert case.scene_dir == str(camp)
     sc = load_scene(case.scene, base_dir=case.scene_dir)
     assert load_dependencies(sc)["bed"].name == "camp-bed"
+
+
+def test_a_folder_named_like_a_preset_does_not_hide_it(tmp_path, monkeypatch):
+    """The run root holds a folder per scene name (``runs/bed-quick/``): a campaign file kept
+    there, or a command run from there, still means the preset by that name."""
+    (tmp_path / "impact-quick").mkdir()
+    (tmp_path / "bed-impact-quick").mkdir()
+    (tmp_path / "camp.toml").write_text('name = "c"\nscene = "impact-quick"\n'
+                                        '[grid]\n"projectile.speed" = [50.0]\n')
+    (case,) = load_campaign(tmp_path / "camp.toml").expand()
+    assert load_scene(case.scene, base_dir=case.scene_dir).name == "impact-quick"
+    monkeypatch.chdir(tmp_path)
+    sc = load_scene("impact-quick")
+    assert sc.name == "impact-quick"
+    assert load_dependencies(sc)["bed"].name == "bed-impact-quick"

@@ -71,7 +71,7 @@ def campaign_data(source: str | Path | dict[str, Any]) -> tuple[dict[str, Any], 
         data.pop("source", None)
         return data, "<dict>", Path.cwd()
     path = Path(source)
-    if path.suffix == ".toml" or path.exists():
+    if path.suffix == ".toml" or path.is_file():
         return _read_toml(path), str(path), path.resolve().parent
     if str(source) in campaign_preset_names():
         preset = campaign_preset_path(str(source))
@@ -174,7 +174,7 @@ def _load_base_scene(scene: str | dict[str, Any], base_dir: Path, where: str,
     path = Path(scene)
     candidate = path if path.is_absolute() else base_dir / path
     try:
-        if path.suffix == ".toml" or candidate.exists():
+        if path.suffix == ".toml" or candidate.is_file():
             data, _ = scene_data(candidate)
             return data, str(candidate), source_dir(candidate)
         if scene in preset_names():

@@ -94,12 +94,13 @@ def apply_override(data: dict[str, Any], field: str, value: Any) -> None:
 def resolve_source(source: str | Path, base_dir: Path | None = None) -> str | Path:
     """Where a scene named by ``source`` (a TOML path or a preset name) is read from: a
     relative path from ``base_dir`` (the folder of the file that names it; None: the current
-    directory); an absolute path, and a preset name that is no file there, as given."""
+    directory); an absolute path, and a preset name that is no file there, as given (a folder
+    of that name, such as a run root's ``runs/bed-quick/``, does not hide the preset)."""
     path = Path(source)
     if base_dir is None or path.is_absolute():
         return source
     candidate = Path(base_dir) / path
-    if path.suffix == ".toml" or candidate.exists():
+    if path.suffix == ".toml" or candidate.is_file():
         return candidate
     return source
 
@@ -110,7 +111,7 @@ def source_dir(source: str | Path | dict[str, Any], base_dir: Path | None = None
     if isinstance(source, dict):
         return base_dir
     path = Path(source)
-    if path.suffix == ".toml" or path.exists():
+    if path.suffix == ".toml" or path.is_file():
         return path.resolve().parent
     return preset_path(str(source)).parent
 
@@ -120,7 +121,7 @@ def scene_data(source: str | Path | dict[str, Any]) -> tuple[dict[str, Any], str
     if isinstance(source, dict):
         return copy.deepcopy(source), "<dict>"
     path = Path(source)
-    if path.suffix == ".toml" or path.exists():
+    if path.suffix == ".toml" or path.is_file():
         return read_toml(path), str(path)
     if str(source) in preset_names():
         return read_toml(preset_path(str(source))), f"preset '{source}'"
