@@ -2,8 +2,11 @@
 
 The projectile's record (``projectile.txt``: step, position, velocity, total force) gives the
 contact force F_c = F - m g; the drag is its component against the motion, -F_c . v/|v|.  Depth is
-measured from the projectile's height at first contact (the first record whose contact force
-exceeds ``CONTACT_FORCE_FRACTION`` of its weight, or 1e-9 N without gravity).  The fit uses the
+measured from the projectile's height at first contact with the bed: the first record whose
+contact force exceeds ``CONTACT_FORCE_FRACTION`` of its weight (or 1e-9 N without gravity) and
+that opens a contact lasting ``MIN_BED_CONTACT_RADII`` projectile radii of travel (a shorter one,
+followed by free flight, is a stray grain met above the bed: one such grain 1 cm above the
+surface put the fit window of a 70 m/s impact into free flight).  The fit uses the
 samples from ``penetration.fit_from_depth`` projectile radii below first contact (default 0.5:
 during entry the force is a collisional spike on a growing cap, several times 1/2 rho_t S v^2,
 not drag) until the projectile first stops moving into the bed (a
@@ -28,6 +31,10 @@ from .track import read_track
 
 FIT_MIN_SPEED_FRACTION = 0.1
 CONTACT_FORCE_FRACTION = 0.01
+#: A contact counts as the bed once it has lasted this travel of the projectile (in projectile
+#: radii; gaps shorter than ``CONTACT_GAP_RADII`` of travel do not end it).
+MIN_BED_CONTACT_RADII = 0.1
+CONTACT_GAP_RADII = 0.05
 BOOTSTRAP_SAMPLES = 300
 #: Fewest samples in a fit window for the fit to be made.
 MIN_FIT_SAMPLES = 10
@@ -138,7 +145,8 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: Any,
         set_support(out, "drag_coefficient", samples=0, parameters=3, min_samples=MIN_FIT_SAMPLES)
         _fit_missing(out, "the projectile never touched the bed")
         return out
-    first = int(np.argmax(touching))
+    position = np.column_stack([track["x"], track["y"], track["z"]])
+    first = first_bed_contact(touching, position, p.radius)
     depth = track["z"][first] - track["z"]
     rho_t = bed_bulk_density(bed_dir)
     area = math.pi * p.radius**2
@@ -183,6 +191,42 @@ def analyse_penetration(case: Path, bed_dir: Path, scene: Any, context: Any,
         "time_s": (track["step"] * dt).tolist(), "depth_m": depth.tolist(),
         "speed_m_s": speed.tolist(), "drag_N": drag.tolist(), "in_fit": sel.tolist()}))
     return out
+
+
+def first_bed_contact(touching: np.ndarray, position: np.ndarray, radius: float) -> int:
+    """Index of the record where the contact with the bed begins.
+
+    Parameters
+    ----------
+    touching : (K,) bool array
+        Whether the projectile is in contact at each record.
+    position : (K, 3) array
+        The projectile's centre at each record, m; the travel is measured along z only (a
+        periodic jump in x or y is no travel).
+    radius : float
+        Projectile radius R, m.
+
+    Returns
+    -------
+    int
+        The first record of the first run of touching records (gaps of less than
+        ``CONTACT_GAP_RADII`` R of travel merged) over which the projectile travels at least
+        ``MIN_BED_CONTACT_RADII`` R; the first touching record when no run lasts that long.
+    """
+    on = np.flatnonzero(touching)
+    if on.size == 0:
+        raise ValueError("the projectile never touched anything")
+    step = np.abs(np.diff(position[:, 2]))   # vertical travel per record, m
+    travel = np.concatenate([[0.0], np.cumsum(step)])
+    start = on[0]
+    for a, b in zip(on[:-1], on[1:]):
+        if b > a + 1 and travel[b] - travel[a] >= CONTACT_GAP_RADII * radius:
+            if travel[a] - travel[start] >= MIN_BED_CONTACT_RADII * radius:
+                return int(start)
+            start = b        # the run ended in free flight: a stray grain, not the bed
+    if travel[on[-1]] - travel[start] >= MIN_BED_CONTACT_RADII * radius:
+        return int(start)
+    return int(on[0])
 
 
 def _speed_at_depth(depth: np.ndarray, speed: np.ndarray, first: int, target: float) -> float | None:

@@ -29,25 +29,33 @@ MASS = 4.0 / 3.0 * math.pi * RADIUS**3 * DENSITY
 DT = 2e-6                                         # s per record (every step recorded)
 
 
-def _contact_force(z: float, v: np.ndarray) -> np.ndarray:
+#: A stray grain above the bed: a brief push while the sphere passes 3.0-2.95 mm above the
+#: surface (0.0125 R of travel, then 3 mm of free flight), as met by a real 70 m/s impact.
+STRAY = (3.0e-3, 2.95e-3, np.array([0.05, 0.0, 0.5]))
+
+
+def _contact_force(z: float, v: np.ndarray, stray: bool = False) -> np.ndarray:
     speed = float(np.linalg.norm(v))
+    if stray and STRAY[1] < z < STRAY[0]:
+        return STRAY[2].copy()
     if z >= 0.0 or speed == 0.0:
         return np.zeros(3)
     return -(0.5 * C_D * RHO_T * AREA * speed**2 + B * speed + C) * v / speed
 
 
-def _trajectory(n_steps: int) -> np.ndarray:
-    """Rows step, x, y, z, vx, vy, vz, fx, fy, fz (total force) of the falling sphere, RK4."""
+def _trajectory(n_steps: int, stray: bool = False) -> np.ndarray:
+    """Rows step, x, y, z, vx, vy, vz, fx, fy, fz (total force) of the falling sphere, RK4
+    (``stray``: from 5 mm above the surface, past a stray grain)."""
     g = np.array([0.0, 0.0, -G])
-    x = np.array([0.0, 0.0, 2e-4])                 # 0.2 mm above the surface
+    x = np.array([0.0, 0.0, 5e-3 if stray else 2e-4])   # 0.2 mm above the surface
     v = np.array([0.3, 0.0, -SPEED])               # slightly oblique
 
     def acc(xx, vv):
-        return g + _contact_force(xx[2], vv) / MASS
+        return g + _contact_force(xx[2], vv, stray) / MASS
 
     rows = []
     for k in range(n_steps):
-        f = MASS * g + _contact_force(x[2], v)
+        f = MASS * g + _contact_force(x[2], v, stray)
         rows.append([k, *x, *v, *f])
         k1x, k1v = v, acc(x, v)
         k2x, k2v = v + 0.5 * DT * k1v, acc(x + 0.5 * DT * k1x, v + 0.5 * DT * k1v)
@@ -128,3 +136,49 @@ def _check_drag_figure(fig, m) -> None:
                                rtol=1e-6, atol=0)
     assert [lab.split("C_D = ")[1] for lab in labels[3:]] == ["0.5", "1", "2"]
     assert len(right["lines"]) == 1
+
+
+def test_a_stray_grain_above_the_bed_is_not_first_contact(tmp_path):
+    """A brief contact followed by free flight (a loose grain met 3 mm above the surface) does
+    not start the depth scale: first contact is where the sustained contact begins, so the
+    depth and the fit window are those of the bed (measured before the rule: the first touch
+    started the depth 3 mm high and the window 3 mm early)."""
+    case = tmp_path / "case"
+    case.mkdir()
+    rows = _trajectory(14000, stray=True)
+    np.savetxt(case / "projectile.txt", rows, header="step x y z vx vy vz fx fy fz")
+    m = analyse_penetration(case, _bed(tmp_path), _scene(),
+                            SimpleNamespace(projectile=SimpleNamespace(mass=MASS)), DT)
+    z = rows[:, 3]
+    touched = int(np.argmax((z < STRAY[0]) & (z > STRAY[1])))
+    first = int(np.argmax(z < 0.0))
+    assert touched < first                      # the stray contact came first
+    assert m["contact_speed_m_s"] == pytest.approx(float(np.linalg.norm(rows[first, 4:7])),
+                                                   rel=1e-12, abs=0)
+    assert m["max_depth_m"] == pytest.approx(z[first] - z.min(), rel=1e-12, abs=0)
+    assert m["drag_coefficient"] == pytest.approx(C_D, rel=1e-10, abs=0)
+
+
+def test_first_bed_contact_rules():
+    from orchestrator.post.penetration import first_bed_contact
+
+    z = -np.arange(40) * 1e-4                          # 0.1 mm per record, R = 10 mm
+    pos = np.column_stack([np.zeros(40), np.zeros(40), z])
+    on = np.zeros(40, bool)
+    on[3:5] = True                                     # 0.1 mm: a stray grain
+    on[20:] = True                                     # 1.9 mm: the bed
+    assert first_bed_contact(on, pos, 0.01) == 20
+    on[10] = True                                      # another stray touch
+    assert first_bed_contact(on, pos, 0.01) == 20
+    on[5:20] = True                                    # contact throughout: from record 3
+    assert first_bed_contact(on, pos, 0.01) == 3
+    flicker = np.zeros(40, bool)
+    flicker[5:] = True
+    flicker[8] = False                                 # a one-record gap (0.2 mm < 0.5 mm)
+    assert first_bed_contact(flicker, pos, 0.01) == 5
+    short = np.zeros(40, bool)
+    short[30:33] = True                                # nothing lasts 1 mm: the first touch
+    assert first_bed_contact(short, pos, 0.01) == 30
+    # a periodic jump in x within the contact is no travel
+    pos[25:, 0] = 0.06
+    assert first_bed_contact(on, pos, 0.01) == 3
