@@ -5,8 +5,8 @@ contact force F_c = F - m g; the drag is its component against the motion, -F_c 
 measured from the projectile's height at first contact with the bed: the first record whose
 contact force exceeds ``CONTACT_FORCE_FRACTION`` of its weight (or 1e-9 N without gravity) and
 that opens a contact lasting ``MIN_BED_CONTACT_RADII`` projectile radii of travel (a shorter one,
-followed by free flight, is a stray grain met above the bed: one such grain 1 cm above the
-surface put the fit window of a 70 m/s impact into free flight).  The fit uses the
+followed by more than ``CONTACT_GAP_RADII`` of free flight, is a stray grain met above the bed:
+one such grain 7 mm above the surface put the fit window of a 70 m/s impact into free flight).  The fit uses the
 samples from ``penetration.fit_from_depth`` projectile radii below first contact (default 0.5:
 during entry the force is a collisional spike on a growing cap, several times 1/2 rho_t S v^2,
 not drag) until the projectile first stops moving into the bed (a
@@ -32,9 +32,11 @@ from .track import read_track
 FIT_MIN_SPEED_FRACTION = 0.1
 CONTACT_FORCE_FRACTION = 0.01
 #: A contact counts as the bed once it has lasted this travel of the projectile (in projectile
-#: radii; gaps shorter than ``CONTACT_GAP_RADII`` of travel do not end it).
+#: radii); a gap of free flight shorter than ``CONTACT_GAP_RADII`` (0.2 R: one grain diameter at
+#: D/d = 10) does not end it: that is the surface's roughness (a grain lying on top of the
+#: surface layer, kicked down or away), while a longer one follows a grain lying clear of the bed.
 MIN_BED_CONTACT_RADII = 0.1
-CONTACT_GAP_RADII = 0.05
+CONTACT_GAP_RADII = 0.2
 BOOTSTRAP_SAMPLES = 300
 #: Fewest samples in a fit window for the fit to be made.
 MIN_FIT_SAMPLES = 10
@@ -210,23 +212,24 @@ def first_bed_contact(touching: np.ndarray, position: np.ndarray, radius: float)
     -------
     int
         The first record of the first run of touching records (gaps of less than
-        ``CONTACT_GAP_RADII`` R of travel merged) over which the projectile travels at least
-        ``MIN_BED_CONTACT_RADII`` R; the first touching record when no run lasts that long.
+        ``CONTACT_GAP_RADII`` R of travel merged) in which the projectile travels at least
+        ``MIN_BED_CONTACT_RADII`` R while touching; the first touching record when no run
+        lasts that long.
     """
     on = np.flatnonzero(touching)
     if on.size == 0:
         raise ValueError("the projectile never touched anything")
     step = np.abs(np.diff(position[:, 2]))   # vertical travel per record, m
     travel = np.concatenate([[0.0], np.cumsum(step)])
-    start = on[0]
+    start, in_contact = int(on[0]), 0.0      # in_contact: travel between touching records
     for a, b in zip(on[:-1], on[1:]):
-        if b > a + 1 and travel[b] - travel[a] >= CONTACT_GAP_RADII * radius:
-            if travel[a] - travel[start] >= MIN_BED_CONTACT_RADII * radius:
-                return int(start)
-            start = b        # the run ended in free flight: a stray grain, not the bed
-    if travel[on[-1]] - travel[start] >= MIN_BED_CONTACT_RADII * radius:
-        return int(start)
-    return int(on[0])
+        if b == a + 1:
+            in_contact += travel[b] - travel[a]
+        elif travel[b] - travel[a] >= CONTACT_GAP_RADII * radius:
+            if in_contact >= MIN_BED_CONTACT_RADII * radius:
+                return start
+            start, in_contact = int(b), 0.0   # it ended in free flight: a stray grain
+    return start if in_contact >= MIN_BED_CONTACT_RADII * radius else int(on[0])
 
 
 def _speed_at_depth(depth: np.ndarray, speed: np.ndarray, first: int, target: float) -> float | None:

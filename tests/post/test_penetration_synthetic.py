@@ -30,7 +30,8 @@ DT = 2e-6                                         # s per record (every step rec
 
 
 #: A stray grain above the bed: a brief push while the sphere passes 3.0-2.95 mm above the
-#: surface (0.0125 R of travel, then 3 mm of free flight), as met by a real 70 m/s impact.
+#: surface (0.0125 R of travel, then 3 mm = 0.74 R of free flight), as met by a real 70 m/s
+#: impact.
 STRAY = (3.0e-3, 2.95e-3, np.array([0.05, 0.0, 0.5]))
 
 
@@ -162,11 +163,11 @@ def test_a_stray_grain_above_the_bed_is_not_first_contact(tmp_path):
 def test_first_bed_contact_rules():
     from orchestrator.post.penetration import first_bed_contact
 
-    z = -np.arange(40) * 1e-4                          # 0.1 mm per record, R = 10 mm
+    z = -np.arange(40) * 1e-4 * 3                      # 0.3 mm per record, R = 10 mm
     pos = np.column_stack([np.zeros(40), np.zeros(40), z])
     on = np.zeros(40, bool)
-    on[3:5] = True                                     # 0.1 mm: a stray grain
-    on[20:] = True                                     # 1.9 mm: the bed
+    on[3:5] = True                                     # 0.3 mm, then 4.5 mm free: a stray grain
+    on[20:] = True                                     # 5.7 mm: the bed
     assert first_bed_contact(on, pos, 0.01) == 20
     on[10] = True                                      # another stray touch
     assert first_bed_contact(on, pos, 0.01) == 20
@@ -174,11 +175,15 @@ def test_first_bed_contact_rules():
     assert first_bed_contact(on, pos, 0.01) == 3
     flicker = np.zeros(40, bool)
     flicker[5:] = True
-    flicker[8] = False                                 # a one-record gap (0.2 mm < 0.5 mm)
+    flicker[8] = False                                 # a one-record gap (0.6 mm < 2 mm)
     assert first_bed_contact(flicker, pos, 0.01) == 5
     short = np.zeros(40, bool)
-    short[30:33] = True                                # nothing lasts 1 mm: the first touch
+    short[30:33] = True                                # 0.6 mm, nothing lasts 1 mm: the first touch
     assert first_bed_contact(short, pos, 0.01) == 30
+    rough = np.zeros(40, bool)
+    rough[2:4] = True                                  # a grain on top of the surface layer,
+    rough[8:] = True                                   # then 1.2 mm (< 2 mm) to the layer
+    assert first_bed_contact(rough, pos, 0.01) == 2
     # a periodic jump in x within the contact is no travel
     pos[25:, 0] = 0.06
     assert first_bed_contact(on, pos, 0.01) == 3
