@@ -322,14 +322,11 @@ class Simulation:
             return np.zeros((0, 2), np.int64)
         two_r = 2.0 * self.material.radius
         reach = two_r * (1.0 + tol) if not self.hertz else two_r
-        pairs = pairs_within(x, reach)
-        if len(pairs) == 0:
-            return np.zeros((0, 2), np.int64)
-        d = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
-        pairs = pairs[d < two_r] if self.hertz else pairs[d <= reach]
-        pairs = np.sort(pairs, axis=1)
-        order = np.lexsort((pairs[:, 1], pairs[:, 0]))
-        return np.ascontiguousarray(pairs[order])
+        pairs = pairs_within(x, reach)   # (i < j, sorted; d <= reach)
+        if self.hertz and len(pairs):
+            d = np.linalg.norm(x[pairs[:, 1]] - x[pairs[:, 0]], axis=1)
+            pairs = pairs[d < two_r]
+        return np.ascontiguousarray(pairs)
 
     # ------------------------------------------------------------------ time step helpers
     def jkr_time(self) -> float:

@@ -21,6 +21,7 @@ from ..api import RESULT_FIELDS
 from ..errors import SceneError
 from ..problems import dotted_path, validation_problems
 from ..scene.loader import preset_names, scene_data, source_dir
+from ..scene.sources import names_a_file
 from ..scene.model import SceneModel
 from ..scene.validate import scene_to_dict
 from .errors import CampaignError
@@ -71,7 +72,7 @@ def campaign_data(source: str | Path | dict[str, Any]) -> tuple[dict[str, Any], 
         data.pop("source", None)
         return data, "<dict>", Path.cwd()
     path = Path(source)
-    if path.suffix == ".toml" or path.is_file():
+    if names_a_file(path):
         return _read_toml(path), str(path), path.resolve().parent
     if str(source) in campaign_preset_names():
         preset = campaign_preset_path(str(source))
@@ -174,7 +175,7 @@ def _load_base_scene(scene: str | dict[str, Any], base_dir: Path, where: str,
     path = Path(scene)
     candidate = path if path.is_absolute() else base_dir / path
     try:
-        if path.suffix == ".toml" or candidate.is_file():
+        if names_a_file(candidate):
             data, _ = scene_data(candidate)
             return data, str(candidate), source_dir(candidate)
         if scene in preset_names():

@@ -91,16 +91,23 @@ def apply_override(data: dict[str, Any], field: str, value: Any) -> None:
                 node = seq[i]
 
 
+def names_a_file(path: Path) -> bool:
+    """Whether a scene or campaign source means a file: a ``.toml`` name, or an existing file
+    (a folder of that name, such as a run root's ``runs/bed-quick/``, does not hide the
+    preset by that name)."""
+    return path.suffix == ".toml" or path.is_file()
+
+
 def resolve_source(source: str | Path, base_dir: Path | None = None) -> str | Path:
     """Where a scene named by ``source`` (a TOML path or a preset name) is read from: a
     relative path from ``base_dir`` (the folder of the file that names it; None: the current
-    directory); an absolute path, and a preset name that is no file there, as given (a folder
-    of that name, such as a run root's ``runs/bed-quick/``, does not hide the preset)."""
+    directory); an absolute path, and a preset name that is no file there
+    (:func:`names_a_file`), as given."""
     path = Path(source)
     if base_dir is None or path.is_absolute():
         return source
     candidate = Path(base_dir) / path
-    if path.suffix == ".toml" or candidate.is_file():
+    if names_a_file(candidate):
         return candidate
     return source
 
@@ -111,7 +118,7 @@ def source_dir(source: str | Path | dict[str, Any], base_dir: Path | None = None
     if isinstance(source, dict):
         return base_dir
     path = Path(source)
-    if path.suffix == ".toml" or path.is_file():
+    if names_a_file(path):
         return path.resolve().parent
     return preset_path(str(source)).parent
 
@@ -121,7 +128,7 @@ def scene_data(source: str | Path | dict[str, Any]) -> tuple[dict[str, Any], str
     if isinstance(source, dict):
         return copy.deepcopy(source), "<dict>"
     path = Path(source)
-    if path.suffix == ".toml" or path.is_file():
+    if names_a_file(path):
         return read_toml(path), str(path)
     if str(source) in preset_names():
         return read_toml(preset_path(str(source))), f"preset '{source}'"
