@@ -39,6 +39,8 @@ _SPATIAL_ORDER = frozenset({"order", "_rank", "_ids"})
 #: Per-grain tables that widen during a run (a grain's contact slots, its neighbours): in a
 #: checkpoint their rows are the grains and their width is whatever the run had grown to.
 _WIDENING_TABLES = {"_slots": 1, "_nbr": 1}
+#: The count array of each widening table: how many of a grain's columns are in use.
+_WIDENING_COUNTS = {"_slots": "_nslot", "_nbr": "_nnbr"}
 
 
 class Simulation:
@@ -614,6 +616,7 @@ class Simulation:
             # written by a build without the spatial order: its rows are the caller's order
             current = {k: a for k, a in current.items() if k not in _SPATIAL_ORDER}
         _ckpt.check_compatible(current, ck.headers, _WIDENING_TABLES)
+        fresh_width = {name: current[name].shape[1] for name in _WIDENING_TABLES}
         del current   # it holds every old array: none could be freed below while it lives
         if ck.headers["_x"][0] != self._x.shape:
             raise _ckpt.CheckpointError(f"the checkpoint has {ck.headers['_x'][0][0]} grains, "
@@ -632,6 +635,7 @@ class Simulation:
             setattr(self, name, None)
             (_, arr), = _ckpt.read_arrays(ck, (name,))
             setattr(self, name, np.ascontiguousarray(arr))
+        self._narrow_widened_tables(fresh_width)
         if unordered == _SPATIAL_ORDER:
             n = self._x.shape[0]
             self.order = np.arange(n, dtype=np.int64)
@@ -641,6 +645,21 @@ class Simulation:
         self.history = list(ck.meta["history"])
         self._last = dict(ck.meta["last"])
         return ck
+
+    def _narrow_widened_tables(self, fresh_width: dict[str, int]) -> None:
+        """Cut each widening table back to the columns in use (at least a fresh simulation's
+        width): a grain that once had 16 neighbours made the whole table 16 wide, and it stays
+        so, 64 B per grain, until the run ends. The kernel widens it again where a grain needs
+        more (``build_half_list``, ``_grow_slots``), filling it in the same order, so the run
+        stays bit-identical to an uninterrupted one."""
+        for name, count in _WIDENING_COUNTS.items():
+            table = getattr(self, name)
+            used = int(getattr(self, count).max(initial=0))
+            width = max(fresh_width[name], used)
+            if width < table.shape[1]:
+                setattr(self, name, None)   # the narrow copy replaces it, not beside two
+                setattr(self, name, np.ascontiguousarray(table[:, :width]))
+                del table
 
     def evaluate_forces(self) -> None:
         """Recompute forces/torques of the current state without moving (for tests)."""

@@ -16,12 +16,13 @@ import hashlib
 import json
 import math
 from pathlib import Path
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from ..rundir import atomic_write_text
 from .sweep import Sweep, Variant
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 MIB = 1024.0 * 1024.0
 
@@ -64,6 +65,8 @@ def rows(sw: Sweep) -> list[dict[str, Any]]:
 
 def to_frame(sw: Sweep) -> pd.DataFrame:
     """The table as a DataFrame (columns of :func:`rows`)."""
+    import pandas as pd  # here: a run that only loads the CLI does not hold pandas (32 MiB)
+
     return pd.DataFrame(rows(sw))
 
 

@@ -81,6 +81,14 @@ class Case:
                              f"{', '.join(self.upstream.values())})")
         return case_dir(root, self.scene_name, self.case_id)
 
+    def finished_result(self, root: str | Path) -> dict[str, Any] | None:
+        """This case's ``result.json`` data where it finished under ``root``; None where it
+        is not resolved yet or has not finished there."""
+        if not self.resolved or self.scene_name is None:
+            return None
+        res = read_result(self.run_dir(root))
+        return res if res and res.get("status") == FINISHED else None
+
     def to_dict(self) -> dict[str, Any]:
         """Plain data (for ``cases.json``)."""
         return asdict(self)
@@ -427,8 +435,7 @@ def expand_campaign(campaign: Campaign, root: str | Path | None = None, np: int 
                     resolve_case(campaign, case, results, np)
                 except (SceneError, PlaceholderError):
                     continue
-            if case.resolved:
-                res = read_result(case.run_dir(root))
-                if res and res.get("status") == FINISHED:
-                    results[case.key] = res
+            res = case.finished_result(root)
+            if res is not None:
+                results[case.key] = res
     return collapse(nodes)

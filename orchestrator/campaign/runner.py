@@ -90,6 +90,10 @@ class CampaignRun:
         #: Called with (case, outcome) as each case ends (the demo prints a line per case).
         self.on_case = on_case
         self.table_seconds = 0.0
+        #: case id -> result.json data of the cases that had finished under the root before
+        #: this run (shown as finished before the run reaches them: the table is whole from
+        #: its first write when a campaign gains cases and is run again)
+        self.finished_before = _finished_on_disk(nodes, root)
 
     # -- scheduling -------------------------------------------------------------------------
 
@@ -201,6 +205,9 @@ class CampaignRun:
                 out.append(case_row(name, case, None, ups, status=status, error=error))
             elif case.case_id in self.outcomes:
                 out.append(case_row(name, case, self.outcomes[case.case_id], ups))
+            elif case.case_id in self.finished_before:
+                earlier = {"result": self.finished_before[case.case_id], "reused": True}
+                out.append(case_row(name, case, earlier, ups))
             else:
                 status = "submitted" if case.case_id in self.primary else "pending"
                 out.append(case_row(name, case, None, ups, status=status))
@@ -238,6 +245,17 @@ class CampaignRun:
     def close(self) -> None:
         self.bar.close()
         close_log(self.log)
+
+
+def _finished_on_disk(nodes: list[Case], root: Path) -> dict[str, dict[str, Any]]:
+    """``result.json`` of every case whose id is known before it runs (no placeholder) and
+    that finished under ``root`` before (read once: a run reuses such a case when reached)."""
+    out = {}
+    for c in nodes:
+        data = None if c.case_id in out else c.finished_result(root)
+        if data is not None:
+            out[str(c.case_id)] = data
+    return out
 
 
 def run_campaign(campaign: "str | Path | dict[str, Any] | Campaign",

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ImpossibleCombinationError, RunFailedError
+from ..errors import ImpossibleCombinationError, OrchestratorError, RunFailedError
 from ..plan import Plan
 from ..scene.kind import kind_of, registered_kinds
 from .execution import Execution, ProgressCallback
@@ -175,6 +175,15 @@ class KernelEngine:
         return Execution(wall_time_s=session.wall_before + wall, steps=int(sim.step),
                          metrics=metrics, warnings=[*session.warnings,
                                                     *metrics.pop("warnings", [])], info=info)
+
+    def reanalyse(self, plan: Plan, directory: Path, case_id: str) -> tuple[dict[str, Any], list[str]]:
+        """Refused: a kernel case is analysed from what the run held in memory (the contact
+        graph of its final state, the remnant history, a pair's full trajectory), which its
+        files do not keep; the case has to run again."""
+        raise OrchestratorError(
+            f"{directory}: a {plan.scene.kind} case of the JKR kernel cannot be re-analysed "
+            "from its files (its analysis needs the final contact graph and the samples the run "
+            "kept in memory); run it again with force=True (--force) instead")
 
     def resume_files(self, directory: Path) -> set[str]:
         """The files of an unfinished case that a re-run continues from (``api.run`` keeps

@@ -202,7 +202,8 @@ class Contact(_Strict):
 
 
 class Gravity(_Strict):
-    """Uniform gravity: magnitude (m/s^2) and direction (normalised on use)."""
+    """Uniform gravity: magnitude (m/s^2) and direction (normalised on use, once, by
+    :func:`orchestrator.physics.gravity.unit_direction`)."""
 
     magnitude: float = Field(default=9.81, gt=0, description="m/s^2")
     direction: Vector3 = Field(default_factory=lambda: [0.0, 0.0, -1.0])
@@ -213,12 +214,6 @@ class Gravity(_Strict):
         if math.fsum(c * c for c in v) == 0.0:
             raise ValueError("gravity.direction must not be the zero vector")
         return v
-
-    @property
-    def vector(self) -> list[float]:
-        """The acceleration g = magnitude x direction / |direction|, m/s^2 (x, y, z)."""
-        norm = math.sqrt(math.fsum(c * c for c in self.direction))
-        return [self.magnitude * c / norm for c in self.direction]
 
 
 class TimeControl(_Strict):

@@ -273,3 +273,29 @@ def test_two_campaigns_share_a_root_without_corruption(tmp_path):
     with CampaignLock(campaign_folder(root, "a")):
         with pytest.raises(CampaignBusyError, match="being run by another process"):
             run_campaign(load_campaign(tomls[0]), root, progress=False)
+
+
+def test_a_rerun_campaign_lists_its_finished_cases_before_reaching_them(tmp_path):
+    """A campaign that gained a case in front of finished ones shows those as finished from its
+    first table on (before this, they read 'pending' until the run reached them)."""
+    from orchestrator.campaign.expand import expand_nodes
+    from orchestrator.campaign.runner import CampaignRun
+
+    first = {"name": "grow", "steps": [{"name": "s", "scene": copy.deepcopy(PAIR),
+                                         "grid": {"contact.restitution": [0.5]}}]}
+    done = run_campaign(first, tmp_path, progress=False)
+    assert done["status"].tolist() == ["finished"]
+    grown = copy.deepcopy(first)
+    grown["steps"][0]["grid"]["contact.restitution"] = [0.8, 0.5]
+    camp = load_campaign(grown)
+    folder = campaign_folder(tmp_path, "grow")
+    state = CampaignRun(camp, expand_nodes(camp), tmp_path, folder, 1, None, False)
+    try:
+        rows = {r["contact.restitution"]: r for r in state.rows()}
+    finally:
+        state.close()
+    assert rows[0.8]["status"] == "pending"
+    assert rows[0.5]["status"] == "finished"
+    assert rows[0.5]["case_id"] == done["case_id"].iloc[0]
+    assert rows[0.5]["metric.restitution_normal"] == pytest.approx(
+        done["metric.restitution_normal"].iloc[0], rel=0, abs=0)

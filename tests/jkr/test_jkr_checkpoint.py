@@ -177,7 +177,29 @@ def test_checkpoint_with_widened_tables_restores(ice, tmp_path):
     resumed = _sim(ice, c)
     assert resumed._slots.shape[1] == slots and resumed._nbr.shape[1] == nbr
     resumed.restore_checkpoint(path)
-    assert resumed._slots.shape[1] == slots + 4 and resumed._nbr.shape[1] == nbr + 8
+    # the columns no grain uses are cut off again: a widened table is not carried for the
+    # rest of the run (64 B per grain at 16 neighbour columns)
+    assert resumed._slots.shape[1] == slots and resumed._nbr.shape[1] == nbr
+    resumed.run(850)
+    _assert_same(straight, resumed)
+
+
+def test_tables_narrow_to_the_widest_grain_not_below(ice, tmp_path):
+    # where a grain uses more columns than a fresh simulation has, the restore keeps them all
+    c = _setup(ice)
+    straight = _sim(ice, c).run(1500)
+    first = _sim(ice, c).run(650)
+    used = {"_slots": int(first._nslot.max()), "_nbr": int(first._nnbr.max())}
+    assert min(used.values()) >= 3
+    first._slots = np.pad(first._slots, ((0, 0), (0, 6)))
+    first._nbr = np.pad(first._nbr, ((0, 0), (0, 6)))
+    path = tmp_path / "ck.npz"
+    first.save_checkpoint(path)
+    resumed = _sim(ice, c)
+    # a fresh simulation two columns wide (its own contents are replaced by the checkpoint's)
+    resumed._slots, resumed._nbr = resumed._slots[:, :2].copy(), resumed._nbr[:, :2].copy()
+    resumed.restore_checkpoint(path)
+    assert resumed._slots.shape[1] == used["_slots"] and resumed._nbr.shape[1] == used["_nbr"]
     resumed.run(850)
     _assert_same(straight, resumed)
 

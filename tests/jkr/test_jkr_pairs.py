@@ -73,3 +73,17 @@ def test_a_kernel_collision_loads_neither_scipy_spatial_nor_trimesh():
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_the_command_line_run_path_holds_no_pandas_matplotlib_or_h5py():
+    """A kernel run's loop holds the CLI, the scene, the engine and the kernel, not the table
+    and plotting libraries (pandas alone is 32 MiB resident, 65 B per grain at 512,000 grains):
+    those are imported where a report or the end-of-run analysis needs them."""
+    code = textwrap.dedent("""
+        import sys
+        import orchestrator.cli, orchestrator.api, orchestrator.engines.kernel  # noqa: F401
+        import orchestrator.engines.kernel_setup, orchestrator.post.dust_outcome  # noqa: F401
+        print(sorted(k for k in ("pandas", "matplotlib", "h5py", "trimesh") if k in sys.modules))
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
