@@ -184,7 +184,7 @@ def run(scene: str | Path | dict | SceneModel, out: str | os.PathLike[str] | Non
         recorded in ``result.json`` (status ``failed``).
     """
     sc, plan, cid = _prepare(scene, overrides, engine)
-    options = {"checkpoint_every_s": checkpoint_every,
+    options = {"checkpoint_every_s": checkpoint_every, "warm_up": True,
                "checkpoint_every_steps": checkpoint_every_steps} if plan.engine == "jkr" else {}
     eng = get_engine(plan.engine, np, **options)
     root = Path(out) if out is not None else DEFAULT_ROOT

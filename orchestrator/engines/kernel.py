@@ -81,10 +81,14 @@ class KernelEngine:
     name = "jkr"
 
     def __init__(self, threads: int | None = None, checkpoint_every_s: float | None = 300.0,
-                 checkpoint_every_steps: int | None = None):
+                 checkpoint_every_steps: int | None = None, warm_up: bool = False):
         self.threads = threads
         #: When aggregate runs write checkpoints (wall seconds or steps).
         self.checkpoints = CheckpointPolicy(checkpoint_every_s, checkpoint_every_steps)
+        #: Compile in a child process before a large run's set-up (:mod:`.kernel_warmup`).
+        self.warm_up = warm_up
+        #: (wall s, problem or None) of the last warm-up; None: none ran.
+        self.warm_up_outcome: tuple[float, str | None] | None = None
         self._state: dict[str, Any] | None = None
         self._files: tuple[int, str, str] | None = None  # (id(plan), case id, set-up JSON)
 
@@ -104,10 +108,30 @@ class KernelEngine:
         case (aggregate generation is not free) and kept for :meth:`execute`."""
         if self._files is None or self._files[:2] != (id(plan), case_id):
             guard(plan)
+            if self.warm_up:
+                self._compile_in_child(plan)
             st = initial_state(plan)
             self._state = st
             self._files = (id(plan), case_id, self._setup_json(plan, case_id, st))
         return self._files[2]
+
+    def _compile_in_child(self, plan: Plan) -> None:
+        """Before the set-up of a large case: its small copy, run in a child process, compiles
+        every kernel function into numba's cache (:mod:`.kernel_warmup`)."""
+        from .kernel_warmup import warm_up
+
+        small = kind_of(plan.scene).kernel_warm_up_scene(plan.scene)
+        self.warm_up_outcome = None if small is None else warm_up(small)
+
+    def _warm_up_report(self) -> tuple[dict[str, Any], list[str]]:
+        """The warm-up's entry of ``result.json``'s info, and its warning if it failed."""
+        if self.warm_up_outcome is None:
+            return {}, []
+        wall, problem = self.warm_up_outcome
+        warnings = [] if problem is None else [
+            f"compiling the kernel in a child process failed ({problem}); the run compiled "
+            "for itself and holds the compiler's memory (57-170 MiB)"]
+        return {"warm_up_s": wall}, warnings
 
     def input_files(self, plan: Plan, case_id: str) -> dict[str, str]:
         """The kernel's inputs as files: the setup (JSON) and the initial grains (dump)."""
@@ -169,11 +193,12 @@ class KernelEngine:
         metrics = session.record.metrics(sim)
         session.finished()
         steps_now = int(sim.step) - session.start_step
+        warm_info, warm_warnings = self._warm_up_report()
         info = {"threads": numba.get_num_threads(), "counters": sim.counters,
                 "atom_steps_per_s": st["n_grains"] * steps_now / wall if wall > 0 else None,
-                **session.info(wall)}
+                **session.info(wall), **warm_info}
         return Execution(wall_time_s=session.wall_before + wall, steps=int(sim.step),
-                         metrics=metrics, warnings=[*session.warnings,
+                         metrics=metrics, warnings=[*warm_warnings, *session.warnings,
                                                     *metrics.pop("warnings", [])], info=info)
 
     def reanalyse(self, plan: Plan, directory: Path, case_id: str) -> tuple[dict[str, Any], list[str]]:

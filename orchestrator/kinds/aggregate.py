@@ -99,6 +99,26 @@ class AggregateKind(SceneKind):
                 "omegas": setup.omegas, "labels": setup.labels, "steps": steps,
                 "callback_every": max(1, steps // 200), "aggregate_radii_m": rc}
 
+    #: Grains per aggregate of the warm-up copy (:meth:`kernel_warm_up_scene`).
+    WARM_UP_SIZE = 40
+
+    def kernel_warm_up_scene(self, scene: AggregateScene) -> dict[str, Any] | None:
+        """From :data:`~orchestrator.engines.kernel_warmup.WARM_UP_FROM_GRAINS` grains on: the
+        same collision with two aggregates of :data:`WARM_UP_SIZE` grains over one crossing
+        time, its frames dumped (the dump writer and the remnant analysis run as in the
+        large case)."""
+        from ..engines.kernel_warmup import WARM_UP_FROM_GRAINS
+
+        if sum(scene.aggregates.sizes) < WARM_UP_FROM_GRAINS:
+            return None
+        data = scene.model_dump(mode="json")
+        data["name"] = f"{scene.name}-warm-up"
+        agg = data["aggregates"]
+        agg["sizes"] = [min(n, self.WARM_UP_SIZE) for n in scene.aggregates.sizes]
+        agg["duration_crossings"] = 1.0
+        agg["min_duration_jkr_times"] = 1.0
+        return data
+
     def kernel_metrics(self, plan: Any, record: Any, sim: Any) -> dict[str, Any]:
         from ..post.dust import aggregate_metrics
 

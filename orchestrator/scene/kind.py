@@ -177,6 +177,13 @@ class SceneKind:
         """Extra entries of the kernel's ``kernel.json``."""
         return {}
 
+    def kernel_warm_up_scene(self, scene: Any) -> dict[str, Any] | None:
+        """Scene data of a small copy of ``scene`` that calls every kernel function a run of
+        ``scene`` calls (same physics, a few dozen grains, a short time), for compiling them
+        in a child process first (:mod:`orchestrator.engines.kernel_warmup`); None: the run
+        compiles for itself (the default; the kinds whose runs are large override it)."""
+        return None
+
 
 _REGISTRY: dict[str, SceneKind] = {}
 

@@ -161,21 +161,27 @@ def test_checkpoint_without_spatial_order_restores_in_the_callers_order(ice, tmp
     _assert_same(straight, resumed)
 
 
+def _widened_checkpoint(ice, tmp_path, extra_slots: int, extra_nbr: int):
+    """The straight 1500-step run, and a checkpoint at step 650 whose slot and neighbour tables
+    were widened as the kernel does it (old columns copied, zero columns appended), with the
+    run it was taken from."""
+    c = _setup(ice)
+    straight = _sim(ice, c).run(1500)
+    first = _sim(ice, c).run(650)
+    first._slots = np.pad(first._slots, ((0, 0), (0, extra_slots)))
+    first._nbr = np.pad(first._nbr, ((0, 0), (0, extra_nbr)))
+    path = tmp_path / "ck.npz"
+    first.save_checkpoint(path)
+    return c, straight, first, path
+
+
 def test_checkpoint_with_widened_tables_restores(ice, tmp_path):
     # a long run widens a grain's slot list when it gains a ninth contact and the neighbour
     # table when a grain gains more neighbours (kernel: _grow_slots, build_half_list); a fresh
     # simulation of the same scene starts narrower, and must still take the checkpoint
-    c = _setup(ice)
-    straight = _sim(ice, c).run(1500)
-    first = _sim(ice, c).run(650)
-    slots, nbr = first._slots.shape[1], first._nbr.shape[1]
-    # widen as the kernel does: the old columns copied, zeros appended
-    first._slots = np.pad(first._slots, ((0, 0), (0, 4)))
-    first._nbr = np.pad(first._nbr, ((0, 0), (0, 8)))
-    path = tmp_path / "ck.npz"
-    first.save_checkpoint(path)
+    c, straight, _, path = _widened_checkpoint(ice, tmp_path, 4, 8)
     resumed = _sim(ice, c)
-    assert resumed._slots.shape[1] == slots and resumed._nbr.shape[1] == nbr
+    slots, nbr = resumed._slots.shape[1], resumed._nbr.shape[1]
     resumed.restore_checkpoint(path)
     # the columns no grain uses are cut off again: a widened table is not carried for the
     # rest of the run (64 B per grain at 16 neighbour columns)
@@ -186,15 +192,9 @@ def test_checkpoint_with_widened_tables_restores(ice, tmp_path):
 
 def test_tables_narrow_to_the_widest_grain_not_below(ice, tmp_path):
     # where a grain uses more columns than a fresh simulation has, the restore keeps them all
-    c = _setup(ice)
-    straight = _sim(ice, c).run(1500)
-    first = _sim(ice, c).run(650)
+    c, straight, first, path = _widened_checkpoint(ice, tmp_path, 6, 6)
     used = {"_slots": int(first._nslot.max()), "_nbr": int(first._nnbr.max())}
     assert min(used.values()) >= 3
-    first._slots = np.pad(first._slots, ((0, 0), (0, 6)))
-    first._nbr = np.pad(first._nbr, ((0, 0), (0, 6)))
-    path = tmp_path / "ck.npz"
-    first.save_checkpoint(path)
     resumed = _sim(ice, c)
     # a fresh simulation two columns wide (its own contents are replaced by the checkpoint's)
     resumed._slots, resumed._nbr = resumed._slots[:, :2].copy(), resumed._nbr[:, :2].copy()

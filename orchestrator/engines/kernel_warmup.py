@@ -1,0 +1,66 @@
+"""Compile the JKR kernel for a large run in a child process, so that the run does not hold
+the compiler's memory.
+
+numba compiles a function on its first call and keeps LLVM's working memory for the rest of
+the process: a 512,000-grain sitting that had to compile the kernel and its helpers peaked
+57-170 MiB (110-350 B per grain) above one that found them in numba's on-disk cache. Before a
+large kernel run the engine therefore runs a small copy of the same scene (same kind, material,
+effects and structure; a few dozen grains, a short time) to the end in a child process, in a
+temporary run root: the child compiles every function the run will call and writes them to
+numba's cache, and the run then loads them from there. Where the cache is already warm the
+child costs a few seconds. A child that fails costs nothing but its time: the run compiles for
+itself, and says so in its warnings.
+
+Run as ``python -m orchestrator.engines.kernel_warmup`` with the small scene as JSON on stdin.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+#: Grains from which a kernel run compiles in a child first (below it the compiler's memory is
+#: small beside the run's own, and the child's seconds are not worth it).
+WARM_UP_FROM_GRAINS = 20_000
+#: Wall-clock limit of the child, s (a cold compile of every kernel variant takes ~2 min).
+WARM_UP_TIMEOUT_S = 1800.0
+
+
+def warm_up(scene_data: dict[str, Any], timeout: float = WARM_UP_TIMEOUT_S) -> tuple[float, str | None]:
+    """Run the small scene ``scene_data`` through the kernel in a child process.
+
+    Returns
+    -------
+    (seconds, problem)
+        Wall time of the child, s, and None, or the reason it failed (its last error line).
+    """
+    t0 = time.perf_counter()
+    try:
+        out = subprocess.run([sys.executable, "-m", __name__], input=json.dumps(scene_data),
+                             capture_output=True, text=True, timeout=timeout, check=False,
+                             env=os.environ.copy())
+    except (OSError, subprocess.TimeoutExpired) as err:
+        return time.perf_counter() - t0, f"the compile child did not finish: {err}"
+    wall = time.perf_counter() - t0
+    if out.returncode != 0:
+        lines = [ln for ln in (out.stderr or "").splitlines() if ln.strip()]
+        return wall, f"the compile child exited {out.returncode}: {lines[-1] if lines else '?'}"
+    return wall, None
+
+
+def main() -> int:
+    """The child: run the scene on stdin to the end in a temporary run root."""
+    from .. import api
+
+    scene = json.loads(sys.stdin.read())
+    with tempfile.TemporaryDirectory(prefix="jkr-warm-up-") as root:
+        api.run(scene, root, engine="jkr", checkpoint_every=None)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
