@@ -94,7 +94,9 @@ def save(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], meta: dict
     """Write a checkpoint (see the module docstring for the layout)."""
     data: dict[str, np.ndarray] = {SIM_PREFIX + k: v for k, v in arrays.items()}
     for k, v in (extra or {}).items():
-        data[EXTRA_PREFIX + k] = np.asarray(v)
+        # array-likes stay as they are: np.savez converts each only while writing it, so an
+        # array read back from a file (orchestrator's SpilledArray) is in memory one at a time
+        data[EXTRA_PREFIX + k] = v if hasattr(v, "__array__") else np.asarray(v)
     data["meta"] = np.array(json.dumps({"format": FORMAT_VERSION, **meta}))
     write_npz(path, data)
 

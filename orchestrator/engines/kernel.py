@@ -400,6 +400,11 @@ def _dump_text(x, v, w, labels, r) -> str:
     return buf.getvalue()
 
 
+#: Grains from which an aggregate run keeps its reference positions (start, two-thirds check)
+#: in files of the case directory instead of memory (:class:`~..post.dust_outcome.SpilledArray`).
+SPILL_FROM_GRAINS = 20_000
+
+
 class _Recorder:
     """Samples the simulation: dump frames, energies, and (pairs) the trajectory for analysis."""
 
@@ -424,8 +429,9 @@ class _Recorder:
         self.pair = kind.kernel_samples_trajectory
         from ..post.dust_outcome import RemnantHistory
         #: The largest remnant in time (aggregate collisions: its convergence is checked).
-        self.remnants = RemnantHistory(st["labels"], st["steps"], plan.timestep.dt) \
-            if kind.kernel_tracks_remnants else None
+        spill = directory if len(st["labels"]) >= SPILL_FROM_GRAINS else None
+        self.remnants = RemnantHistory(st["labels"], st["steps"], plan.timestep.dt,
+                                       spill_dir=spill) if kind.kernel_tracks_remnants else None
 
     def sample(self, sim: Any) -> None:
         """One sample: the remnant history, a dump frame when due, the energies. The grains'
@@ -515,6 +521,8 @@ class _Recorder:
         del state
         out = kind.kernel_metrics(self.plan, self, sim)
         self._write_energies()
+        if self.remnants is not None:
+            self.remnants.drop_spilled()
         return out
 
     def _write_energies(self) -> None:

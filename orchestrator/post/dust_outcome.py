@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -302,6 +303,25 @@ def contact_indices(state: dict[str, Any]) -> np.ndarray:
     return (np.asarray(state["contacts"], dtype=np.int64) - 1).reshape(-1, 2)
 
 
+class SpilledArray:
+    """An array kept in a ``.npy`` file instead of memory; ``np.asarray`` reads it back (bit
+    for bit). A large run's reference positions (the start state, the two-thirds check) are
+    needed only at the check and at the end: spilled, they cost no memory in between (24 B
+    per grain each)."""
+
+    def __init__(self, path: str | Path, array: np.ndarray):
+        self.path = Path(path)
+        np.save(self.path, np.asarray(array))
+        self.shape, self.dtype = array.shape, array.dtype
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+        out = np.load(self.path)
+        return out if dtype is None else out.astype(dtype)
+
+    def __len__(self) -> int:
+        return int(self.shape[0])
+
+
 class RemnantHistory:
     """Samples the largest remnant during a run; keeps the start state (``start``: positions
     and :func:`velocity_sums`) and, from the first
@@ -317,12 +337,20 @@ class RemnantHistory:
         Steps of the whole run.
     dt : float
         Time step, s.
+    spill_dir : path, optional
+        Where the start and check positions are kept as ``.npy`` files
+        (:class:`SpilledArray`) instead of in memory; None: in memory.
     """
 
-    def __init__(self, labels: np.ndarray, total_steps: int, dt: float):
+    #: The files of the spilled positions, in ``spill_dir``.
+    SPILL_FILES = {"start": "remnant_start_positions.npy", "check": "remnant_check_positions.npy"}
+
+    def __init__(self, labels: np.ndarray, total_steps: int, dt: float,
+                 spill_dir: str | Path | None = None):
         self.labels = np.asarray(labels)
         self.total_steps = int(total_steps)
         self.dt = float(dt)
+        self.spill_dir = None if spill_dir is None else Path(spill_dir)
         self.rows: list[dict[str, float]] = []
         self.start: dict[str, np.ndarray] | None = None
         self.check: dict[str, Any] | None = None
@@ -347,7 +375,7 @@ class RemnantHistory:
         self.rows.append({"step": step, "time_s": step * self.dt, "largest": rem.largest,
                           "second": rem.second, "fragments": rem.fragments})
         if self.start is None:
-            self.start = {"positions": state["positions"],
+            self.start = {"positions": self.keep("start", state["positions"]),
                           "velocity_sums": velocity_sums(self.labels, state["velocities"])}
         if self.first_contact_step is None:
             if (self.labels[idx[:, 0]] != self.labels[idx[:, 1]]).any():
@@ -356,10 +384,22 @@ class RemnantHistory:
                 self.detached_before_contact = max(self.detached_before_contact,
                                                    _detached(frag, self.labels))
         if self.check is None and step >= CHECK_AT * self.total_steps:
-            self.check = {"positions": state["positions"], "step": step,
-                          "classification": classify_state(self.labels, self.start,
-                                                           state["positions"],
-                                                           state["velocities"], frag)}
+            cls = classify_state(self.labels, self.start, state["positions"],
+                                 state["velocities"], frag)
+            self.check = {"positions": self.keep("check", state["positions"]), "step": step,
+                          "classification": cls}
+
+    def keep(self, which: str, positions: Any) -> Any:
+        """``positions`` as this history keeps them: spilled to ``spill_dir`` or as given."""
+        if self.spill_dir is None:
+            return positions
+        return SpilledArray(self.spill_dir / self.SPILL_FILES[which], np.asarray(positions))
+
+    def drop_spilled(self) -> None:
+        """Delete the spilled files (after the final analysis: they are not outputs)."""
+        if self.spill_dir is not None:
+            for name in self.SPILL_FILES.values():
+                (self.spill_dir / name).unlink(missing_ok=True)
 
 
 def _detached(frag: np.ndarray, labels: np.ndarray) -> int:
@@ -387,7 +427,7 @@ def classify_state(labels: np.ndarray, start: dict[str, np.ndarray], x: np.ndarr
     """:func:`classify` with the start state as a dict (``positions``, ``velocity_sums``: the
     :func:`velocity_sums` of the start velocities)."""
     labels = _checked_labels(labels, frag)
-    return _classify(labels, frag, start["positions"], x, start["velocity_sums"], v)
+    return _classify(labels, frag, np.asarray(start["positions"]), x, start["velocity_sums"], v)
 
 
 def convergence(final: Classification, check: Classification | None, check_step: int | None,
@@ -427,6 +467,7 @@ def history_to_checkpoint(history: RemnantHistory) -> tuple[dict[str, np.ndarray
                             "detached_before_contact": history.detached_before_contact,
                             "check_step": None}
     if history.start is not None:
+        # a spilled array is read back only while np.savez writes it, one at a time
         arrays["start_positions"] = history.start["positions"]
         arrays["start_velocity_sums"] = history.start["velocity_sums"]
     if history.check is not None:
@@ -445,7 +486,8 @@ def history_from_checkpoint(history: RemnantHistory, arrays: dict[str, np.ndarra
     if "start_positions" in arrays:
         sums = (arrays["start_velocity_sums"] if "start_velocity_sums" in arrays
                 else velocity_sums(history.labels, arrays["start_velocities"]))  # older layout
-        history.start = {"positions": arrays["start_positions"], "velocity_sums": sums}
+        history.start = {"positions": history.keep("start", arrays["start_positions"]),
+                         "velocity_sums": sums}
     if meta["check_step"] is not None:
         x = arrays["check_positions"]
         if "check_classification" in meta:
@@ -453,5 +495,5 @@ def history_from_checkpoint(history: RemnantHistory, arrays: dict[str, np.ndarra
         else:   # a checkpoint written before the check was classified when taken
             cls = classify_state(history.labels, history.start, x, arrays["check_velocities"],
                                  arrays["check_frag"])
-        history.check = {"positions": x, "step": int(meta["check_step"]),
+        history.check = {"positions": history.keep("check", x), "step": int(meta["check_step"]),
                          "classification": cls}

@@ -3,7 +3,9 @@ convergence check, and kernel runs (two grains that stick or bounce, aggregates 
 touch, a shattered pair, and the measured BPCA cases)."""
 from __future__ import annotations
 
+import copy
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -272,6 +274,50 @@ def test_history_checkpoint_round_trip_and_old_checkpoints():
     # the sums give classify's class and the start means bit for bit
     assert classify(labels, frag, x0, x1, v0, v1) == hist.check["classification"]
     assert np.array_equal(hist.start["velocity_sums"][0] / 4, v0[:4].mean(axis=0))
+
+
+def test_a_spilled_history_keeps_its_positions_in_files_and_classifies_the_same(tmp_path):
+    from orchestrator.post.dust_outcome import (SpilledArray, history_from_checkpoint,
+                                                history_to_checkpoint)
+
+    labels = np.repeat([0, 1], [4, 4])
+    rng = np.random.default_rng(8)
+    x0, v0 = rng.random((8, 3)), rng.random((8, 3))
+    x1, v1 = x0 + 0.1, v0 * 0.5
+    pairs = np.array(_bonds(0, 4) + _bonds(4, 4) + [(3, 4)], dtype=np.int64) + 1
+    kept, spilled = RemnantHistory(labels, 30, 1e-12), RemnantHistory(labels, 30, 1e-12, tmp_path)
+    for hist in (kept, spilled):
+        hist.sample({"step": 0, "positions": x0, "velocities": v0, "contacts": pairs})
+        hist.sample({"step": 25, "positions": x1, "velocities": v1, "contacts": pairs})
+    assert isinstance(spilled.start["positions"], SpilledArray)
+    assert isinstance(spilled.check["positions"], SpilledArray)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(RemnantHistory.SPILL_FILES.values())
+    assert spilled.check["classification"] == kept.check["classification"]
+    assert np.asarray(spilled.start["positions"]).tobytes() == x0.tobytes()
+    # the checkpoint holds the same bytes either way, and restores into a spilled history
+    arrays, meta = history_to_checkpoint(spilled)
+    path = tmp_path / "ck.npz"
+    np.savez(path, **arrays)
+    with np.load(path) as z:
+        assert z["check_positions"].tobytes() == x1.tobytes()
+        back = RemnantHistory(labels, 30, 1e-12, tmp_path / "again")
+        (tmp_path / "again").mkdir()
+        history_from_checkpoint(back, {k: z[k] for k in z.files}, json.loads(json.dumps(meta)))
+    assert np.asarray(back.check["positions"]).tobytes() == x1.tobytes()
+    back.drop_spilled()
+    assert list((tmp_path / "again").iterdir()) == []
+
+
+def test_a_run_with_spilled_positions_gives_the_same_metrics(tmp_path, monkeypatch):
+    from orchestrator import api
+    from orchestrator.engines import kernel
+
+    scene = _scene([60, 60], 40.0)
+    kept = api.run(copy.deepcopy(scene), tmp_path / "kept").metrics
+    monkeypatch.setattr(kernel, "SPILL_FROM_GRAINS", 100)
+    res = api.run(copy.deepcopy(scene), tmp_path / "spilled")
+    assert res.metrics == kept
+    assert not any(Path(res.run_dir).glob("remnant_*_positions.npy"))   # removed at the end
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
