@@ -14,6 +14,7 @@ from orchestrator.crosscheck.pile import PileSpec, pile_scene
 from orchestrator.engines.base import get_engine
 from orchestrator.engines.kernel import KernelEngine
 from orchestrator.errors import RunFailedError
+from orchestrator.physics.gravity import gravity_vector
 from orchestrator.kinds.pile import lattice_positions
 from orchestrator.plan import make_plan
 from orchestrator.rundir import read_result
@@ -60,7 +61,7 @@ def test_the_pile_deck_takes_boundary_walls_and_gravity_from_its_scene():
     assert f"boundary {c.boundary}\n" in deck and c.boundary == "f f fm"
     assert deck.count("wall/gran") == 5            # floor and the four side walls
     assert "fix gravity all gravity 9.81 vector 0.0 0.0 -1.0\n" in deck
-    assert scene.gravity.vector == [0.0, 0.0, -9.81]
+    assert gravity_vector(scene).tolist() == [0.0, 0.0, -9.81]
     assert lattice_positions(scene).shape == (50, 3) and "50 atoms" in data
 
 

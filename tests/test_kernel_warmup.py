@@ -51,7 +51,7 @@ def test_a_failing_child_is_reported_not_raised():
     bad = copy.deepcopy(AGGREGATES)
     bad["aggregates"]["speed"] = -1.0
     wall, problem = kernel_warmup.warm_up(bad)
-    assert problem is not None and "exited 1" in problem and "speed" in problem
+    assert problem is not None and "exited 2" in problem and "aggregates.speed = -1.0" in problem
     eng = KernelEngine()
     eng.warm_up_outcome = (wall, problem)
     info, warnings = eng._warm_up_report()

@@ -9,13 +9,11 @@ effects and structure; a few dozen grains, a short time) to the end in a child p
 temporary run root: the child compiles every function the run will call and writes them to
 numba's cache, and the run then loads them from there. Where the cache is already warm the
 child costs a few seconds. A child that fails costs nothing but its time: the run compiles for
-itself, and says so in its warnings.
-
-Run as ``python -m orchestrator.engines.kernel_warmup`` with the small scene as JSON on stdin.
+itself, and says so in its warnings. The child is the command line's ``run`` on the small
+scene (this module imports nothing of the orchestrator).
 """
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -31,36 +29,30 @@ WARM_UP_TIMEOUT_S = 1800.0
 
 
 def warm_up(scene_data: dict[str, Any], timeout: float = WARM_UP_TIMEOUT_S) -> tuple[float, str | None]:
-    """Run the small scene ``scene_data`` through the kernel in a child process.
+    """Run the small scene ``scene_data`` through the kernel in a child process (the command
+    line's ``run``, in a temporary run root that is removed afterwards).
 
     Returns
     -------
     (seconds, problem)
         Wall time of the child, s, and None, or the reason it failed (its last error line).
     """
+    import tomli_w
+
     t0 = time.perf_counter()
-    try:
-        out = subprocess.run([sys.executable, "-m", __name__], input=json.dumps(scene_data),
-                             capture_output=True, text=True, timeout=timeout, check=False,
-                             env=os.environ.copy())
-    except (OSError, subprocess.TimeoutExpired) as err:
-        return time.perf_counter() - t0, f"the compile child did not finish: {err}"
+    with tempfile.TemporaryDirectory(prefix="jkr-warm-up-") as root:
+        scene = os.path.join(root, "warm-up.toml")
+        with open(scene, "w") as fh:
+            fh.write(tomli_w.dumps(scene_data))
+        argv = [sys.executable, "-m", "orchestrator", "run", scene, "--out", root,
+                "--engine", "jkr", "--checkpoint-every", "0", "--no-progress"]
+        try:
+            out = subprocess.run(argv, capture_output=True, text=True, timeout=timeout,
+                                 check=False, env=os.environ.copy())
+        except (OSError, subprocess.TimeoutExpired) as err:
+            return time.perf_counter() - t0, f"the compile child did not finish: {err}"
     wall = time.perf_counter() - t0
     if out.returncode != 0:
         lines = [ln for ln in (out.stderr or "").splitlines() if ln.strip()]
         return wall, f"the compile child exited {out.returncode}: {lines[-1] if lines else '?'}"
     return wall, None
-
-
-def main() -> int:
-    """The child: run the scene on stdin to the end in a temporary run root."""
-    from .. import api
-
-    scene = json.loads(sys.stdin.read())
-    with tempfile.TemporaryDirectory(prefix="jkr-warm-up-") as root:
-        api.run(scene, root, engine="jkr", checkpoint_every=None)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

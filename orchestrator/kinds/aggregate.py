@@ -111,7 +111,9 @@ class AggregateKind(SceneKind):
 
         if sum(scene.aggregates.sizes) < WARM_UP_FROM_GRAINS:
             return None
-        data = scene.model_dump(mode="json")
+        from ..scene.validate import scene_to_dict
+
+        data = scene_to_dict(scene)
         data["name"] = f"{scene.name}-warm-up"
         agg = data["aggregates"]
         agg["sizes"] = [min(n, self.WARM_UP_SIZE) for n in scene.aggregates.sizes]
