@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from .errors import CaseBusyError
+from .errors import CaseBusyError, OrchestratorError
 
 #: Root of the run directories when none is given (relative to the working directory).
 DEFAULT_ROOT = Path("runs")
@@ -91,30 +91,34 @@ def is_finished(directory: Path) -> bool:
     return bool(res) and res.get("status") == FINISHED
 
 
-class CaseLock:
-    """Exclusive, non-blocking lock on a case directory for the life of a run.
+class FolderLock:
+    """Exclusive, non-blocking lock on a folder for the life of a ``with`` block.
 
-    An ``flock`` on ``.lock``: the operating system releases it when the holding process ends
-    in any way (``kill -9`` included), so a lock file left by a killed run is never stale. The
-    holder writes its process id into the file, for the message another process gets.
+    An ``flock`` on ``<folder>/.lock``: the operating system releases it when the holding
+    process ends in any way (``kill -9`` included), so a lock file left by a killed run is
+    never stale. The holder writes its process id into the file, for the message another
+    process gets from :meth:`busy`.
     """
 
-    def __init__(self, directory: Path):
-        self.directory = directory
+    def __init__(self, folder: Path):
+        self.folder = folder
         self._fh: Any = None
 
-    def __enter__(self) -> "CaseLock":
-        self.directory.mkdir(parents=True, exist_ok=True)
-        self._fh = open(self.directory / LOCK_FILE, "a+")
+    def busy(self, holder: str) -> Exception:
+        """The error for a folder another process holds (``holder``: its pid, or '')."""
+        who = f" (pid {holder})" if holder.isdigit() else ""
+        return OrchestratorError(f"{self.folder} is locked by another process{who}")
+
+    def __enter__(self) -> "FolderLock":
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self._fh = open(self.folder / LOCK_FILE, "a+")
         try:
             fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError as err:
             self._fh.seek(0)
             holder = self._fh.read().strip()
             self._fh.close()
-            who = f" (pid {holder})" if holder.isdigit() else ""
-            raise CaseBusyError(f"case {self.directory} is being run by another process{who}") \
-                from err
+            raise self.busy(holder) from err
         self._fh.seek(0)
         self._fh.truncate()
         self._fh.write(str(os.getpid()))
@@ -124,6 +128,18 @@ class CaseLock:
     def __exit__(self, *exc: object) -> None:
         fcntl.flock(self._fh.fileno(), fcntl.LOCK_UN)
         self._fh.close()
+
+
+class CaseLock(FolderLock):
+    """The lock of a case directory while one process runs the case (:class:`FolderLock`)."""
+
+    def __init__(self, directory: Path):
+        super().__init__(directory)
+        self.directory = directory
+
+    def busy(self, holder: str) -> Exception:
+        who = f" (pid {holder})" if holder.isdigit() else ""
+        return CaseBusyError(f"case {self.directory} is being run by another process{who}")
 
 
 def clear_case(directory: Path, keep: set[str] | frozenset[str] = frozenset()) -> None:

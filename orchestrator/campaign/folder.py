@@ -13,21 +13,19 @@ so campaigns under one root share (and reuse) cases.
 """
 from __future__ import annotations
 
-import fcntl
 import json
 import logging
 import os
 from pathlib import Path
 from typing import Any
 
-from ..rundir import atomic_write_json
+from ..rundir import FolderLock, atomic_write_json
 from .errors import CampaignBusyError
 
 CAMPAIGNS = "campaigns"
 SPEC_FILE = "campaign.json"
 CASES_FILE = "cases.json"
 LOG_FILE = "campaign.log"
-LOCK_FILE = ".lock"
 
 
 def campaign_folder(root: str | os.PathLike[str], name: str) -> Path:
@@ -45,33 +43,12 @@ def run_root_of(folder: Path) -> Path:
     return folder.resolve().parent.parent
 
 
-class CampaignLock:
+class CampaignLock(FolderLock):
     """Exclusive, non-blocking lock of a campaign folder while one process runs it."""
 
-    def __init__(self, folder: Path):
-        self.folder = folder
-        self._fh: Any = None
-
-    def __enter__(self) -> "CampaignLock":
-        self.folder.mkdir(parents=True, exist_ok=True)
-        self._fh = open(self.folder / LOCK_FILE, "a+")
-        try:
-            fcntl.flock(self._fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError as err:
-            self._fh.seek(0)
-            pid = self._fh.read().strip() or "?"
-            self._fh.close()
-            raise CampaignBusyError(f"campaign {self.folder} is being run by another process "
-                                    f"(pid {pid})") from err
-        self._fh.seek(0)
-        self._fh.truncate()
-        self._fh.write(str(os.getpid()))
-        self._fh.flush()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        fcntl.flock(self._fh.fileno(), fcntl.LOCK_UN)
-        self._fh.close()
+    def busy(self, holder: str) -> Exception:
+        return CampaignBusyError(f"campaign {self.folder} is being run by another process "
+                                 f"(pid {holder or '?'})")
 
 
 def write_cases(folder: Path, data: dict[str, Any]) -> None:
