@@ -19,6 +19,7 @@ from typing import Any
 _WHERE = {
     "CampaignBusyError": "errors", "CampaignError": "errors", "Case": "expand",
     "campaign_report": "report", "register_figure": "figures", "run_campaign": "runner",
+    "refresh_table": "runner",
     "Campaign": "spec", "Step": "spec", "campaign_preset_names": "spec", "load_campaign": "spec",
     "CampaignStatus": "status", "campaign_status": "status", "read_table": "table",
 }

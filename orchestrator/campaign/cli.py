@@ -99,6 +99,26 @@ def status_cmd(source: str, out: str | None, as_json: bool) -> None:
         click.echo(st.format())
 
 
+@campaign.command("table")
+@click.argument("file")
+@click.option("--out", type=click.Path(file_okay=False), default=None,
+              help="run root (default: runs); the campaign folder is OUT/campaigns/NAME")
+def table_cmd(file: str, out: str | None) -> None:
+    """Rewrite FILE's table from the run root, running nothing (cases finished there are
+    listed with their results, the others as pending); then `campaign report` draws it."""
+    from .runner import refresh_table
+
+    try:
+        table = refresh_table(file, out)
+    except OrchestratorError as err:
+        _fail(err, 2)
+    if table is None:
+        click.echo("the campaign is being run by another process: its run keeps the table")
+        return
+    counts = table["status"].value_counts().to_dict()
+    click.echo(f"{len(table)} cases: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items())))
+
+
 @campaign.command("report")
 @click.argument("source")
 @click.option("--out", type=click.Path(file_okay=False), default=None,

@@ -258,6 +258,42 @@ def _finished_on_disk(nodes: list[Case], root: Path) -> dict[str, dict[str, Any]
     return out
 
 
+def refresh_table(campaign: "str | Path | dict[str, Any] | Campaign",
+                  out: str | os.PathLike[str] | None = None) -> pd.DataFrame | None:
+    """Rewrite a campaign's table from its run root, running nothing: a row per case, the
+    cases that finished under the root (this campaign's runs, another campaign's, single
+    runs) with their results and the others ``pending`` (dependent cases are resolved from
+    finished earlier cases as :func:`~.expand.expand_campaign` does).  For a campaign whose
+    definition gained cases since it last ran, or whose cases another campaign ran.
+
+    Returns
+    -------
+    pandas.DataFrame or None
+        The table written to the campaign folder; None when another process is running the
+        campaign (its run keeps the table up to date).
+    """
+    from .errors import CampaignBusyError
+    from .expand import expand_campaign
+
+    camp = load_campaign(campaign)
+    root = Path(out if out is not None else DEFAULT_ROOT).resolve()
+    folder = campaign_folder(root, camp.name)
+    nodes = expand_campaign(camp, root)
+    try:
+        with CampaignLock(folder):
+            atomic_write_json(folder / SPEC_FILE, camp.to_dict())
+            state = CampaignRun(camp, nodes, root, folder, 1, None, False)
+            try:
+                state.log.info("table rewritten from the run root %s (nothing run): %s", root,
+                               state.counts())
+                state.write()
+                return state.table()
+            finally:
+                state.close()
+    except CampaignBusyError:
+        return None
+
+
 def run_campaign(campaign: "str | Path | dict[str, Any] | Campaign",
                  out: str | os.PathLike[str] | None = None, *, workers: int = 1, np: int = 1,
                  scheduler: Any = None, progress: bool = True,

@@ -299,3 +299,34 @@ def test_a_rerun_campaign_lists_its_finished_cases_before_reaching_them(tmp_path
     assert rows[0.5]["case_id"] == done["case_id"].iloc[0]
     assert rows[0.5]["metric.restitution_normal"] == pytest.approx(
         done["metric.restitution_normal"].iloc[0], rel=0, abs=0)
+
+
+def test_the_table_is_rewritten_from_the_run_root_without_running(tmp_path):
+    """`campaign table`: a campaign whose cases another campaign ran gets its table from the
+    run root, and nothing runs (the pending case stays pending)."""
+    from orchestrator.campaign import refresh_table
+
+    other = {"name": "other", "steps": [{"name": "s", "scene": copy.deepcopy(PAIR),
+                                          "grid": {"contact.restitution": [0.5]}}]}
+    done = run_campaign(other, tmp_path, progress=False)
+    mine = copy.deepcopy(other)
+    mine["name"] = "mine"
+    mine["steps"][0]["grid"]["contact.restitution"] = [0.8, 0.5]
+    table = refresh_table(mine, tmp_path)
+    assert table["status"].tolist() == ["pending", "finished"]
+    assert table["case_id"].iloc[1] == done["case_id"].iloc[0]
+    on_disk = read_table(campaign_folder(tmp_path, "mine"))
+    assert on_disk["status"].tolist() == ["pending", "finished"]
+    pending = table["case_id"].iloc[0]
+    assert not any(pending in p.name for p in (tmp_path / PAIR["name"]).iterdir())
+    # the command line takes a campaign file
+    import tomli_w
+
+    path = tmp_path / "mine.toml"
+    path.write_text(tomli_w.dumps(mine))
+    out = cli("table", str(path), "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    assert "2 cases: 1 finished, 1 pending" in out.stdout
+    # while the campaign runs elsewhere, the table is left to that run
+    with CampaignLock(campaign_folder(tmp_path, "mine")):
+        assert refresh_table(mine, tmp_path) is None
