@@ -35,7 +35,11 @@ Callback = Callable[["Simulation"], Any]
 
 #: The arrays of the spatial (Morton) order: a checkpoint without them was written by a build
 #: that kept the caller's grain order, and restores with the identity permutation.
-_SPATIAL_ORDER = frozenset({"order", "_rank", "_ids"})
+_SPATIAL_ORDER = frozenset({"order", "_ids"})
+#: Arrays of earlier checkpoint layouts that this build derives instead of keeping: the ids in
+#: the caller's order (``ids``, now ``_ids`` scattered back through ``order``) and the inverse
+#: permutation (``_rank``): 16 B per grain. A checkpoint that holds them still restores.
+_DERIVED = frozenset({"ids", "_rank"})
 #: Per-grain tables that widen during a run (a grain's contact slots, its neighbours): in a
 #: checkpoint their rows are the grains and their width is whatever the run had grown to.
 _WIDENING_TABLES = {"_slots": 1, "_nbr": 1}
@@ -149,7 +153,6 @@ class Simulation:
         self.hertz = model.hertz
         self.gravity = model.gravity
         self._ids = grains.ids                  # ids of the internal rows
-        self.ids = self._caller_order(grains.ids)    # ids in the caller's grain order
         self.walls = self._resolve_walls(walls)
         self.spec: KernelSpec = model.kernel_spec(self.walls)
         self.v_ref = self._reference_speed(grains, v_ref)
@@ -168,26 +171,32 @@ class Simulation:
     # ------------------------------------------------------------------ setup helpers
     def _spatially_ordered(self, grains: GrainState, model: ContactModel,
                            reorder: bool | None) -> GrainState:
-        """``grains`` permuted into Morton order (see ``reorder``); sets ``self.order`` and
-        its inverse ``self._rank`` (caller's grain g is internal row ``_rank[g]``)."""
+        """``grains`` permuted into Morton order (see ``reorder``); sets ``self.order``
+        (internal row k holds the caller's grain ``order[k]``)."""
         n = grains.n
         if reorder is None:
             reorder = n >= self.REORDER_MIN
         if not reorder:
             self.order = np.arange(n, dtype=np.int64)
-            self._rank = self.order
             return grains
         order = morton_order(grains.positions, 2.0 * model.material.radius)
         self.order = order
-        self._rank = np.empty(n, np.int64)
-        self._rank[order] = np.arange(n, dtype=np.int64)
         return GrainState(np.ascontiguousarray(grains.positions[order]),
                           np.ascontiguousarray(grains.velocities[order]),
                           np.ascontiguousarray(grains.omegas[order]), grains.ids[order])
 
     def _caller_order(self, a: np.ndarray) -> np.ndarray:
-        """A per-grain array (internal rows) in the caller's grain order (a copy)."""
-        return a[self._rank]
+        """A per-grain array (internal rows) in the caller's grain order (a copy): row k goes
+        to the caller's grain ``order[k]``."""
+        out = np.empty_like(a)
+        out[self.order] = a
+        return out
+
+    @property
+    def ids(self) -> np.ndarray:
+        """Grain ids in the caller's grain order (a copy, made when asked: not kept beside the
+        internal rows' ``_ids``)."""
+        return self._caller_order(self._ids)
 
     def _resolve_walls(self, walls: Any) -> Walls | None:
         if walls is None:
@@ -527,7 +536,7 @@ class Simulation:
         out = {"positions": back(self._x), "velocities": back(self._v),
                "step": np.int64(self.step), "time": np.float64(self.time)}
         if ids:
-            out["ids"] = self.ids.copy()
+            out["ids"] = self.ids
         if contacts:
             out["contacts"] = self.contact_ids()
         if spins:
@@ -561,7 +570,7 @@ class Simulation:
             setattr(self, name, np.empty((0,) + shape[1:], dtype))
         back = self._caller_order
         out.update(positions=back(self._x), velocities=back(self._v), omegas=back(self._w),
-                   ids=self.ids.copy())
+                   ids=self.ids)
         self.release()
         return out
 
@@ -610,12 +619,13 @@ class Simulation:
         wrote it, and the run is then not bit-identical to an uninterrupted one.
         """
         ck = source if isinstance(source, _ckpt.Checkpoint) else _ckpt.load(source, False)
-        unordered = _SPATIAL_ORDER - set(ck.headers)
+        stored = {k: v for k, v in ck.headers.items() if k not in _DERIVED}
+        unordered = _SPATIAL_ORDER - set(stored)
         current = self._arrays()
         if unordered == _SPATIAL_ORDER:
             # written by a build without the spatial order: its rows are the caller's order
             current = {k: a for k, a in current.items() if k not in _SPATIAL_ORDER}
-        _ckpt.check_compatible(current, ck.headers, _WIDENING_TABLES)
+        _ckpt.check_compatible(current, stored, _WIDENING_TABLES)
         fresh_width = {name: current[name].shape[1] for name in _WIDENING_TABLES}
         del current   # it holds every old array: none could be freed below while it lives
         if ck.headers["_x"][0] != self._x.shape:
@@ -631,16 +641,15 @@ class Simulation:
         # one array at a time, each freed before its replacement is read (the peak is the
         # state plus nothing, not two states); a failure past this point leaves the
         # simulation unusable, which the caller learns from the CheckpointError
-        for name in sorted(ck.headers):
+        for name in sorted(stored):
             setattr(self, name, None)
             (_, arr), = _ckpt.read_arrays(ck, (name,))
             setattr(self, name, np.ascontiguousarray(arr))
         self._narrow_widened_tables(fresh_width)
         if unordered == _SPATIAL_ORDER:
-            n = self._x.shape[0]
-            self.order = np.arange(n, dtype=np.int64)
-            self._rank = self.order
-            self._ids = self.ids.copy()
+            self.order = np.arange(self._x.shape[0], dtype=np.int64)
+            (_, ids), = _ckpt.read_arrays(ck, ("ids",))   # the rows are the caller's order
+            self._ids = np.ascontiguousarray(ids)
         self.step = int(ck.meta["step"])
         self.history = list(ck.meta["history"])
         self._last = dict(ck.meta["last"])

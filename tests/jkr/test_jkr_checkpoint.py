@@ -138,9 +138,33 @@ def test_no_state_outside_the_saved_arrays(ice):
     assert other == CONSTRUCTED | IN_META, sorted(other ^ (CONSTRUCTED | IN_META))
 
 
+def test_checkpoint_of_the_previous_layout_restores_bit_identical(ice, tmp_path):
+    """The previous build kept ``ids`` (caller's order) and ``_rank`` (the inverse permutation)
+    as arrays; they are derived now (16 B per grain less), and its checkpoints still restore."""
+    from jkr_kernel import checkpoint as ckpt
+
+    c = _setup(ice)
+    straight = _sim(ice, c, reorder=True).run(900)
+    first = _sim(ice, c, reorder=True).run(400)
+    arrays = first._arrays()
+    assert "ids" not in arrays and "_rank" not in arrays
+    rank = np.empty_like(first.order)
+    rank[first.order] = np.arange(len(rank))
+    arrays.update(ids=first.ids, _rank=rank)
+    meta = first._python_state()
+    meta["extra_meta"] = {}
+    path = tmp_path / "previous.npz"
+    ckpt.save(path, arrays, meta, None)
+    resumed = _sim(ice, c, reorder=True)
+    resumed.restore_checkpoint(path)
+    assert "_rank" not in vars(resumed) and "ids" not in vars(resumed)
+    resumed.run(500)
+    _assert_same(straight, resumed)
+
+
 def test_checkpoint_without_spatial_order_restores_in_the_callers_order(ice, tmp_path):
     """A checkpoint written by a build that kept the caller's grain order (no ``order``,
-    ``_rank``, ``_ids`` arrays) restores into a simulation that would sort its grains: the
+    ``_rank``, ``_ids`` arrays, but ``ids``) restores into a simulation that would sort its grains: the
     identity permutation is taken, and the run continues bit for bit as the unsorted one."""
     from jkr_kernel import checkpoint as ckpt
     from jkr_kernel.simulation import _SPATIAL_ORDER
@@ -150,6 +174,7 @@ def test_checkpoint_without_spatial_order_restores_in_the_callers_order(ice, tmp
     first = _sim(ice, c, reorder=False).run(400)
     path = tmp_path / "legacy.npz"
     arrays = {k: a for k, a in first._arrays().items() if k not in _SPATIAL_ORDER}
+    arrays["ids"] = first.ids   # that build kept the ids as an array
     meta = first._python_state()
     meta["extra_meta"] = {}
     ckpt.save(path, arrays, meta, None)
