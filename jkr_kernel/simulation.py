@@ -666,9 +666,7 @@ class Simulation:
             used = int(getattr(self, count).max(initial=0))
             width = max(fresh_width[name], used)
             if width < table.shape[1]:
-                setattr(self, name, None)   # the narrow copy replaces it, not beside two
                 setattr(self, name, np.ascontiguousarray(table[:, :width]))
-                del table
 
     def evaluate_forces(self) -> None:
         """Recompute forces/torques of the current state without moving (for tests)."""

@@ -106,8 +106,7 @@ class FolderLock:
 
     def busy(self, holder: str) -> Exception:
         """The error for a folder another process holds (``holder``: its pid, or '')."""
-        who = f" (pid {holder})" if holder.isdigit() else ""
-        return OrchestratorError(f"{self.folder} is locked by another process{who}")
+        return OrchestratorError(f"{self.folder} is locked by another process{_pid(holder)}")
 
     def __enter__(self) -> "FolderLock":
         self.folder.mkdir(parents=True, exist_ok=True)
@@ -133,13 +132,13 @@ class FolderLock:
 class CaseLock(FolderLock):
     """The lock of a case directory while one process runs the case (:class:`FolderLock`)."""
 
-    def __init__(self, directory: Path):
-        super().__init__(directory)
-        self.directory = directory
-
     def busy(self, holder: str) -> Exception:
-        who = f" (pid {holder})" if holder.isdigit() else ""
-        return CaseBusyError(f"case {self.directory} is being run by another process{who}")
+        return CaseBusyError(f"case {self.folder} is being run by another process{_pid(holder)}")
+
+
+def _pid(holder: str) -> str:
+    """`` (pid N)`` for a lock file's holder, empty when it wrote none."""
+    return f" (pid {holder})" if holder.isdigit() else ""
 
 
 def clear_case(directory: Path, keep: set[str] | frozenset[str] = frozenset()) -> None:

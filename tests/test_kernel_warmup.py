@@ -12,14 +12,12 @@ from orchestrator.engines import kernel_warmup
 from orchestrator.engines.kernel import KernelEngine
 from orchestrator.scene import load_scene
 from orchestrator.scene.kind import kind_of
+from test_kernel_engine import AGGREGATES as ENGINE_AGGREGATES
 
-AGGREGATES = {
-    "name": "agg-warm", "kind": "aggregate", "effects": ["adhesion", "sliding", "rolling", "twisting"],
-    "aggregates": {"material": "ice", "radius": 1e-7, "structure": "BPCA", "sizes": [30, 30],
-                   "speed": 5.0, "duration_crossings": 1.0},
-    "contact": {"model": "jkr"},
-    "output": {"dump_every": 2000},
-}
+# the kernel engine tests' collision, smaller and faster (30 + 30 grains at 5 m/s, 1 crossing)
+AGGREGATES = copy.deepcopy(ENGINE_AGGREGATES)
+AGGREGATES["name"] = "agg-warm"
+AGGREGATES["aggregates"].update(sizes=[30, 30], speed=5.0, duration_crossings=1.0)
 
 
 def _scene(sizes):

@@ -48,7 +48,7 @@ def warm_up(scene_data: dict[str, Any], timeout: float = WARM_UP_TIMEOUT_S) -> t
                 "--engine", "jkr", "--checkpoint-every", "0", "--no-progress"]
         try:
             out = subprocess.run(argv, capture_output=True, text=True, timeout=timeout,
-                                 check=False, env=os.environ.copy())
+                                 check=False)   # the environment (caches, threads) inherited
         except (OSError, subprocess.TimeoutExpired) as err:
             return time.perf_counter() - t0, f"the compile child did not finish: {err}"
     wall = time.perf_counter() - t0

@@ -318,9 +318,6 @@ class SpilledArray:
         out = np.load(self.path)
         return out if dtype is None else out.astype(dtype)
 
-    def __len__(self) -> int:
-        return int(self.shape[0])
-
 
 class RemnantHistory:
     """Samples the largest remnant during a run; keeps the start state (``start``: positions
@@ -393,7 +390,7 @@ class RemnantHistory:
         """``positions`` as this history keeps them: spilled to ``spill_dir`` or as given."""
         if self.spill_dir is None:
             return positions
-        return SpilledArray(self.spill_dir / self.SPILL_FILES[which], np.asarray(positions))
+        return SpilledArray(self.spill_dir / self.SPILL_FILES[which], positions)
 
     def drop_spilled(self) -> None:
         """Delete the spilled files (after the final analysis: they are not outputs)."""
